@@ -1,0 +1,25 @@
+//! `slidercrank-control`: the firmware half of `slidercrank`.
+//!
+//! `#![no_std]`, no `alloc`, fixed-step and generic over `f32`/`f64` (any
+//! [`nalgebra::RealField`] + `Copy`). It holds the closed-chain slider-crank model
+//! ([`model`]), the self-recurrent wavelet neural network ([`srwnn`]), the sliding-mode
+//! observer and controller, the hybrid SRWNN + SMC controller and the baselines the paper
+//! compares against.
+#![cfg_attr(not(any(test, doctest, feature = "std")), no_std)]
+
+pub mod model;
+pub mod reference;
+pub mod srwnn;
+
+/// The scalar type every algorithm of this crate is generic over: `f32` or `f64`.
+///
+/// A blanket alias for [`nalgebra::RealField`] + [`Copy`]; with nalgebra's `libm` feature both
+/// float types implement it without `std`.
+pub trait Real: nalgebra::RealField + Copy {}
+impl<T: nalgebra::RealField + Copy> Real for T {}
+
+/// Converts an `f64` constant into `T` (exact for `f64`, rounded for `f32`; cannot fail).
+#[inline(always)]
+pub fn c<T: Real>(x: f64) -> T {
+    nalgebra::convert(x)
+}
