@@ -7,6 +7,7 @@
 //! compares against.
 #![cfg_attr(not(any(test, doctest, feature = "std")), no_std)]
 
+pub mod control;
 pub mod model;
 pub mod reference;
 pub mod srwnn;

@@ -1,0 +1,126 @@
+//! The interface every controller of this crate shares.
+//!
+//! A controller is a plain struct built from a config. It is called once per sample with the
+//! measurement (positions, and velocities from the observer or, for ablations, the true ones),
+//! the reference sample and the sample time, and returns the force and its parts. All memory is
+//! inside the struct; a step never allocates and its cost does not depend on the data.
+//!
+//! Fault policy (the same for every controller): if any input is NaN or infinite, or the
+//! controller's own computation produces a non-finite value, the controller does not touch its
+//! internal state, returns the last safe (finite, limited) force and reports
+//! [`Fault::NonFiniteInput`] or [`Fault::NonFiniteOutput`]. It keeps doing so while the fault
+//! persists and resumes normal operation with the next finite sample; [`Controller::reset`]
+//! returns it to its initial state (last safe force 0).
+
+use nalgebra::Vector4;
+
+use crate::reference::ReferenceSample;
+use crate::Real;
+
+/// What a controller measures at one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measurement<T: Real> {
+    /// Positions q = (theta1, theta2, theta3, a), rad and m.
+    pub q: Vector4<T>,
+    /// Velocities qd (observer estimate, or the true ones in ablations), rad/s and m/s.
+    pub qd: Vector4<T>,
+}
+
+/// Why an output is the held last safe value instead of a new one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Fault {
+    /// Normal operation.
+    #[default]
+    None,
+    /// An input (measurement, reference or dt) was NaN or infinite, or dt <= 0.
+    NonFiniteInput,
+    /// The controller's own computation gave a non-finite value.
+    NonFiniteOutput,
+}
+
+/// One controller output: the force applied to the slider and its parts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlOutput<T> {
+    /// The slider force F1 actually commanded (after the force limit), N.
+    pub force: T,
+    /// Sliding-mode (or, for baselines, feedback) part before the limit, N.
+    pub u_smc: T,
+    /// Neural-network (or model-based feed-forward) part before the limit, N.
+    pub u_nn: T,
+    /// Slider tracking error e4 = a_d - a, m.
+    pub e4: T,
+    /// Sliding variable s4 = de4 + lambda e4, m/s (0 for controllers without one).
+    pub s4: T,
+    /// Norm of the adapted weights (0 for controllers without any).
+    pub weight_norm: T,
+    /// Whether the force limit clipped the output.
+    pub saturated: bool,
+    /// Fault status of this sample.
+    pub fault: Fault,
+}
+
+/// A fixed-step slider-force controller.
+pub trait Controller<T: Real> {
+    /// One sample: returns the force to hold until the next sample.
+    fn update(
+        &mut self,
+        measurement: &Measurement<T>,
+        reference: &ReferenceSample<T>,
+        dt: T,
+    ) -> ControlOutput<T>;
+
+    /// Returns the controller to its initial state (memories, adapted weights, last output).
+    fn reset(&mut self);
+}
+
+/// A symmetric actuator force limit |F1| <= max, N. `None`-like behaviour with infinity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForceLimit<T> {
+    max: T,
+}
+
+impl<T: Real> ForceLimit<T> {
+    /// A limit of `max` newtons; `max` must be positive (infinity means no limit).
+    pub fn new(max: T) -> Option<Self> {
+        (max > T::zero()).then_some(ForceLimit { max })
+    }
+
+    /// No limit.
+    pub fn none() -> Self {
+        ForceLimit {
+            max: T::max_value().unwrap_or(T::one() / T::zero()),
+        }
+    }
+
+    /// The limit, N.
+    pub fn max(&self) -> T {
+        self.max
+    }
+
+    /// Clips `f` to the limit; returns the clipped value and whether it was clipped.
+    pub fn apply(&self, f: T) -> (T, bool) {
+        if f > self.max {
+            (self.max, true)
+        } else if f < -self.max {
+            (-self.max, true)
+        } else {
+            (f, false)
+        }
+    }
+}
+
+impl<T: Real> Default for ForceLimit<T> {
+    fn default() -> Self {
+        Self::none()
+    }
+}
+
+/// Whether every input of a controller step is finite (and dt positive).
+pub fn inputs_finite<T: Real>(m: &Measurement<T>, r: &ReferenceSample<T>, dt: T) -> bool {
+    m.q.iter().all(|v| v.is_finite())
+        && m.qd.iter().all(|v| v.is_finite())
+        && [r.t, r.a, r.da, r.dda, r.theta1, r.omega1, r.alpha1, dt]
+            .iter()
+            .all(|v| v.is_finite())
+        && dt > T::zero()
+}
