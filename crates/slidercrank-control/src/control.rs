@@ -124,3 +124,71 @@ pub fn inputs_finite<T: Real>(m: &Measurement<T>, r: &ReferenceSample<T>, dt: T)
             .all(|v| v.is_finite())
         && dt > T::zero()
 }
+
+/// Why a controller or observer configuration was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConfigError {
+    /// The named parameter is NaN or infinite.
+    NonFinite(&'static str),
+    /// The named parameter must be strictly positive.
+    NotPositive(&'static str),
+    /// The named parameter must not be negative.
+    Negative(&'static str),
+    /// The named parameter is outside its documented range.
+    OutOfRange(&'static str),
+    /// The embedded model's parameters are invalid.
+    Model(crate::model::ModelError),
+}
+
+impl ConfigError {
+    /// The name of the offending parameter, where there is one.
+    pub fn argument(&self) -> Option<&'static str> {
+        match *self {
+            ConfigError::NonFinite(n)
+            | ConfigError::NotPositive(n)
+            | ConfigError::Negative(n)
+            | ConfigError::OutOfRange(n) => Some(n),
+            ConfigError::Model(m) => m.argument(),
+        }
+    }
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            ConfigError::NonFinite(n) => write!(f, "{n} must be finite (got NaN or infinity)"),
+            ConfigError::NotPositive(n) => write!(f, "{n} must be strictly positive"),
+            ConfigError::Negative(n) => write!(f, "{n} must not be negative"),
+            ConfigError::OutOfRange(n) => write!(f, "{n} is outside its allowed range"),
+            ConfigError::Model(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl From<crate::model::ModelError> for ConfigError {
+    fn from(e: crate::model::ModelError) -> Self {
+        ConfigError::Model(e)
+    }
+}
+
+/// Checks that `v` is finite and `> 0`, naming it in the error.
+pub fn check_positive<T: Real>(v: T, name: &'static str) -> Result<(), ConfigError> {
+    if !v.is_finite() {
+        Err(ConfigError::NonFinite(name))
+    } else if v <= T::zero() {
+        Err(ConfigError::NotPositive(name))
+    } else {
+        Ok(())
+    }
+}
+
+/// Checks that `v` is finite and `>= 0`, naming it in the error.
+pub fn check_non_negative<T: Real>(v: T, name: &'static str) -> Result<(), ConfigError> {
+    if !v.is_finite() {
+        Err(ConfigError::NonFinite(name))
+    } else if v < T::zero() {
+        Err(ConfigError::Negative(name))
+    } else {
+        Ok(())
+    }
+}
