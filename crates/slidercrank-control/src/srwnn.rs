@@ -1,0 +1,709 @@
+//! Self-recurrent wavelet neural network (SRWNN), sections 4.1–4.2 of the paper.
+//!
+//! Forward pass (eqs. 18–23), per wavelon `(j, k)` (product node `j`, input `k`):
+//!
+//! ```text
+//! u_jk(n) = x_k(n) + theta_jk phi_jk(n-1)
+//! z_jk(n) = (u_jk(n) - m_jk) / d_jk
+//! phi_jk(n) = phi(z_jk(n)),            phi(z) = -z exp(-z^2 / 2)
+//! Phi_j(n) = prod_k phi_jk(n)
+//! y(n) = sum_j w_j Phi_j(n) + sum_k a_k x_k(n)
+//! ```
+//!
+//! The memory `phi_jk(n-1)` is explicit state ([`Srwnn::reset`] zeroes it). Gradients
+//! `dy(n)/dW` come in two modes ([`GradientMode`]):
+//!
+//! * **Truncated**: eqs. (29)–(33) with `phi_jk(n-1)` held constant, but with the product
+//!   rule that eq. (34) omits: `dPhi_j/dz_jk = phi'(z_jk) prod_{i != k} phi(z_ji)`.
+//! * **Exact** (real-time recurrent learning): `phi_jk(n-1)` depends on `m_jk, d_jk,
+//!   theta_jk` (and on nothing else, since each wavelon feeds back only onto itself), so three
+//!   sensitivities per wavelon, `P_jk = d phi_jk(n-1) / d(m_jk, d_jk, theta_jk)`, are carried
+//!   as state and updated every step:
+//!
+//! ```text
+//! dz/dm     = (theta P_m - 1) / d
+//! dz/dd     = (theta P_d - z) / d
+//! dz/dtheta = (phi(n-1) + theta P_theta) / d
+//! P(n)      = phi'(z) dz/d(m, d, theta)
+//! ```
+//!
+//! The sensitivities are updated on every forward step, so `run` followed by an exact
+//! gradient is the gradient through the whole sequence since the last reset.
+//!
+//! Robustness: every dilation satisfies `|d_jk| >= d_min` (clamped with its sign kept, zero
+//! goes to `+d_min`) whenever weights enter the network; non-finite inputs or weights are
+//! rejected with an [`SrwnnError`] and leave the network unchanged; a step whose results would
+//! not be finite is rejected the same way (state untouched).
+//!
+//! ```
+//! use slidercrank_control::srwnn::{GradientMode, Srwnn, Weights};
+//! let mut net = Srwnn::<f64, 2, 2>::paper();
+//! let y = net.forward(&[0.01, -0.02]).unwrap();
+//! assert!(y.is_finite());
+//! let mut g = Weights::zeros();
+//! let y2 = net.forward_gradient(&[0.01, -0.02], GradientMode::Exact, &mut g).unwrap();
+//! assert_eq!(g.a, [0.01, -0.02]); // dy/da_k = x_k
+//! assert!(y2.is_finite());
+//! ```
+
+mod optim;
+mod rng;
+mod weights;
+
+pub use optim::{Adam, Momentum, Optimizer, Sgd};
+pub use rng::SplitMix64;
+pub use weights::{Group, Slot, Weights};
+
+use nalgebra::RealField;
+
+/// Errors of the SRWNN. Small and `Copy` so it can travel through firmware code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SrwnnError {
+    /// An input `x_k` was NaN or infinite (its index `k`).
+    NonFiniteInput {
+        /// Index of the offending input.
+        index: usize,
+    },
+    /// A weight was NaN or infinite (its flat index).
+    NonFiniteWeight {
+        /// Flat index of the offending weight.
+        index: usize,
+    },
+    /// The training target was NaN or infinite.
+    NonFiniteTarget,
+    /// The step would have produced a non-finite output, memory or gradient; nothing changed.
+    NonFiniteResult,
+    /// A configuration value is invalid (the name of the field).
+    InvalidConfig(&'static str),
+    /// A flat vector had the wrong length.
+    BadLength {
+        /// Required length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// A flat index was out of range.
+    IndexOutOfRange {
+        /// The index.
+        index: usize,
+        /// The vector length.
+        len: usize,
+    },
+}
+
+impl core::fmt::Display for SrwnnError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            SrwnnError::NonFiniteInput { index } => write!(f, "input {index} is not finite"),
+            SrwnnError::NonFiniteWeight { index } => {
+                write!(f, "weight {index} (flat index) is not finite")
+            }
+            SrwnnError::NonFiniteTarget => write!(f, "training target is not finite"),
+            SrwnnError::NonFiniteResult => {
+                write!(
+                    f,
+                    "the step would produce non-finite values; state left unchanged"
+                )
+            }
+            SrwnnError::InvalidConfig(name) => write!(f, "invalid configuration value: {name}"),
+            SrwnnError::BadLength { expected, got } => {
+                write!(f, "expected length {expected}, got {got}")
+            }
+            SrwnnError::IndexOutOfRange { index, len } => {
+                write!(f, "index {index} out of range for length {len}")
+            }
+        }
+    }
+}
+
+/// Gradient mode of [`Srwnn::forward_gradient`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum GradientMode {
+    /// `phi_jk(n-1)` treated as a constant (the paper's eqs. 30–32), product rule included.
+    #[default]
+    Truncated,
+    /// Real-time recurrent learning through the self-feedback.
+    Exact,
+}
+
+/// One value per weight group of eq. (27): learning rates, clamping limits, ...
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PerGroup<T> {
+    /// For the linear weights `a_k`.
+    pub a: T,
+    /// For the translations `m_jk`.
+    pub m: T,
+    /// For the dilations `d_jk`.
+    pub d: T,
+    /// For the self-feedback gains `theta_jk`.
+    pub theta: T,
+    /// For the output weights `w_j`.
+    pub w: T,
+}
+
+/// Learning rates `diag(eta_a, eta_m, eta_d, eta_theta, eta_w)` of eq. (27).
+pub type LearningRates<T> = PerGroup<T>;
+
+impl<T: RealField + Copy> PerGroup<T> {
+    /// The same value for every group.
+    pub fn uniform(v: T) -> Self {
+        Self {
+            a: v,
+            m: v,
+            d: v,
+            theta: v,
+            w: v,
+        }
+    }
+
+    /// The value of group `g`.
+    pub fn get(&self, g: Group) -> T {
+        match g {
+            Group::A => self.a,
+            Group::M => self.m,
+            Group::D => self.d,
+            Group::Theta => self.theta,
+            Group::W => self.w,
+        }
+    }
+
+    /// Checks that every value is finite and `>= 0` (learning rates).
+    pub fn validate_rates(&self) -> Result<(), SrwnnError> {
+        let names = [
+            (self.a, "lr.a"),
+            (self.m, "lr.m"),
+            (self.d, "lr.d"),
+            (self.theta, "lr.theta"),
+            (self.w, "lr.w"),
+        ];
+        for (v, n) in names {
+            if !v.is_finite() || v < T::zero() {
+                return Err(SrwnnError::InvalidConfig(n));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Configuration (values that do not change while the network runs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SrwnnConfig<T> {
+    /// Smallest allowed `|d_jk|` (dilation guard); finite and `> 0`. Default `1e-3`.
+    pub d_min: T,
+    /// Bound on `|P_jk|`, the recurrent sensitivities of exact mode; they are clipped to it
+    /// (counted in [`Srwnn::sensitivity_clips`]) so that chaotic self-feedback cannot
+    /// overflow them. Finite and `> 0`. Default `1e8`.
+    pub sensitivity_limit: T,
+}
+
+impl<T: RealField + Copy> Default for SrwnnConfig<T> {
+    fn default() -> Self {
+        Self {
+            d_min: nalgebra::convert(1e-3),
+            sensitivity_limit: nalgebra::convert(1e8),
+        }
+    }
+}
+
+impl<T: RealField + Copy> SrwnnConfig<T> {
+    /// Checks the configuration.
+    pub fn validate(&self) -> Result<(), SrwnnError> {
+        if !self.d_min.is_finite() || self.d_min <= T::zero() {
+            return Err(SrwnnError::InvalidConfig("d_min"));
+        }
+        if !self.sensitivity_limit.is_finite() || self.sensitivity_limit <= T::zero() {
+            return Err(SrwnnError::InvalidConfig("sensitivity_limit"));
+        }
+        Ok(())
+    }
+}
+
+/// The recurrent state: the memory `phi_jk(n-1)` and its sensitivities.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SrwnnState<T, const NI: usize, const NW: usize> {
+    /// `phi_jk(n-1)`, `memory[j][k]`; `|phi| <= exp(-1/2)`.
+    pub memory: [[T; NI]; NW],
+    /// `d phi_jk(n-1) / d(m_jk, d_jk, theta_jk)`, `sens[j][k] = [P_m, P_d, P_theta]`.
+    pub sens: [[[T; 3]; NI]; NW],
+}
+
+impl<T: RealField + Copy, const NI: usize, const NW: usize> SrwnnState<T, NI, NW> {
+    /// The reset state (all zero).
+    pub fn zeros() -> Self {
+        Self {
+            memory: [[T::zero(); NI]; NW],
+            sens: [[[T::zero(); 3]; NI]; NW],
+        }
+    }
+
+    fn is_finite(&self) -> bool {
+        self.memory.iter().flatten().all(|v| v.is_finite())
+            && self.sens.iter().flatten().flatten().all(|v| v.is_finite())
+    }
+}
+
+/// Ranges of a uniform random initialization, per group (`lo`, `hi`); dilations are drawn
+/// in magnitude and given a random sign only if `d_random_sign`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InitRanges {
+    /// Range of `a_k`.
+    pub a: (f64, f64),
+    /// Range of `m_jk`.
+    pub m: (f64, f64),
+    /// Range of `d_jk`.
+    pub d: (f64, f64),
+    /// Range of `theta_jk`.
+    pub theta: (f64, f64),
+    /// Range of `w_j`.
+    pub w: (f64, f64),
+}
+
+impl Default for InitRanges {
+    /// For inputs scaled to about `[-1, 1]`: `a, w` in `[-0.5, 0.5]`, `m` in `[-1, 1]`, `d` in
+    /// `[0.5, 1.5]`, `theta` in `[-0.3, 0.3]`.
+    fn default() -> Self {
+        Self {
+            a: (-0.5, 0.5),
+            m: (-1.0, 1.0),
+            d: (0.5, 1.5),
+            theta: (-0.3, 0.3),
+            w: (-0.5, 0.5),
+        }
+    }
+}
+
+impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
+    /// Random weights, uniform in the given ranges, from a seeded [`SplitMix64`] stream
+    /// consumed in flat order (reproducible on every platform).
+    pub fn random(seed: u64, ranges: &InitRanges) -> Self {
+        let mut rng = SplitMix64::new(seed);
+        let mut out = Self::zeros();
+        for (i, v) in out.iter_mut().enumerate() {
+            let (lo, hi) = match Self::slot(i).map(Slot::group).unwrap_or(Group::W) {
+                Group::A => ranges.a,
+                Group::M => ranges.m,
+                Group::D => ranges.d,
+                Group::Theta => ranges.theta,
+                Group::W => ranges.w,
+            };
+            *v = nalgebra::convert(rng.uniform(lo, hi));
+        }
+        out
+    }
+}
+
+/// `v > 0`, false for NaN.
+#[inline]
+pub(crate) fn is_positive<T: RealField + Copy>(v: T) -> bool {
+    v > T::zero()
+}
+
+/// Mother wavelet `phi(z) = -z exp(-z^2/2)` and its derivative `(z^2 - 1) exp(-z^2/2)`.
+#[inline(always)]
+pub fn wavelet<T: RealField + Copy>(z: T) -> (T, T) {
+    let half: T = nalgebra::convert(0.5);
+    let z2 = z * z;
+    let g = (-half * z2).exp();
+    (-z * g, (z2 - T::one()) * g)
+}
+
+/// The self-recurrent wavelet neural network with `NI` inputs and `NW` product nodes
+/// (`NI * NW` wavelons).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Srwnn<T, const NI: usize, const NW: usize> {
+    weights: Weights<T, NI, NW>,
+    config: SrwnnConfig<T>,
+    state: SrwnnState<T, NI, NW>,
+    sens_clips: u32,
+}
+
+impl<T: RealField + Copy> Srwnn<T, 2, 2> {
+    /// The paper's initial weights, eq. (58), read as `N_i = 2`, `N_w = 2` (j major), with
+    /// the default configuration.
+    ///
+    /// ```
+    /// let net = slidercrank_control::srwnn::Srwnn::<f32, 2, 2>::paper();
+    /// assert_eq!(net.weights().d[1], [0.15, 6.4]);
+    /// ```
+    pub fn paper() -> Self {
+        let c = |v: f64| -> T { nalgebra::convert(v) };
+        let w = Weights {
+            a: [c(0.1999), c(3.5)],
+            m: [[c(3.7), c(1.3)], [c(7.1), c(6.0)]],
+            d: [[c(0.7), c(1.8999)], [c(0.15), c(6.4)]],
+            theta: [[c(12.7), c(10.4)], [c(5.5), c(0.9)]],
+            w: [c(2.3), c(1.2)],
+        };
+        Self {
+            weights: w,
+            config: SrwnnConfig::default(),
+            state: SrwnnState::zeros(),
+            sens_clips: 0,
+        }
+    }
+}
+
+impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
+    /// Number of weights, `NI + 3 NI NW + NW`.
+    pub const N_WEIGHTS: usize = Weights::<T, NI, NW>::LEN;
+
+    /// A network with the given weights and configuration, memory reset. Dilations smaller
+    /// than `d_min` in magnitude are raised to it (sign kept).
+    pub fn new(weights: Weights<T, NI, NW>, config: SrwnnConfig<T>) -> Result<Self, SrwnnError> {
+        config.validate()?;
+        if let Some(index) = weights.first_non_finite() {
+            return Err(SrwnnError::NonFiniteWeight { index });
+        }
+        let mut net = Self {
+            weights,
+            config,
+            state: SrwnnState::zeros(),
+            sens_clips: 0,
+        };
+        net.guard_dilations();
+        Ok(net)
+    }
+
+    /// Random weights ([`Weights::random`] with [`InitRanges::default`]), default config.
+    pub fn random(seed: u64) -> Self {
+        let mut net = Self {
+            weights: Weights::random(seed, &InitRanges::default()),
+            config: SrwnnConfig::default(),
+            state: SrwnnState::zeros(),
+            sens_clips: 0,
+        };
+        net.guard_dilations();
+        net
+    }
+
+    /// The current weights.
+    pub fn weights(&self) -> &Weights<T, NI, NW> {
+        &self.weights
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SrwnnConfig<T> {
+        &self.config
+    }
+
+    /// Replaces the configuration (re-applies the dilation guard; state kept).
+    pub fn set_config(&mut self, config: SrwnnConfig<T>) -> Result<(), SrwnnError> {
+        config.validate()?;
+        self.config = config;
+        self.guard_dilations();
+        Ok(())
+    }
+
+    /// Replaces the weights (dilation guard applied). The memory is kept; the recurrent
+    /// sensitivities then refer to the old weights (call [`Self::reset`] for a clean start).
+    /// Non-finite weights are rejected and nothing changes.
+    pub fn set_weights(&mut self, weights: Weights<T, NI, NW>) -> Result<(), SrwnnError> {
+        if let Some(index) = weights.first_non_finite() {
+            return Err(SrwnnError::NonFiniteWeight { index });
+        }
+        self.weights = weights;
+        self.guard_dilations();
+        Ok(())
+    }
+
+    /// The recurrent state (memory and sensitivities).
+    pub fn state(&self) -> &SrwnnState<T, NI, NW> {
+        &self.state
+    }
+
+    /// Restores a recurrent state; non-finite state is rejected, and memory beyond the range
+    /// of `phi` (`|phi| <= exp(-1/2)`) is rejected too.
+    pub fn set_state(&mut self, state: SrwnnState<T, NI, NW>) -> Result<(), SrwnnError> {
+        let bound: T = nalgebra::convert(0.606_530_659_712_633_4);
+        let tol: T = nalgebra::convert(1e-6);
+        if !state.is_finite() {
+            return Err(SrwnnError::InvalidConfig("state"));
+        }
+        if state.memory.iter().flatten().any(|v| v.abs() > bound + tol) {
+            return Err(SrwnnError::InvalidConfig("state.memory"));
+        }
+        self.state = state;
+        Ok(())
+    }
+
+    /// Zeroes the memory `phi_jk(n-1)`, the recurrent sensitivities and the clip counter.
+    pub fn reset(&mut self) {
+        self.state = SrwnnState::zeros();
+        self.sens_clips = 0;
+    }
+
+    /// How many sensitivity entries were clipped to `sensitivity_limit` since the last reset
+    /// (saturating). Non-zero means exact-mode gradients are no longer exact.
+    pub fn sensitivity_clips(&self) -> u32 {
+        self.sens_clips
+    }
+
+    /// Euclidean norm of the flat weight vector.
+    pub fn weight_norm(&self) -> T {
+        self.weights.norm()
+    }
+
+    fn guard_dilations(&mut self) {
+        let dmin = self.config.d_min;
+        for row in self.weights.d.iter_mut() {
+            for d in row.iter_mut() {
+                if d.abs() < dmin {
+                    *d = if d.is_sign_negative() && *d != T::zero() {
+                        -dmin
+                    } else {
+                        dmin
+                    };
+                }
+            }
+        }
+    }
+
+    /// `W += scale * delta` (all groups), then the dilation guard. If the result would not be
+    /// finite, nothing changes and an error is returned.
+    pub fn apply_update(&mut self, delta: &Weights<T, NI, NW>, scale: T) -> Result<(), SrwnnError> {
+        let mut w = self.weights;
+        w.axpy(scale, delta);
+        self.set_weights(w)
+    }
+
+    /// `W_g += scale * rates_g * delta_g` per group (eq. 26 with eq. 27 when `delta = e dy/dW`
+    /// and `scale = 1`), then the dilation guard; nothing changes on a non-finite result.
+    pub fn apply_update_grouped(
+        &mut self,
+        delta: &Weights<T, NI, NW>,
+        rates: &PerGroup<T>,
+        scale: T,
+    ) -> Result<(), SrwnnError> {
+        let mut w = self.weights;
+        for (i, (v, dv)) in w.iter_mut().zip(delta.iter()).enumerate() {
+            let g = Weights::<T, NI, NW>::slot(i)
+                .map(Slot::group)
+                .unwrap_or(Group::W);
+            *v += scale * rates.get(g) * dv;
+        }
+        self.set_weights(w)
+    }
+
+    /// Clamps every weight of group `g` to `[-limits_g, limits_g]` (dilations: magnitude in
+    /// `[d_min, limits.d]`, sign kept). Limits must be `> 0` (infinity allowed, meaning no
+    /// limit); NaN or non-positive limits are rejected.
+    pub fn clamp_weights(&mut self, limits: &PerGroup<T>) -> Result<(), SrwnnError> {
+        for (v, n) in [
+            (limits.a, "limits.a"),
+            (limits.m, "limits.m"),
+            (limits.d, "limits.d"),
+            (limits.theta, "limits.theta"),
+            (limits.w, "limits.w"),
+        ] {
+            // `!is_positive` also catches NaN.
+            if !is_positive(v) {
+                return Err(SrwnnError::InvalidConfig(n));
+            }
+        }
+        if limits.d < self.config.d_min {
+            return Err(SrwnnError::InvalidConfig("limits.d"));
+        }
+        let w = self.weights.map_grouped(|g, v| {
+            let l = limits.get(g);
+            v.max(-l).min(l)
+        });
+        self.weights = w;
+        self.guard_dilations();
+        Ok(())
+    }
+
+    /// Scales the whole weight vector down so that its norm is at most `max_norm` (a
+    /// projection onto a ball, for robust online adaptation); dilation guard afterwards.
+    pub fn project_norm(&mut self, max_norm: T) -> Result<(), SrwnnError> {
+        if !is_positive(max_norm) || !max_norm.is_finite() {
+            return Err(SrwnnError::InvalidConfig("max_norm"));
+        }
+        let n = self.weights.norm();
+        if n > max_norm {
+            let s = max_norm / n;
+            self.weights = self.weights.map(|v| v * s);
+            self.guard_dilations();
+        }
+        Ok(())
+    }
+
+    /// One step of eqs. (18)–(23): returns `y(n)` and advances the memory (and the recurrent
+    /// sensitivities). On a non-finite input or result, returns an error and leaves the state
+    /// untouched.
+    pub fn forward(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
+        self.step(x, None, GradientMode::Truncated)
+    }
+
+    /// Output of one step without changing the state.
+    pub fn peek(&self, x: &[T; NI]) -> Result<T, SrwnnError> {
+        let mut tmp = *self;
+        tmp.step(x, None, GradientMode::Truncated)
+    }
+
+    /// One step like [`Self::forward`] that also writes `dy(n)/dW` into `grad` (in the mode
+    /// asked for). On an error nothing is changed (neither state nor `grad`).
+    pub fn forward_gradient(
+        &mut self,
+        x: &[T; NI],
+        mode: GradientMode,
+        grad: &mut Weights<T, NI, NW>,
+    ) -> Result<T, SrwnnError> {
+        self.step(x, Some(grad), mode)
+    }
+
+    /// One training sample (eqs. 25–28): forward with gradient, error `e = y_d - y`, then
+    /// `W_g += eta_g e dy/dW_g`. Returns `e` (the error before the update). On an error
+    /// nothing changes.
+    pub fn train_step(
+        &mut self,
+        x: &[T; NI],
+        y_target: T,
+        lr: &LearningRates<T>,
+        mode: GradientMode,
+    ) -> Result<T, SrwnnError> {
+        if !y_target.is_finite() {
+            return Err(SrwnnError::NonFiniteTarget);
+        }
+        lr.validate_rates()?;
+        let backup = *self;
+        let mut g = Weights::zeros();
+        let y = self.forward_gradient(x, mode, &mut g)?;
+        let e = y_target - y;
+        if let Err(err) = self.apply_update_grouped(&g, lr, e) {
+            *self = backup;
+            return Err(err);
+        }
+        Ok(e)
+    }
+
+    /// One training sample with an [`Optimizer`] instead of plain gradient descent: the
+    /// optimizer receives the gradient of the loss `J = e^2/2`, `dJ/dW = -e dy/dW` (eq. 28).
+    pub fn train_step_with<O: Optimizer<T, NI, NW>>(
+        &mut self,
+        x: &[T; NI],
+        y_target: T,
+        opt: &mut O,
+        mode: GradientMode,
+    ) -> Result<T, SrwnnError> {
+        if !y_target.is_finite() {
+            return Err(SrwnnError::NonFiniteTarget);
+        }
+        let backup = *self;
+        let opt_backup = opt.clone();
+        let mut g = Weights::zeros();
+        let y = self.forward_gradient(x, mode, &mut g)?;
+        let e = y_target - y;
+        let dj = g.map(|v| -e * v);
+        if let Err(err) = opt.step(self, &dj) {
+            *self = backup;
+            *opt = opt_backup;
+            return Err(err);
+        }
+        Ok(e)
+    }
+
+    /// The core step: computes everything into temporaries, commits only if finite.
+    #[allow(clippy::needless_range_loop)] // index loops mirror the j, k of the equations
+    fn step(
+        &mut self,
+        x: &[T; NI],
+        grad: Option<&mut Weights<T, NI, NW>>,
+        mode: GradientMode,
+    ) -> Result<T, SrwnnError> {
+        if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+            return Err(SrwnnError::NonFiniteInput { index });
+        }
+        let wts = &self.weights;
+        let lim = self.config.sensitivity_limit;
+        let mut phi = [[T::zero(); NI]; NW];
+        // dphi/d(m, d, theta) of this step: exact (through the memory) and truncated.
+        let mut p_new = [[[T::zero(); 3]; NI]; NW];
+        let mut p_trunc = [[[T::zero(); 3]; NI]; NW];
+        let mut clips = 0u32;
+        let mut y = T::zero();
+        for k in 0..NI {
+            y += wts.a[k] * x[k];
+        }
+        let mut big_phi = [T::zero(); NW];
+        for j in 0..NW {
+            for k in 0..NI {
+                let p = self.state.memory[j][k];
+                let s = self.state.sens[j][k];
+                let th = wts.theta[j][k];
+                let inv_d = T::one() / wts.d[j][k];
+                let u = x[k] + th * p;
+                let z = (u - wts.m[j][k]) * inv_d;
+                let (f, df) = wavelet(z);
+                phi[j][k] = f;
+                let dz_m = (th * s[0] - T::one()) * inv_d;
+                let dz_d = (th * s[1] - z) * inv_d;
+                let dz_t = (p + th * s[2]) * inv_d;
+                let mut pn = [df * dz_m, df * dz_d, df * dz_t];
+                for v in pn.iter_mut() {
+                    if v.abs() > lim {
+                        *v = if *v > T::zero() { lim } else { -lim };
+                        clips = clips.saturating_add(1);
+                    }
+                }
+                p_new[j][k] = pn;
+                p_trunc[j][k] = [-df * inv_d, -df * z * inv_d, df * p * inv_d];
+            }
+            let mut prod = T::one();
+            for k in 0..NI {
+                prod *= phi[j][k];
+            }
+            big_phi[j] = prod;
+            y += wts.w[j] * prod;
+        }
+        if !y.is_finite() {
+            return Err(SrwnnError::NonFiniteResult);
+        }
+        let new_state = SrwnnState {
+            memory: phi,
+            sens: p_new,
+        };
+        if !new_state.is_finite() {
+            return Err(SrwnnError::NonFiniteResult);
+        }
+        if let Some(g) = grad {
+            let mut out = Weights::zeros();
+            out.a = *x;
+            out.w = big_phi;
+            let dp = match mode {
+                GradientMode::Exact => &p_new,
+                GradientMode::Truncated => &p_trunc,
+            };
+            for j in 0..NW {
+                // others[k] = prod_{i != k} phi_ji, by prefix and suffix products (no division,
+                // so exact zeros of phi are fine).
+                let mut others = [T::one(); NI];
+                let mut acc = T::one();
+                for k in 0..NI {
+                    others[k] = acc;
+                    acc *= phi[j][k];
+                }
+                acc = T::one();
+                for k in (0..NI).rev() {
+                    others[k] *= acc;
+                    acc *= phi[j][k];
+                }
+                for k in 0..NI {
+                    let c = wts.w[j] * others[k];
+                    out.m[j][k] = c * dp[j][k][0];
+                    out.d[j][k] = c * dp[j][k][1];
+                    out.theta[j][k] = c * dp[j][k][2];
+                }
+            }
+            if !out.is_finite() {
+                return Err(SrwnnError::NonFiniteResult);
+            }
+            *g = out;
+        }
+        self.state = new_state;
+        self.sens_clips = self.sens_clips.saturating_add(clips);
+        Ok(y)
+    }
+}
+
+#[cfg(test)]
+mod tests;
