@@ -1,0 +1,68 @@
+# slidercrank: the two commands of the README.
+#
+#   make demo   set everything up (.venv, release build of the extension) and run the demo
+#   make test   set everything up and run every check (Rust and Python); .ci/run calls this
+#
+# Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.9) with pip and venv.
+# Network: crates.io and PyPI only (cargo fetches crates, pip fetches numpy, matplotlib, maturin,
+# pytest, ruff, mypy). Everything Python goes into .venv; nothing is installed system-wide.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -euo pipefail -c
+.DEFAULT_GOAL := help
+.DELETE_ON_ERROR:
+
+PYTHON ?= python3
+VENV ?= .venv
+VPY := $(VENV)/bin/python
+# Written by the editable install (maturin builds in release mode for pip). Its time stamp
+# tells make whether the Rust sources changed since the last build.
+EXT := python/slidercrank/_native.abi3.so
+RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
+	$(shell find crates -name '*.rs' -o -name Cargo.toml 2>/dev/null)
+PIP := $(VPY) -m pip --disable-pip-version-check
+
+.PHONY: help setup demo test rust-test embedded-check python-check clean
+
+help:
+	@echo "make demo   set up .venv and run the demo (writes results/)"
+	@echo "make test   set up .venv and run all checks (cargo fmt/clippy/test, no_std build, ruff, mypy, stubtest, pytest)"
+	@echo "make clean  remove .venv, build outputs and results/"
+
+# A virtual environment with the package installed (editable: Python files are used in place,
+# the extension is rebuilt when a Rust source changes).
+$(VPY):
+	$(PYTHON) -m venv $(VENV)
+
+$(EXT): $(VPY) $(RUST_SOURCES)
+	$(PIP) install --quiet --editable '.[dev]'
+	@test -f $@ || { echo "expected the extension at $@ after the install" >&2; exit 1; }
+	@touch $@
+
+setup: $(EXT)
+
+demo: setup
+	$(VENV)/bin/slidercrank demo --out results
+
+# Everything CI checks. The Rust checks come first (they need no Python environment).
+test: rust-test embedded-check python-check
+
+rust-test:
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	cargo test --workspace
+
+# The control crate linked into a #![no_std] #![no_main] binary without an allocator
+# (fails if std or alloc sneaks in; the script also proves it would fail).
+embedded-check:
+	bash tests/embedded/check.sh
+
+python-check: setup
+	$(VPY) -m ruff check python tests examples
+	$(VPY) -m mypy
+	$(VPY) -m mypy.stubtest slidercrank._native
+	$(VPY) -m pytest
+
+clean:
+	rm -rf $(VENV) results $(EXT) tests/embedded/target
+	cargo clean

@@ -1,0 +1,450 @@
+//! Bindings of the mechanism model: the `SliderCrank` class.
+//!
+//! A thin layer over [`slidercrank_control::model::SliderCrank`] in `f64`: it checks every
+//! argument (shape, finiteness), calls the model and returns NumPy arrays. Vectors and matrices
+//! are in the paper's coordinates `q = (theta1, theta2, theta3, a)`.
+
+use nalgebra::{Vector3, Vector4};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use slidercrank_control::model::{Params, SliderCrank};
+
+use crate::arrays::{finite, mat_to_py, to_py1, vector};
+use crate::errors::Result;
+
+/// A 1-D NumPy array of `float64`.
+type Vec1<'py> = Bound<'py, PyArray1<f64>>;
+
+/// The parameter names, in the order of `Params`.
+pub(crate) const PARAM_NAMES: [&str; 11] = [
+    "m1", "m2", "m3", "l1", "l2", "lc1", "lc2", "izz1", "izz2", "izz3", "gravity",
+];
+
+fn param_values(p: &Params<f64>) -> [f64; 11] {
+    [
+        p.m1, p.m2, p.m3, p.l1, p.l2, p.lc1, p.lc2, p.izz1, p.izz2, p.izz3, p.gravity,
+    ]
+}
+
+fn param_mut<'a>(p: &'a mut Params<f64>, name: &str) -> Option<&'a mut f64> {
+    Some(match name {
+        "m1" => &mut p.m1,
+        "m2" => &mut p.m2,
+        "m3" => &mut p.m3,
+        "l1" => &mut p.l1,
+        "l2" => &mut p.l2,
+        "lc1" => &mut p.lc1,
+        "lc2" => &mut p.lc2,
+        "izz1" => &mut p.izz1,
+        "izz2" => &mut p.izz2,
+        "izz3" => &mut p.izz3,
+        "gravity" => &mut p.gravity,
+        _ => return None,
+    })
+}
+
+/// The slider-crank mechanism (closed chain, one degree of freedom) in the paper's four
+/// coordinates q = (theta1, theta2, theta3, a), SI units.
+///
+/// Defaults: Table 1 of the paper (l1 = 0.3 m, l2 = 0.5 m, lc1 = 0.15 m, lc2 = 0.25 m,
+/// izz1 = izz2 = izz3 = 0.18 kg m^2), masses 1 kg (not given in the paper) and no in-plane
+/// gravity (horizontal mechanism; gravity=9.81 for a vertical one). Any parameter can be
+/// overridden by keyword; the object is immutable (use `replace` for a modified copy).
+#[pyclass(name = "SliderCrank", module = "slidercrank._native", frozen)]
+#[derive(Clone)]
+pub(crate) struct PySliderCrank {
+    /// The validated model.
+    pub(crate) inner: SliderCrank<f64>,
+}
+
+impl PySliderCrank {
+    /// Builds the model from `base` with the keyword overrides applied.
+    fn with_overrides(
+        base: Params<f64>,
+        overrides: [(&'static str, Option<f64>); 11],
+    ) -> Result<Self> {
+        let mut p = base;
+        for (name, value) in overrides {
+            if let (Some(v), Some(slot)) = (value, param_mut(&mut p, name)) {
+                *slot = v;
+            }
+        }
+        Ok(PySliderCrank {
+            inner: SliderCrank::new(p)?,
+        })
+    }
+
+    fn p(&self) -> &Params<f64> {
+        self.inner.params()
+    }
+}
+
+#[pymethods]
+impl PySliderCrank {
+    /// Creates the mechanism; every keyword overrides one parameter of the defaults.
+    ///
+    /// Raises ValueError naming the parameter for a non-finite value, a non-positive mass or
+    /// crank length, a negative length or inertia, or l2 <= l1; TypeError for an unknown keyword.
+    #[new]
+    #[pyo3(signature = (*, m1=None, m2=None, m3=None, l1=None, l2=None, lc1=None, lc2=None,
+        izz1=None, izz2=None, izz3=None, gravity=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        m1: Option<f64>,
+        m2: Option<f64>,
+        m3: Option<f64>,
+        l1: Option<f64>,
+        l2: Option<f64>,
+        lc1: Option<f64>,
+        lc2: Option<f64>,
+        izz1: Option<f64>,
+        izz2: Option<f64>,
+        izz3: Option<f64>,
+        gravity: Option<f64>,
+    ) -> Result<Self> {
+        Self::with_overrides(
+            Params::paper(),
+            [
+                ("m1", m1),
+                ("m2", m2),
+                ("m3", m3),
+                ("l1", l1),
+                ("l2", l2),
+                ("lc1", lc1),
+                ("lc2", lc2),
+                ("izz1", izz1),
+                ("izz2", izz2),
+                ("izz3", izz3),
+                ("gravity", gravity),
+            ],
+        )
+    }
+
+    /// A copy with some parameters replaced (same keywords and checks as the constructor).
+    #[pyo3(signature = (*, m1=None, m2=None, m3=None, l1=None, l2=None, lc1=None, lc2=None,
+        izz1=None, izz2=None, izz3=None, gravity=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn replace(
+        &self,
+        m1: Option<f64>,
+        m2: Option<f64>,
+        m3: Option<f64>,
+        l1: Option<f64>,
+        l2: Option<f64>,
+        lc1: Option<f64>,
+        lc2: Option<f64>,
+        izz1: Option<f64>,
+        izz2: Option<f64>,
+        izz3: Option<f64>,
+        gravity: Option<f64>,
+    ) -> Result<Self> {
+        Self::with_overrides(
+            *self.p(),
+            [
+                ("m1", m1),
+                ("m2", m2),
+                ("m3", m3),
+                ("l1", l1),
+                ("l2", l2),
+                ("lc1", lc1),
+                ("lc2", lc2),
+                ("izz1", izz1),
+                ("izz2", izz2),
+                ("izz3", izz3),
+                ("gravity", gravity),
+            ],
+        )
+    }
+
+    /// A copy with all masses and moments of inertia multiplied by `factor` (> 0), for
+    /// model-mismatch studies (`factor=1.3`: 30% heavier).
+    fn scaled_inertia(&self, factor: f64) -> Result<Self> {
+        crate::arrays::positive("factor", factor)?;
+        Ok(PySliderCrank {
+            inner: SliderCrank::new(self.p().scaled_inertia(factor))?,
+        })
+    }
+
+    /// Crank mass, kg.
+    #[getter]
+    fn m1(&self) -> f64 {
+        self.p().m1
+    }
+    /// Connecting-rod mass, kg.
+    #[getter]
+    fn m2(&self) -> f64 {
+        self.p().m2
+    }
+    /// Slider mass, kg.
+    #[getter]
+    fn m3(&self) -> f64 {
+        self.p().m3
+    }
+    /// Crank length, m.
+    #[getter]
+    fn l1(&self) -> f64 {
+        self.p().l1
+    }
+    /// Connecting-rod length, m.
+    #[getter]
+    fn l2(&self) -> f64 {
+        self.p().l2
+    }
+    /// Distance from the crank pivot to the crank's centre of mass, m.
+    #[getter]
+    fn lc1(&self) -> f64 {
+        self.p().lc1
+    }
+    /// Distance from the crank pin to the rod's centre of mass, m.
+    #[getter]
+    fn lc2(&self) -> f64 {
+        self.p().lc2
+    }
+    /// Crank moment of inertia about its centre of mass, kg m^2.
+    #[getter]
+    fn izz1(&self) -> f64 {
+        self.p().izz1
+    }
+    /// Rod moment of inertia about its centre of mass, kg m^2.
+    #[getter]
+    fn izz2(&self) -> f64 {
+        self.p().izz2
+    }
+    /// Slider moment of inertia, kg m^2 (no effect while the slider does not rotate).
+    #[getter]
+    fn izz3(&self) -> f64 {
+        self.p().izz3
+    }
+    /// In-plane gravity along -y, m/s^2 (0: horizontal mechanism).
+    #[getter]
+    fn gravity(&self) -> f64 {
+        self.p().gravity
+    }
+    /// The slider stroke 2 l1, m (a runs from 0 at bottom dead centre to 2 l1 at top).
+    #[getter]
+    fn stroke(&self) -> f64 {
+        self.inner.stroke()
+    }
+
+    /// All parameters as a new dict {name: value}.
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, v) in PARAM_NAMES.iter().zip(param_values(self.p())) {
+            d.set_item(name, v)?;
+        }
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let parts: Vec<String> = PARAM_NAMES
+            .iter()
+            .zip(param_values(self.p()))
+            .map(|(n, v)| format!("{n}={v:?}"))
+            .collect();
+        format!("SliderCrank({})", parts.join(", "))
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        match other.cast::<PySliderCrank>() {
+            Ok(o) => o.get().inner == self.inner,
+            Err(_) => false,
+        }
+    }
+
+    fn __hash__(&self) -> u64 {
+        // Consistent with __eq__ (bitwise-equal parameters); -0.0 and 0.0 compare equal,
+        // so normalize the sign of zero first.
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for v in param_values(self.p()) {
+            let bits = if v == 0.0 { 0 } else { v.to_bits() };
+            h = (h ^ bits).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, ([f64; 11],))> {
+        // The class is frozen (no __setstate__): pickle rebuilds it from the parameter values.
+        let rebuild = slf
+            .py()
+            .import("slidercrank._native")?
+            .getattr("_slider_crank_from_params")?;
+        Ok((rebuild, (param_values(slf.get().p()),)))
+    }
+
+    /// Closed-chain kinematics at the crank angle `theta1` (rad, not wrapped):
+    /// returns `(q, dq_dtheta1)`, two arrays of shape (4,).
+    fn kinematics<'py>(&self, py: Python<'py>, theta1: f64) -> Result<(Vec1<'py>, Vec1<'py>)> {
+        let k = self.inner.kinematics(finite("theta1", theta1)?);
+        Ok((to_py1(py, k.q.as_slice()), to_py1(py, k.dq.as_slice())))
+    }
+
+    /// The second derivative d^2 q / dtheta1^2 at the crank angle `theta1`, shape (4,).
+    fn kinematics_second<'py>(
+        &self,
+        py: Python<'py>,
+        theta1: f64,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        let k = self.inner.kinematics(finite("theta1", theta1)?);
+        Ok(to_py1(py, k.ddq.as_slice()))
+    }
+
+    /// Slider displacement a(theta1), m.
+    fn slider_position(&self, theta1: f64) -> Result<f64> {
+        Ok(self.inner.slider_position(finite("theta1", theta1)?))
+    }
+
+    /// Crank angle for the slider displacement `a` in [0, stroke]: in [0, pi] on the upper
+    /// branch (`upper=True`), in [-pi, 0] otherwise. ValueError outside the stroke.
+    #[pyo3(signature = (a, upper=true))]
+    fn theta_from_slider(&self, a: f64, upper: bool) -> Result<f64> {
+        Ok(self.inner.theta_from_slider(a, upper)?)
+    }
+
+    /// Inertia matrix D(q) of the four bodies, shape (4, 4), symmetric positive definite.
+    fn mass_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray2<f64>>> {
+        let q: Vector4<f64> = vector("q", q)?;
+        Ok(mat_to_py(py, &self.inner.mass_matrix(&q)))
+    }
+
+    /// Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols, shape (4, 4)
+    /// (dD/dt - 2C is skew-symmetric).
+    fn coriolis<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray2<f64>>> {
+        let q: Vector4<f64> = vector("q", q)?;
+        let qd: Vector4<f64> = vector("qd", qd)?;
+        Ok(mat_to_py(py, &self.inner.coriolis(&q, &qd)))
+    }
+
+    /// Gravity vector g(q) = dV/dq, shape (4,) (zero without in-plane gravity).
+    fn gravity_vector<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        let q: Vector4<f64> = vector("q", q)?;
+        Ok(to_py1(py, self.inner.gravity_vector(&q).as_slice()))
+    }
+
+    /// Potential energy V(q), J.
+    fn potential_energy(&self, q: &Bound<'_, PyAny>) -> Result<f64> {
+        let q: Vector4<f64> = vector("q", q)?;
+        Ok(self.inner.potential_energy(&q))
+    }
+
+    /// Constraint residual phi(q), shape (3,): zero on the closed chain.
+    fn constraints<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        let q: Vector4<f64> = vector("q", q)?;
+        Ok(to_py1(py, self.inner.constraints(&q).as_slice()))
+    }
+
+    /// Constraint Jacobian A(q) = dphi/dq, shape (3, 4).
+    fn constraint_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray2<f64>>> {
+        let q: Vector4<f64> = vector("q", q)?;
+        Ok(mat_to_py(py, &self.inner.constraint_jacobian(&q)))
+    }
+
+    /// The velocity-product term dA/dt qd of the constraint accelerations, shape (3,).
+    fn constraint_bias<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        let q: Vector4<f64> = vector("q", q)?;
+        let qd: Vector4<f64> = vector("qd", qd)?;
+        let b: Vector3<f64> = self.inner.constraint_bias(&q, &qd);
+        Ok(to_py1(py, b.as_slice()))
+    }
+
+    /// Constrained accelerations qdd, shape (4,), for the slider force `force` (N), from the
+    /// KKT system [D A^T; A 0] [qdd; -lambda] = [tau - C qd - g; -dA/dt qd], tau = (0, 0, 0, F1).
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        force: f64,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        let q: Vector4<f64> = vector("q", q)?;
+        let qd: Vector4<f64> = vector("qd", qd)?;
+        let tau = Vector4::new(0.0, 0.0, 0.0, finite("force", force)?);
+        let qdd = self.inner.forward_dynamics(&q, &qd, &tau)?;
+        Ok(to_py1(py, qdd.as_slice()))
+    }
+
+    /// Total energy 1/2 qd^T D(q) qd + V(q), J.
+    fn energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> Result<f64> {
+        let q: Vector4<f64> = vector("q", q)?;
+        let qd: Vector4<f64> = vector("qd", qd)?;
+        Ok(self.inner.energy(&q, &qd))
+    }
+
+    /// Terms of the exact reduced equation J thetadd + 1/2 J' thetad^2 + V' = F1 a' at the
+    /// crank angle `theta1`: a dict with keys a, da, dda, j, dj, dv.
+    fn reduced<'py>(&self, py: Python<'py>, theta1: f64) -> Result<Bound<'py, PyDict>> {
+        let r = self.inner.reduced(finite("theta1", theta1)?);
+        let d = PyDict::new(py);
+        for (k, v) in [
+            ("a", r.a),
+            ("da", r.da),
+            ("dda", r.dda),
+            ("j", r.j),
+            ("dj", r.dj),
+            ("dv", r.dv),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// Crank acceleration (rad/s^2) from the reduced equation for crank angle `theta1`, crank
+    /// speed `omega`, slider force `force` and an extra crank torque `tau` (N m).
+    #[pyo3(signature = (theta1, omega, force, tau=0.0))]
+    fn reduced_acceleration(&self, theta1: f64, omega: f64, force: f64, tau: f64) -> Result<f64> {
+        Ok(self.inner.reduced_acceleration(
+            finite("theta1", theta1)?,
+            finite("omega", omega)?,
+            finite("force", force)?,
+            finite("tau", tau)?,
+        ))
+    }
+}
+
+/// Rebuilds a `SliderCrank` from its 11 parameter values in the order of `PARAM_NAMES`
+/// (used by pickle).
+#[pyfunction]
+fn _slider_crank_from_params(values: [f64; 11]) -> Result<PySliderCrank> {
+    let mut p = Params::<f64>::paper();
+    for (name, v) in PARAM_NAMES.iter().zip(values) {
+        if let Some(slot) = param_mut(&mut p, name) {
+            *slot = v;
+        }
+    }
+    Ok(PySliderCrank {
+        inner: SliderCrank::new(p)?,
+    })
+}
+
+/// Adds this part's classes and functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySliderCrank>()?;
+    m.add_function(wrap_pyfunction!(_slider_crank_from_params, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,8 @@
+//! Bindings (filled in by the owning issue).
+
+use pyo3::prelude::*;
+
+/// Adds this part's classes and functions to the module.
+pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+    Ok(())
+}

@@ -1,0 +1,121 @@
+//! Bindings of the simulators: the open-loop plant run (and, later, closed-loop runs).
+//!
+//! Long runs release the GIL (`py.detach`) while Rust integrates: the inputs are copied into
+//! Rust values first, the outputs are turned into NumPy arrays after.
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use slidercrank_control::model::SliderCrank;
+use slidercrank_sim::plant::{self, PlantConfig};
+
+use crate::arrays::{finite, positive, rows_to_py, vec_to_py1, vector_dyn};
+use crate::errors::{Error, Result};
+use crate::mechanism::PySliderCrank;
+
+// ---------------------------------------------------------------------------------------------
+// Open loop (issue 2)
+// ---------------------------------------------------------------------------------------------
+
+/// Flattens `[q; 4]` rows into row-major data for an (N, 4) array.
+fn flatten4(rows: &[[f64; 4]]) -> Vec<f64> {
+    rows.iter().flat_map(|r| r.iter().copied()).collect()
+}
+
+/// Open-loop run of the plant: `force[k]` (N) held for `dt` (s) each, from
+/// `(theta0, omega0)` (default: the reference-consistent initial state of the spec).
+///
+/// Returns a dict of NumPy arrays, time-first: t (N+1,), q (N+1, 4), qd (N+1, 4),
+/// theta (N+1,), omega (N+1,), force (N,), energy (N+1,), work (N+1,), work_other (N+1,),
+/// and the integrator counts accepted, rejected, rhs_evals (ints).
+#[pyfunction]
+#[pyo3(signature = (force, dt, mech=None, theta0=None, omega0=None, rtol=1e-9, atol=1e-12,
+    *, friction=0.0, load_torque=0.0, max_steps=100_000))]
+#[allow(clippy::too_many_arguments)]
+fn open_loop<'py>(
+    py: Python<'py>,
+    force: &Bound<'py, PyAny>,
+    dt: f64,
+    mech: Option<PyRef<'py, PySliderCrank>>,
+    theta0: Option<f64>,
+    omega0: Option<f64>,
+    rtol: f64,
+    atol: f64,
+    friction: f64,
+    load_torque: f64,
+    max_steps: usize,
+) -> Result<Bound<'py, PyDict>> {
+    let force = vector_dyn("force", force, 1)?;
+    let dt = positive("dt", dt)?;
+    let theta0 = theta0.map(|v| finite("theta0", v)).transpose()?;
+    let omega0 = omega0.map(|v| finite("omega0", v)).transpose()?;
+    positive("rtol", rtol)?;
+    if !(atol.is_finite() && atol >= 0.0) {
+        return Err(Error::value(
+            "atol",
+            format!("must be finite and >= 0, got {atol}"),
+        ));
+    }
+    if !(friction.is_finite() && friction >= 0.0) {
+        return Err(Error::value(
+            "friction",
+            format!("must be finite and >= 0, got {friction}"),
+        ));
+    }
+    finite("load_torque", load_torque)?;
+    if max_steps == 0 {
+        return Err(Error::value("max_steps", "must be at least 1"));
+    }
+    let model: SliderCrank<f64> = mech.map(|m| m.inner).unwrap_or_default();
+    let mut config = PlantConfig::with_tolerances(rtol, atol);
+    config.friction_viscous = friction;
+    config.load_torque = load_torque;
+    config.max_steps = max_steps;
+
+    let run = py.detach(|| plant::open_loop(model, config, &force, dt, theta0, omega0))?;
+
+    let n1 = run.t.len();
+    let d = PyDict::new(py);
+    d.set_item("t", vec_to_py1(py, run.t))?;
+    d.set_item("q", rows_to_py(py, n1, 4, flatten4(&run.q))?)?;
+    d.set_item("qd", rows_to_py(py, n1, 4, flatten4(&run.qd))?)?;
+    d.set_item("theta", vec_to_py1(py, run.theta))?;
+    d.set_item("omega", vec_to_py1(py, run.omega))?;
+    d.set_item("force", vec_to_py1(py, run.force))?;
+    d.set_item("energy", vec_to_py1(py, run.energy))?;
+    d.set_item("work", vec_to_py1(py, run.work))?;
+    d.set_item("work_other", vec_to_py1(py, run.work_other))?;
+    d.set_item("accepted", run.stats.accepted)?;
+    d.set_item("rejected", run.stats.rejected)?;
+    d.set_item("rhs_evals", run.stats.rhs_evals)?;
+    Ok(d)
+}
+
+/// The reference-consistent initial state `(theta0, omega0)` of the spec for a mechanism
+/// (default: the paper's): a(0) = 0.3 m on the upper branch, da/dt(0) = 0.3 * 2.5133 m/s.
+#[pyfunction]
+#[pyo3(signature = (mech=None))]
+fn default_initial_state(mech: Option<PyRef<'_, PySliderCrank>>) -> (f64, f64) {
+    let model: SliderCrank<f64> = mech.map(|m| m.inner).unwrap_or_default();
+    plant::default_initial_state(&model)
+}
+
+/// Adds this part's classes and functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Open loop (issue 2).
+    m.add_function(wrap_pyfunction!(open_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(default_initial_state, m)?)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_flatten_row_major() {
+        assert_eq!(
+            flatten4(&[[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]]),
+            vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]
+        );
+    }
+}

@@ -1,0 +1,124 @@
+# Type stubs of the Rust extension module slidercrank._native (crates/slidercrank-py).
+# Checked against the built module by `python -m mypy.stubtest slidercrank._native` (make test).
+# One section per binding file (mechanism.rs, simulation.rs, network.rs): keep them apart.
+
+from typing import Any, final
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__version__: str
+
+# ---------------------------------------------------------------------------------------------
+# mechanism.rs: the mechanism model (issue 2)
+# ---------------------------------------------------------------------------------------------
+
+@final
+class SliderCrank:
+    """The slider-crank mechanism in the paper's coordinates q = (theta1, theta2, theta3, a)."""
+
+    def __new__(
+        cls,
+        *,
+        m1: float | None = None,
+        m2: float | None = None,
+        m3: float | None = None,
+        l1: float | None = None,
+        l2: float | None = None,
+        lc1: float | None = None,
+        lc2: float | None = None,
+        izz1: float | None = None,
+        izz2: float | None = None,
+        izz3: float | None = None,
+        gravity: float | None = None,
+    ) -> SliderCrank: ...
+    def replace(
+        self,
+        *,
+        m1: float | None = None,
+        m2: float | None = None,
+        m3: float | None = None,
+        l1: float | None = None,
+        l2: float | None = None,
+        lc1: float | None = None,
+        lc2: float | None = None,
+        izz1: float | None = None,
+        izz2: float | None = None,
+        izz3: float | None = None,
+        gravity: float | None = None,
+    ) -> SliderCrank: ...
+    def scaled_inertia(self, factor: float) -> SliderCrank: ...
+    @property
+    def m1(self) -> float: ...
+    @property
+    def m2(self) -> float: ...
+    @property
+    def m3(self) -> float: ...
+    @property
+    def l1(self) -> float: ...
+    @property
+    def l2(self) -> float: ...
+    @property
+    def lc1(self) -> float: ...
+    @property
+    def lc2(self) -> float: ...
+    @property
+    def izz1(self) -> float: ...
+    @property
+    def izz2(self) -> float: ...
+    @property
+    def izz3(self) -> float: ...
+    @property
+    def gravity(self) -> float: ...
+    @property
+    def stroke(self) -> float: ...
+    def params(self) -> dict[str, float]: ...
+    def __eq__(self, other: object) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __reduce__(self) -> tuple[Any, tuple[list[float]]]: ...
+    def kinematics(
+        self, theta1: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+    def kinematics_second(self, theta1: float) -> NDArray[np.float64]: ...
+    def slider_position(self, theta1: float) -> float: ...
+    def theta_from_slider(self, a: float, upper: bool = True) -> float: ...
+    def mass_matrix(self, q: ArrayLike) -> NDArray[np.float64]: ...
+    def coriolis(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]: ...
+    def gravity_vector(self, q: ArrayLike) -> NDArray[np.float64]: ...
+    def potential_energy(self, q: ArrayLike) -> float: ...
+    def constraints(self, q: ArrayLike) -> NDArray[np.float64]: ...
+    def constraint_jacobian(self, q: ArrayLike) -> NDArray[np.float64]: ...
+    def constraint_bias(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]: ...
+    def forward_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, force: float
+    ) -> NDArray[np.float64]: ...
+    def energy(self, q: ArrayLike, qd: ArrayLike) -> float: ...
+    def reduced(self, theta1: float) -> dict[str, float]: ...
+    def reduced_acceleration(
+        self, theta1: float, omega: float, force: float, tau: float = 0.0
+    ) -> float: ...
+
+def _slider_crank_from_params(values: list[float]) -> SliderCrank: ...
+
+# ---------------------------------------------------------------------------------------------
+# simulation.rs: open loop (issue 2)
+# ---------------------------------------------------------------------------------------------
+
+def open_loop(
+    force: ArrayLike,
+    dt: float,
+    mech: SliderCrank | None = None,
+    theta0: float | None = None,
+    omega0: float | None = None,
+    rtol: float = 1e-9,
+    atol: float = 1e-12,
+    *,
+    friction: float = 0.0,
+    load_torque: float = 0.0,
+    max_steps: int = 100000,
+) -> dict[str, Any]: ...
+def default_initial_state(mech: SliderCrank | None = None) -> tuple[float, float]: ...
+
+# ---------------------------------------------------------------------------------------------
+# network.rs: the SRWNN (issue 3)
+# ---------------------------------------------------------------------------------------------

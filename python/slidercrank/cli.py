@@ -1,0 +1,168 @@
+"""The ``slidercrank`` command line (also ``python -m slidercrank``).
+
+Sub-commands:
+
+* ``slidercrank demo [--out results]``: a short open-loop run of the plant; prints a summary
+  and writes ``open_loop.png`` to the output folder.
+
+Each sub-command is one ``_add_<name>(subparsers)`` function that registers its parser and
+sets ``func`` to the function that runs it (returning the exit status).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from slidercrank.mechanism import OpenLoopResult, SliderCrank, open_loop
+
+__all__ = ["build_parser", "main", "run_demo"]
+
+#: Angular frequency of the paper's slider reference a_d(t) = 0.3 sin(2.5133 t) + 0.3, rad/s.
+PAPER_OMEGA = 2.5133
+
+
+def run_demo(
+    out_dir: Path,
+    *,
+    t_final: float = 10.0,
+    dt: float = 1e-3,
+    force_amplitude: float = 5.0,
+    friction: float = 0.0,
+    quiet: bool = False,
+) -> OpenLoopResult:
+    """The open-loop demo: the plant from the spec's initial state under a sinusoidal force.
+
+    ``F1(t) = force_amplitude * sin(2.5133 t)`` N, held for ``dt`` each, for ``t_final`` s.
+    Prints a summary (unless ``quiet``), writes ``open_loop.png`` to ``out_dir`` and returns
+    the result.
+    """
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise ValueError(f"t_final must be positive, got {t_final}")
+    if not (math.isfinite(dt) and 0 < dt <= t_final):
+        raise ValueError(f"dt must be in (0, t_final], got {dt}")
+    n = round(t_final / dt)
+    t = np.arange(n) * dt
+    force = force_amplitude * np.sin(PAPER_OMEGA * t)
+    mech = SliderCrank()
+
+    start = time.perf_counter()
+    res = open_loop(force, dt, mech, friction=friction)
+    elapsed = time.perf_counter() - start
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    png = out_dir / "open_loop.png"
+    _plot_demo(res, png)
+
+    if not quiet:
+        turns = (res.theta[-1] - res.theta[0]) / (2.0 * math.pi)
+        residual = float(np.max(np.abs(res.energy_residual)))
+        lines = [
+            f"slidercrank open-loop demo: {n} samples of {dt * 1e3:g} ms "
+            f"(t = 0 .. {res.t[-1]:g} s), F1(t) = {force_amplitude:g} sin({PAPER_OMEGA} t) N, "
+            f"friction {friction:g} N m s/rad",
+            f"  mechanism       {mech!r}",
+            f"  initial state   theta1 = {res.theta[0]:.6f} rad, omega = {res.omega[0]:.6f} rad/s"
+            f"  (a = {res.a[0]:.6f} m, da/dt = {res.slider_velocity[0]:.6f} m/s)",
+            f"  final state     theta1 = {res.theta[-1]:.6f} rad, omega = {res.omega[-1]:.6f} rad/s"
+            f"  (a = {res.a[-1]:.6f} m)",
+            f"  crank turns     {turns:+.3f} ({'clockwise' if turns < 0 else 'counter-clockwise'})",
+            f"  slider range    [{res.a.min():.6f}, {res.a.max():.6f}] m "
+            f"(stroke {mech.stroke:g} m)",
+            f"  energy          E(0) = {res.energy[0]:.9f} J, E(T) = {res.energy[-1]:.9f} J, "
+            f"work of F1 = {res.work[-1]:.9f} J",
+            f"  energy balance  max |E - E(0) - W| = {residual:.3e} J",
+            f"  integrator      {res.stats['accepted']} accepted / {res.stats['rejected']} "
+            f"rejected steps, {res.stats['rhs_evals']} right-hand-side evaluations",
+            f"  wall time       {elapsed * 1e3:.2f} ms for the run (Python call included)",
+            f"  plot            {png}",
+        ]
+        print("\n".join(lines))
+    return res
+
+
+def _plot_demo(res: OpenLoopResult, path: Path) -> None:
+    # The object-oriented API without pyplot: no GUI backend, no global figure state.
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.0, 9.0), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    res.plot(list(axes[:3]))
+    ax = axes[3]
+    ax.plot(res.t, res.energy, label="total energy E")
+    ax.plot(res.t, res.energy[0] + res.work + res.work_other, "--", label="E(0) + work of F1")
+    ax.set_ylabel("energy [J]")
+    ax.set_xlabel("time t [s]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    fig.suptitle("slider-crank plant, open loop (F1 held for each sample)")
+    fig.savefig(path, dpi=110)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    run_demo(
+        Path(args.out),
+        t_final=args.t_final,
+        dt=args.dt,
+        force_amplitude=args.force_amplitude,
+        friction=args.friction,
+        quiet=args.quiet,
+    )
+    return 0
+
+
+def _add_demo(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="short open-loop run of the plant: summary and plot",
+        description="Runs the plant open loop from the spec's initial state under a "
+        "sinusoidal slider force, prints a summary and writes open_loop.png.",
+    )
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--t-final", type=float, default=10.0, help="duration, s (default: 10)")
+    p.add_argument("--dt", type=float, default=1e-3, help="sample time, s (default: 1e-3)")
+    p.add_argument(
+        "--force-amplitude", type=float, default=5.0, help="amplitude of F1, N (default: 5)"
+    )
+    p.add_argument(
+        "--friction", type=float, default=0.0, help="viscous crank friction, N m s/rad"
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
+    p.set_defaults(func=_cmd_demo)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="slidercrank",
+        description="Slider-crank mechanism: plant simulation and control.",
+    )
+    from slidercrank import __version__
+
+    parser.add_argument("--version", action="version", version=f"slidercrank {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    _add_demo(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        status: int = args.func(args)
+    except (ValueError, RuntimeError) as e:
+        print(f"slidercrank {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
