@@ -1,1 +1,104 @@
-fn main() {}
+//! Benchmarks of the mechanism model (mass matrix, KKT forward dynamics, reduced right-hand
+//! side) and of the open-loop plant: 10 s at 1 kHz zero-order hold.
+//!
+//! Run with `cargo bench -p slidercrank-sim --bench plant`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector4;
+use slidercrank_control::model::{Params, SliderCrank};
+use slidercrank_sim::integrate::{rk4_step, DormandPrince, DormandPrinceConfig};
+use slidercrank_sim::plant::{default_initial_state, open_loop, Plant, PlantConfig};
+
+fn model_benches(c: &mut Criterion) {
+    let mech = SliderCrank::<f64>::new(Params::paper()).unwrap();
+    let (q, qd) = mech.state_from_reduced(1.1, -2.7);
+    let tau = Vector4::new(0.0, 0.0, 0.0, 3.0);
+    let mut g = c.benchmark_group("model");
+    g.bench_function("mass_matrix", |b| {
+        b.iter(|| mech.mass_matrix(black_box(&q)))
+    });
+    g.bench_function("forward_dynamics_kkt", |b| {
+        b.iter(|| mech.forward_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
+    });
+    g.bench_function("kinematics", |b| b.iter(|| mech.kinematics(black_box(1.1))));
+    g.bench_function("reduced_terms", |b| b.iter(|| mech.reduced(black_box(1.1))));
+    g.bench_function("reduced_rhs", |b| {
+        b.iter(|| mech.reduced_acceleration(black_box(1.1), black_box(-2.7), black_box(3.0), 0.0))
+    });
+    let mech32 = SliderCrank::<f32>::new(Params::paper()).unwrap();
+    g.bench_function("reduced_rhs_f32", |b| {
+        b.iter(|| {
+            mech32.reduced_acceleration(black_box(1.1f32), black_box(-2.7), black_box(3.0), 0.0)
+        })
+    });
+    g.finish();
+}
+
+fn plant_benches(c: &mut Criterion) {
+    let mech = SliderCrank::<f64>::new(Params::paper()).unwrap();
+    let dt = 1e-3;
+    let n = 10_000;
+    // A smooth force profile of the size the controllers produce (~20 N peak).
+    let force: Vec<f64> = (0..n)
+        .map(|k| 15.0 * (2.5133 * k as f64 * dt).sin() + 3.0)
+        .collect();
+    let mut g = c.benchmark_group("plant_10s_1kHz");
+    g.sample_size(30);
+    for (name, rtol, atol) in [("rtol1e-9", 1e-9, 1e-12), ("rtol1e-6", 1e-6, 1e-9)] {
+        let cfg = PlantConfig::with_tolerances(rtol, atol);
+        // Full open-loop run with its output arrays (as `open_loop` returns them).
+        g.bench_function(format!("open_loop_{name}"), |b| {
+            b.iter(|| open_loop(mech, cfg, black_box(&force), dt, None, None).unwrap())
+        });
+        // Stepping only (what a closed-loop runner pays for the plant).
+        g.bench_function(format!("steps_only_{name}"), |b| {
+            b.iter(|| {
+                let mut p = Plant::new(mech, cfg).unwrap();
+                for &f in &force {
+                    p.step(black_box(f), dt).unwrap();
+                }
+                p.theta()
+            })
+        });
+    }
+    // Fixed-step RK4 at the sample rate, for comparison (4 evaluations per sample).
+    g.bench_function("rk4_fixed_1ms", |b| {
+        let (th0, om0) = default_initial_state(&mech);
+        b.iter(|| {
+            let mut y = [th0, om0];
+            for (k, &f) in force.iter().enumerate() {
+                let mut sys = |_t: f64, y: &[f64; 2], dy: &mut [f64; 2]| {
+                    dy[0] = y[1];
+                    dy[1] = mech.reduced_acceleration(y[0], y[1], f, 0.0);
+                };
+                rk4_step(&mut sys, k as f64 * dt, &mut y, dt);
+            }
+            y
+        })
+    });
+    // The bare integrator on the 2-state reduced equation (no work states, fresh derivative
+    // per sample), to separate the plant's bookkeeping from the integrator.
+    g.bench_function("dopri_bare_2state_rtol1e-9", |b| {
+        let (th0, om0) = default_initial_state(&mech);
+        b.iter(|| {
+            let mut dp =
+                DormandPrince::new(DormandPrinceConfig::with_tolerances(1e-9, 1e-12)).unwrap();
+            let mut y = [th0, om0];
+            for (k, &f) in force.iter().enumerate() {
+                let mut sys = |_t: f64, y: &[f64; 2], dy: &mut [f64; 2]| {
+                    dy[0] = y[1];
+                    dy[1] = mech.reduced_acceleration(y[0], y[1], f, 0.0);
+                };
+                let t0 = k as f64 * dt;
+                dp.integrate(&mut sys, t0, t0 + dt, &mut y).unwrap();
+            }
+            y
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, model_benches, plant_benches);
+criterion_main!(benches);

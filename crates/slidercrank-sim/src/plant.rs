@@ -1,0 +1,567 @@
+//! The slider-crank plant: the exact reduced one-degree-of-freedom dynamics in the crank angle,
+//! driven by a slider force held constant over each sample (zero-order hold) and integrated
+//! with the adaptive Dormand–Prince 5(4) method of [`crate::integrate`].
+//!
+//! Equation (see `docs/integrators.md` and `docs/model.md`):
+//!
+//! ```text
+//! J(theta) theta'' + 1/2 J'(theta) theta'^2 + V'(theta)
+//!     = (F1 + d(t)) a'(theta) - b theta' + tau_load
+//! ```
+//!
+//! with `F1` the held input force on the slider, `d(t)` an optional additive disturbance force,
+//! `b` viscous friction on the crank and `tau_load` a constant load torque on the crank. Two
+//! quadratures ride along as extra ODE states, so the energy balance can be checked exactly:
+//! the work of `F1`, `w_F' = F1 a'(theta) theta'`, and the work of everything else that is not
+//! conservative, `w_o' = (d(t) a'(theta) - b theta' + tau_load) theta'`. Then
+//! `E(t) - E(t0) = w_F + w_o` up to the integration error.
+//!
+//! The positions and velocities in the paper's four coordinates come from the closed-chain
+//! kinematics: `q = q(theta)`, `qd = dq/dtheta * theta'`, so the constraints hold to round-off
+//! at every reported sample (no drift).
+//!
+//! ```
+//! use slidercrank_control::model::SliderCrank;
+//! use slidercrank_sim::plant::{Plant, PlantConfig};
+//!
+//! let mut plant = Plant::new(SliderCrank::<f64>::paper(), PlantConfig::default()).unwrap();
+//! let e0 = plant.energy();
+//! for _ in 0..100 {
+//!     plant.step(2.0, 1e-3).unwrap(); // 2 N held for 1 ms, 100 times
+//! }
+//! assert!((plant.time() - 0.1).abs() < 1e-12);
+//! // Energy balance: the force did the work that changed the energy.
+//! assert!((plant.energy() - e0 - plant.work()).abs() < 1e-9);
+//! ```
+
+use core::fmt;
+
+use nalgebra::{RealField, Vector4};
+use slidercrank_control::model::{ModelError, SliderCrank};
+use slidercrank_control::reference::SineReference;
+
+use crate::integrate::{DormandPrince, DormandPrinceConfig, IntegrateError, OdeSystem, Stats};
+
+/// An additive disturbance force on the slider as a function of time, N.
+pub type Disturbance<T> = Box<dyn Fn(T) -> T + Send + Sync>;
+
+#[inline(always)]
+fn c<T: RealField + Copy>(x: f64) -> T {
+    nalgebra::convert(x)
+}
+
+/// Why a plant could not be built or stepped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlantError {
+    /// The mechanism model rejected its parameters or an argument.
+    Model(ModelError),
+    /// The named argument or setting is NaN or infinite.
+    NonFinite(&'static str),
+    /// The named argument or setting is out of range (e.g. `dt <= 0`, `rtol <= 0`).
+    OutOfRange(&'static str),
+    /// The integrator failed (the plant keeps the state from before the failed step).
+    Integrate(IntegrateError),
+}
+
+impl PlantError {
+    /// The name of the offending argument or setting, where there is one.
+    pub fn argument(&self) -> Option<&'static str> {
+        match *self {
+            PlantError::Model(e) => e.argument(),
+            PlantError::NonFinite(n) | PlantError::OutOfRange(n) => Some(n),
+            PlantError::Integrate(IntegrateError::InvalidConfig(n)) => Some(n),
+            PlantError::Integrate(_) => None,
+        }
+    }
+}
+
+impl fmt::Display for PlantError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlantError::Model(e) => write!(f, "{e}"),
+            PlantError::NonFinite(n) => write!(f, "{n} must be finite (got NaN or infinity)"),
+            PlantError::OutOfRange(n) => write!(f, "{n} is out of range"),
+            PlantError::Integrate(e) => write!(f, "plant integration failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for PlantError {}
+
+impl From<ModelError> for PlantError {
+    fn from(e: ModelError) -> Self {
+        PlantError::Model(e)
+    }
+}
+
+impl From<IntegrateError> for PlantError {
+    fn from(e: IntegrateError) -> Self {
+        PlantError::Integrate(e)
+    }
+}
+
+/// Settings of the plant (SI units). `Default`: no friction, no load, `rtol = 1e-9`,
+/// `atol = 1e-12`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantConfig<T> {
+    /// Viscous friction on the crank, N m s/rad (>= 0): torque `-b theta'`.
+    pub friction_viscous: T,
+    /// Constant load torque on the crank, N m (counter-clockwise positive; a load that brakes
+    /// the clockwise rotation of the paper's scenario is positive).
+    pub load_torque: T,
+    /// Relative tolerance of the integrator (> 0).
+    pub rtol: T,
+    /// Absolute tolerance of the integrator (>= 0).
+    pub atol: T,
+    /// Largest integration step, s (> 0, may be infinite).
+    pub h_max: T,
+    /// Integration steps allowed within one [`Plant::step`].
+    pub max_steps: usize,
+}
+
+impl<T: RealField + Copy> Default for PlantConfig<T> {
+    fn default() -> Self {
+        Self {
+            friction_viscous: T::zero(),
+            load_torque: T::zero(),
+            rtol: c(1e-9),
+            atol: c(1e-12),
+            h_max: c(f64::INFINITY),
+            max_steps: 100_000,
+        }
+    }
+}
+
+impl<T: RealField + Copy> PlantConfig<T> {
+    /// The default settings with the given integrator tolerances.
+    pub fn with_tolerances(rtol: T, atol: T) -> Self {
+        Self {
+            rtol,
+            atol,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every field; the error names the first one out of range.
+    pub fn validate(&self) -> Result<(), PlantError> {
+        if !self.friction_viscous.is_finite() {
+            return Err(PlantError::NonFinite("friction_viscous"));
+        }
+        if self.friction_viscous < T::zero() {
+            return Err(PlantError::OutOfRange("friction_viscous"));
+        }
+        if !self.load_torque.is_finite() {
+            return Err(PlantError::NonFinite("load_torque"));
+        }
+        self.integrator_config().validate().map_err(|e| match e {
+            IntegrateError::InvalidConfig(n) => PlantError::OutOfRange(n),
+            other => PlantError::Integrate(other),
+        })
+    }
+
+    fn integrator_config(&self) -> DormandPrinceConfig<T> {
+        let mut cfg = DormandPrinceConfig::with_tolerances(self.rtol, self.atol);
+        cfg.h_max = self.h_max;
+        cfg.max_steps = self.max_steps;
+        cfg
+    }
+}
+
+/// Number of ODE states: theta, omega, work of F1, other non-conservative work.
+const NS: usize = 4;
+
+/// The reduced right-hand side with the held force; caches a' and J at the last evaluation so
+/// that the derivative for the next sample's force can be formed without a new evaluation.
+struct ReducedRhs<'a, T: RealField + Copy> {
+    model: &'a SliderCrank<T>,
+    force: T,
+    friction: T,
+    load: T,
+    disturbance: Option<&'a (dyn Fn(T) -> T + Send + Sync)>,
+    last_theta: T,
+    last_da: T,
+    last_j: T,
+}
+
+impl<T: RealField + Copy> OdeSystem<T, NS> for ReducedRhs<'_, T> {
+    #[inline]
+    fn rhs(&mut self, t: T, y: &[T; NS], dy: &mut [T; NS]) {
+        let (theta, omega) = (y[0], y[1]);
+        let r = self.model.reduced(theta);
+        let d = match self.disturbance {
+            Some(f) => f(t),
+            None => T::zero(),
+        };
+        let other = d * r.da - self.friction * omega + self.load;
+        let gen = self.force * r.da + other;
+        dy[0] = omega;
+        dy[1] = (gen - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j;
+        dy[2] = self.force * r.da * omega;
+        dy[3] = other * omega;
+        self.last_theta = theta;
+        self.last_da = r.da;
+        self.last_j = r.j;
+    }
+}
+
+/// The derivative at the end of the last step with the data needed to switch the held force.
+#[derive(Debug, Clone, Copy)]
+struct Fsal<T> {
+    dy: [T; NS],
+    force: T,
+    da: T,
+    j: T,
+}
+
+/// The slider-crank plant with a zero-order-hold force input.
+///
+/// The state is the crank angle `theta` (= theta1, not wrapped) and speed `omega`, plus the
+/// two work integrals. [`Plant::step`] holds a force for `dt` and integrates the reduced
+/// equation with Dormand–Prince; the step-size proposal carries over between samples, and the
+/// derivative at the end of a sample is reused for the next one (the right-hand side is affine
+/// in the held force), so a sample costs six right-hand-side evaluations per integration step.
+pub struct Plant<T: RealField + Copy> {
+    model: SliderCrank<T>,
+    config: PlantConfig<T>,
+    solver: DormandPrince<T>,
+    disturbance: Option<Disturbance<T>>,
+    t: T,
+    y: [T; NS],
+    fsal: Option<Fsal<T>>,
+    /// Right-hand-side evaluations made by the plant itself (first derivative of a sample
+    /// without a reusable one), added to the integrator's count in [`Plant::stats`].
+    own_evals: u64,
+}
+
+impl<T: RealField + Copy> fmt::Debug for Plant<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Plant")
+            .field("model", &self.model)
+            .field("config", &self.config)
+            .field("t", &self.t)
+            .field("state", &self.y)
+            .field("disturbance", &self.disturbance.is_some())
+            .finish()
+    }
+}
+
+impl<T: RealField + Copy> Plant<T> {
+    /// A plant at `t = 0` in the reference-consistent initial state of the spec (a(0) = 0.3 m
+    /// on the upper branch, da/dt(0) of the paper's reference), with zero work.
+    pub fn new(model: SliderCrank<T>, config: PlantConfig<T>) -> Result<Self, PlantError> {
+        config.validate()?;
+        let solver = DormandPrince::new(config.integrator_config())?;
+        let (theta0, omega0) = default_initial_state(&model);
+        let mut plant = Self {
+            model,
+            config,
+            solver,
+            disturbance: None,
+            t: T::zero(),
+            y: [T::zero(); NS],
+            fsal: None,
+            own_evals: 0,
+        };
+        plant.set_state(theta0, omega0)?;
+        Ok(plant)
+    }
+
+    /// Adds (or replaces) the additive disturbance force `d(t)` on the slider, N.
+    pub fn with_disturbance(mut self, d: impl Fn(T) -> T + Send + Sync + 'static) -> Self {
+        self.set_disturbance(Some(Box::new(d)));
+        self
+    }
+
+    /// Sets or removes the disturbance force.
+    pub fn set_disturbance(&mut self, d: Option<Disturbance<T>>) {
+        self.disturbance = d;
+        self.fsal = None;
+    }
+
+    /// Sets the crank angle (rad) and speed (rad/s), sets both work integrals to zero and
+    /// restarts the step-size control. The time is kept.
+    pub fn set_state(&mut self, theta1: T, omega: T) -> Result<(), PlantError> {
+        if !theta1.is_finite() {
+            return Err(PlantError::NonFinite("theta1"));
+        }
+        if !omega.is_finite() {
+            return Err(PlantError::NonFinite("omega"));
+        }
+        self.y = [theta1, omega, T::zero(), T::zero()];
+        self.fsal = None;
+        self.solver.reset();
+        Ok(())
+    }
+
+    /// Sets the time, s (the disturbance is a function of it).
+    pub fn set_time(&mut self, t: T) -> Result<(), PlantError> {
+        if !t.is_finite() {
+            return Err(PlantError::NonFinite("t"));
+        }
+        self.t = t;
+        self.fsal = None;
+        Ok(())
+    }
+
+    /// Holds `force` (N, on the slider) for `dt` seconds and integrates the plant over
+    /// `[t, t + dt]`. On error the plant keeps the state and time from before the call.
+    pub fn step(&mut self, force: T, dt: T) -> Result<(), PlantError> {
+        if !force.is_finite() {
+            return Err(PlantError::NonFinite("force"));
+        }
+        if !dt.is_finite() {
+            return Err(PlantError::NonFinite("dt"));
+        }
+        if dt <= T::zero() {
+            return Err(PlantError::OutOfRange("dt"));
+        }
+        let t0 = self.t;
+        let t1 = t0 + dt;
+        let mut sys = ReducedRhs {
+            model: &self.model,
+            force,
+            friction: self.config.friction_viscous,
+            load: self.config.load_torque,
+            disturbance: self.disturbance.as_deref(),
+            last_theta: c(f64::NAN),
+            last_da: T::zero(),
+            last_j: T::one(),
+        };
+        let mut y = self.y;
+        let mut dy = match self.fsal {
+            // The right-hand side is affine in the held force: switch it without evaluating.
+            Some(f) => {
+                let df = force - f.force;
+                let mut dy = f.dy;
+                dy[1] += df * f.da / f.j;
+                dy[2] = force * f.da * y[1];
+                dy
+            }
+            None => {
+                let mut dy = [T::zero(); NS];
+                sys.rhs(t0, &y, &mut dy);
+                self.own_evals += 1;
+                dy
+            }
+        };
+        self.solver
+            .integrate_with_derivative(&mut sys, t0, t1, &mut y, &mut dy)?;
+        self.y = y;
+        self.t = t1;
+        // The last evaluation of a successful call is the FSAL stage at the final state.
+        self.fsal = if sys.last_theta == y[0] {
+            Some(Fsal {
+                dy,
+                force,
+                da: sys.last_da,
+                j: sys.last_j,
+            })
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    /// The mechanism model.
+    pub fn model(&self) -> &SliderCrank<T> {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PlantConfig<T> {
+        &self.config
+    }
+
+    /// Time, s.
+    pub fn time(&self) -> T {
+        self.t
+    }
+
+    /// Crank angle theta1, rad (continuous, not wrapped).
+    pub fn theta(&self) -> T {
+        self.y[0]
+    }
+
+    /// Crank speed, rad/s.
+    pub fn omega(&self) -> T {
+        self.y[1]
+    }
+
+    /// Positions in the paper's coordinates q = (theta1, theta2, theta3, a).
+    pub fn q(&self) -> Vector4<T> {
+        self.model.kinematics(self.y[0]).q
+    }
+
+    /// Velocities in the paper's coordinates, `qd = dq/dtheta1 * omega`.
+    pub fn qd(&self) -> Vector4<T> {
+        self.model.kinematics(self.y[0]).dq * self.y[1]
+    }
+
+    /// Positions and velocities together (one kinematics evaluation).
+    pub fn state(&self) -> (Vector4<T>, Vector4<T>) {
+        self.model.state_from_reduced(self.y[0], self.y[1])
+    }
+
+    /// Total mechanical energy `1/2 J omega^2 + V`, J.
+    pub fn energy(&self) -> T {
+        self.model.reduced_energy(self.y[0], self.y[1])
+    }
+
+    /// Work done by the input force F1 since the last [`set_state`](Self::set_state), J.
+    pub fn work(&self) -> T {
+        self.y[2]
+    }
+
+    /// Work done by the disturbance, the load torque and friction since the last
+    /// [`set_state`](Self::set_state), J (negative when they dissipate).
+    pub fn work_other(&self) -> T {
+        self.y[3]
+    }
+
+    /// Crank acceleration (rad/s^2) the plant's equation gives now for a held `force`
+    /// (including friction, load and the disturbance at the current time).
+    pub fn acceleration(&self, force: T) -> T {
+        let d = self.disturbance.as_ref().map_or(T::zero(), |f| f(self.t));
+        let tau = self.config.load_torque - self.config.friction_viscous * self.y[1];
+        self.model
+            .reduced_acceleration(self.y[0], self.y[1], force + d, tau)
+    }
+
+    /// Accelerations in the paper's coordinates for a held `force`:
+    /// `qdd = dq/dtheta1 theta'' + d2q/dtheta1^2 theta'^2`.
+    pub fn qdd(&self, force: T) -> Vector4<T> {
+        let k = self.model.kinematics(self.y[0]);
+        let w = self.y[1];
+        k.dq * self.acceleration(force) + k.ddq * (w * w)
+    }
+
+    /// Integrator statistics (cumulative), including the plant's own evaluations.
+    pub fn stats(&self) -> Stats {
+        let mut s = self.solver.stats();
+        s.rhs_evals += self.own_evals;
+        s
+    }
+}
+
+/// The reference-consistent initial state `(theta1, omega)` of the spec for a model: the
+/// paper's reference `a_d(t) = 0.3 sin(2.5133 t) + 0.3` at t = 0 on the upper branch.
+pub fn default_initial_state<T: RealField + Copy>(model: &SliderCrank<T>) -> (T, T) {
+    SineReference::paper().initial_state(model)
+}
+
+/// The record of an open-loop run: samples at `t[k] = t0 + k dt`, the force held on
+/// `[t[k], t[k+1])`. Arrays are time-first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenLoopRun<T> {
+    /// Sample times, s (N + 1).
+    pub t: Vec<T>,
+    /// Positions q = (theta1, theta2, theta3, a) at the samples (N + 1).
+    pub q: Vec<[T; 4]>,
+    /// Velocities qd at the samples (N + 1).
+    pub qd: Vec<[T; 4]>,
+    /// Crank angle, rad (N + 1).
+    pub theta: Vec<T>,
+    /// Crank speed, rad/s (N + 1).
+    pub omega: Vec<T>,
+    /// The held forces, N (N).
+    pub force: Vec<T>,
+    /// Total energy, J (N + 1).
+    pub energy: Vec<T>,
+    /// Work of F1 since the start, J (N + 1).
+    pub work: Vec<T>,
+    /// Work of the disturbance, load and friction since the start, J (N + 1).
+    pub work_other: Vec<T>,
+    /// Integrator statistics of the run.
+    pub stats: Stats,
+}
+
+impl<T: RealField + Copy> OpenLoopRun<T> {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            t: Vec::with_capacity(n + 1),
+            q: Vec::with_capacity(n + 1),
+            qd: Vec::with_capacity(n + 1),
+            theta: Vec::with_capacity(n + 1),
+            omega: Vec::with_capacity(n + 1),
+            force: Vec::with_capacity(n),
+            energy: Vec::with_capacity(n + 1),
+            work: Vec::with_capacity(n + 1),
+            work_other: Vec::with_capacity(n + 1),
+            stats: Stats::default(),
+        }
+    }
+
+    fn record(&mut self, plant: &Plant<T>) {
+        let (q, qd) = plant.state();
+        self.t.push(plant.time());
+        self.q.push([q[0], q[1], q[2], q[3]]);
+        self.qd.push([qd[0], qd[1], qd[2], qd[3]]);
+        self.theta.push(plant.theta());
+        self.omega.push(plant.omega());
+        self.energy.push(plant.energy());
+        self.work.push(plant.work());
+        self.work_other.push(plant.work_other());
+    }
+}
+
+/// Runs a plant open loop from its current state: `force[k]` held for `dt` each.
+/// Checks every force and `dt` before integrating anything.
+pub fn run_open_loop<T: RealField + Copy>(
+    plant: &mut Plant<T>,
+    force: &[T],
+    dt: T,
+) -> Result<OpenLoopRun<T>, PlantError> {
+    if !dt.is_finite() {
+        return Err(PlantError::NonFinite("dt"));
+    }
+    if dt <= T::zero() {
+        return Err(PlantError::OutOfRange("dt"));
+    }
+    if !force.iter().all(|f| f.is_finite()) {
+        return Err(PlantError::NonFinite("force"));
+    }
+    let stats0 = plant.stats();
+    let mut run = OpenLoopRun::with_capacity(force.len());
+    run.record(plant);
+    for &f in force {
+        plant.step(f, dt)?;
+        run.force.push(f);
+        run.record(plant);
+    }
+    let s = plant.stats();
+    run.stats = Stats {
+        accepted: s.accepted - stats0.accepted,
+        rejected: s.rejected - stats0.rejected,
+        rhs_evals: s.rhs_evals - stats0.rhs_evals,
+    };
+    Ok(run)
+}
+
+/// Open-loop simulation from `t = 0`: builds a plant, starts it at `(theta0, omega0)`
+/// (each defaulting to the reference-consistent initial state of the spec) and holds
+/// `force[k]` for `dt` each. One allocation per output array.
+///
+/// ```
+/// use slidercrank_control::model::SliderCrank;
+/// use slidercrank_sim::plant::{open_loop, PlantConfig};
+///
+/// let force = vec![0.0f64; 1000];
+/// let run = open_loop(SliderCrank::paper(), PlantConfig::default(), &force, 1e-3, None, None)
+///     .unwrap();
+/// assert_eq!(run.t.len(), 1001);
+/// // Free motion without friction conserves energy.
+/// assert!((run.energy[1000] - run.energy[0]).abs() < 1e-9 * run.energy[0]);
+/// ```
+pub fn open_loop<T: RealField + Copy>(
+    model: SliderCrank<T>,
+    config: PlantConfig<T>,
+    force: &[T],
+    dt: T,
+    theta0: Option<T>,
+    omega0: Option<T>,
+) -> Result<OpenLoopRun<T>, PlantError> {
+    let mut plant = Plant::new(model, config)?;
+    let (th, om) = default_initial_state(&model);
+    plant.set_state(theta0.unwrap_or(th), omega0.unwrap_or(om))?;
+    run_open_loop(&mut plant, force, dt)
+}
