@@ -1,0 +1,493 @@
+//! The sliding-mode velocity observer of eq. (7), estimating q and qd from the measured q.
+//!
+//! Continuous form, per coordinate i (all gains are diagonal, `[T; 4]`):
+//!
+//! ```text
+//! e      = xhat1 - q                                   (eq. 8)
+//! xhat1' = xhat2 - lp e                                (eq. 7 with lp = 0)
+//! xhat2' = -k0 sw(e) + f(q, xhat2, tau) - k1 e         (eq. 7)
+//! ```
+//!
+//! `sw` is the sign function (paper) or a boundary-layer saturation `sat(e / phi)`; `f` is the
+//! nominal constrained (closed-chain, KKT) forward dynamics at the measured position and the
+//! estimated velocity ([`ModelTerm::Constrained`], default) or the paper-literal open-chain
+//! `D^-1 (tau - C qd - g)` ([`ModelTerm::Unconstrained`]). With the true acceleration
+//! `x2' = f(q, x2, tau) + delta` the error obeys
+//!
+//! ```text
+//! e'' + lp e' + k1 e + k0 sw(e) = f(q, xhat2) - f(q, x2) - delta
+//! ```
+//!
+//! so with `lp = 0` (paper-literal) the linear part is undamped; the tuned preset uses
+//! `lp = 2 zeta wn`, `k1 = wn^2`.
+//!
+//! # Discretization (at the controller rate)
+//!
+//! Call `k` receives `q_k` and the force held over `[t_{k-1}, t_k]`; the state at `t_{k-1}`
+//! and the error `e_{k-1}` of the previous call are propagated to `t_k`:
+//!
+//! ```text
+//! xhat2_k = xhat2_{k-1} + dt (f(q_{k-1}, xhat2_{k-1}, F_{k-1}) - k1 e_{k-1} - k0 sw(e_{k-1}))
+//! xhat1_k = xhat1_{k-1} + dt (xhat2_{k-1} + xhat2_k) / 2 - dt lp e_{k-1}
+//! e_k     = xhat1_k - q_k
+//! ```
+//!
+//! (semi-implicit Euler on the velocity, trapezoid on the position, so that the estimate
+//! is the velocity at `t_k` rather than the interval mean, which would lag by `dt/2 a`).
+//! The linear error dynamics per coordinate are `[e; ev]_k = M [e; ev]_{k-1}` with
+//! `M = [[1 - dt lp - dt^2 k1 / 2, dt], [-dt k1, 1]]`, trace `2 - dt lp - dt^2 k1/2`,
+//! determinant `1 - dt lp + dt^2 k1/2`. By the Jury test both eigenvalues are inside the
+//! unit circle if and only if
+//!
+//! ```text
+//! 0 < dt k1 < 2 lp   and   dt lp < 2
+//! ```
+//!
+//! With the boundary layer the switching term adds `k0 / phi` to `k1` inside the layer, and
+//! the same condition with `k1 + k0/phi` keeps the discrete loop from chattering. The
+//! paper-literal `lp = 0` gives a determinant `1 + dt^2 k1 / 2 > 1`: marginally unstable in
+//! discrete time, as the continuous error dynamics are undamped.
+//!
+//! The first [`Observer::update`] after [`Observer::reset`] does not propagate: the reset
+//! state is taken as the estimate at the instant of that first measurement.
+//!
+//! # Fault policy
+//!
+//! A NaN/infinite measurement or force, or `dt <= 0`, leaves the state untouched and returns the
+//! last finite estimate with [`Fault::NonFiniteInput`]; a non-finite result of the
+//! propagation (or a singular model evaluation) does the same with [`Fault::NonFiniteOutput`].
+//!
+//! ```
+//! use nalgebra::Vector4;
+//! use slidercrank_control::model::SliderCrank;
+//! use slidercrank_control::observer::{Observer, ObserverConfig};
+//! let mech = SliderCrank::<f64>::paper();
+//! let (q0, qd0) = mech.state_from_reduced(1.2, -3.0);
+//! let mut obs = Observer::new(ObserverConfig::tuned()).unwrap();
+//! obs.reset(&q0, &Vector4::zeros()).unwrap(); // wrong initial velocity
+//! let out = obs.update(&q0, 0.0, 1e-3);
+//! assert_eq!(out.q_hat, q0);
+//! assert!(out.qd_hat.iter().all(|v| v.is_finite()));
+//! # let _ = qd0;
+//! ```
+
+use nalgebra::Vector4;
+
+use crate::control::{check_non_negative, check_positive, ConfigError, Fault};
+use crate::model::SliderCrank;
+use crate::{c, Real};
+
+/// The switching function of a sliding-mode term.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Switching<T> {
+    /// `sgn(x)` with `sgn(0) = 0` (the paper).
+    Sign,
+    /// `sat(x / boundary_layer)`: linear inside `|x| < boundary_layer`, `sgn(x)` outside.
+    Saturation {
+        /// Half-width of the boundary layer, in the units of the switched variable; `> 0`.
+        boundary_layer: T,
+    },
+}
+
+impl<T: Real> Switching<T> {
+    /// The switching function at `x`.
+    #[inline]
+    pub fn apply(&self, x: T) -> T {
+        match *self {
+            Switching::Sign => {
+                if x > T::zero() {
+                    T::one()
+                } else if x < T::zero() {
+                    -T::one()
+                } else {
+                    T::zero()
+                }
+            }
+            Switching::Saturation { boundary_layer } => {
+                (x / boundary_layer).max(-T::one()).min(T::one())
+            }
+        }
+    }
+
+    /// Checks the boundary layer (finite, `> 0`), naming it `name` in the error.
+    pub fn validate(&self, name: &'static str) -> Result<(), ConfigError> {
+        match *self {
+            Switching::Sign => Ok(()),
+            Switching::Saturation { boundary_layer } => check_positive(boundary_layer, name),
+        }
+    }
+}
+
+/// The model term `f` of eq. (7).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ModelTerm {
+    /// Nominal constrained (closed-chain) forward dynamics, the KKT solution, computed by the
+    /// null-space method of [`constrained_acceleration`] (default).
+    #[default]
+    Constrained,
+    /// The paper-literal open-chain `D^-1 (tau - C qd - g)` of eq. (5).
+    Unconstrained,
+    /// No model (`f = 0`): a pure sliding-mode / high-gain differentiator.
+    None,
+}
+
+/// Optional projection of the velocity estimate onto the constraint tangent space.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum VelocityProjection {
+    /// Output `xhat2` as it is (default).
+    #[default]
+    None,
+    /// Output `n omega_hat`, with `n` spanning the null space of the constraint Jacobian at
+    /// the measured position (`n = Jc = dq/dtheta1` on the chain) and `omega_hat` the
+    /// least-squares crank speed `n . xhat2 / n . n`. Only the output is projected; the
+    /// observer state is not.
+    Tangent,
+}
+
+/// Observer configuration (kept apart from the state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObserverConfig<T> {
+    /// The nominal model used for `f`.
+    pub model: SliderCrank<T>,
+    /// Switching gain of eq. (7), per coordinate (rad/s^2 for the angles, m/s^2 for a); `>= 0`.
+    pub k0: [T; 4],
+    /// Position-error gain on the velocity equation (eq. 7's `-k1 e`), 1/s^2; `>= 0`.
+    pub k1: [T; 4],
+    /// Position-error gain on the position equation, `xhat1' = xhat2 - lp e`, 1/s; `>= 0`
+    /// (0 is paper-literal).
+    pub lp: [T; 4],
+    /// Switching function of the `k0` term.
+    pub switching: Switching<T>,
+    /// Model term `f`.
+    pub model_term: ModelTerm,
+    /// Velocity output projection.
+    pub projection: VelocityProjection,
+}
+
+impl<T: Real> ObserverConfig<T> {
+    /// The paper's observer, eqs. (56)–(57): `k0 = k1 = 1e-5`, `lp = 0`, sign switching,
+    /// constrained model term, no projection.
+    ///
+    /// ```
+    /// let cfg = slidercrank_control::observer::ObserverConfig::<f64>::paper();
+    /// assert_eq!(cfg.k1, [1e-5; 4]);
+    /// ```
+    pub fn paper() -> Self {
+        ObserverConfig {
+            model: SliderCrank::paper(),
+            k0: [c(1e-5); 4],
+            k1: [c(1e-5); 4],
+            lp: [T::zero(); 4],
+            switching: Switching::Sign,
+            model_term: ModelTerm::Constrained,
+            projection: VelocityProjection::None,
+        }
+    }
+
+    /// The project's tuning for a 1 kHz controller: linear error dynamics with
+    /// `wn = 50 rad/s` and damping `zeta = 1` (`lp = 2 zeta wn = 100 /s`,
+    /// `k1 = wn^2 = 2500 /s^2`), a small switching term `k0 = 0.5` with a boundary layer of
+    /// `1e-3` (rad or m), constrained model term, projection onto the tangent space.
+    ///
+    /// Reasoning: from a zero initial velocity estimate the error decays like
+    /// `(1 + wn t) exp(-wn t)`, about `4e-10` of its initial value at 0.5 s; a model mismatch
+    /// `delta` in the acceleration leaves a velocity error of about `lp / k1 delta = 0.04 s
+    /// delta`; the discrete condition `dt (k1 + k0/phi) = 3 < 2 lp = 200` and `dt lp = 0.1 < 2`
+    /// holds with a wide margin up to `dt` of about 10 ms; `wn` is kept well below the
+    /// sample rate so that measurement noise is not amplified more than needed.
+    ///
+    /// ```
+    /// let cfg = slidercrank_control::observer::ObserverConfig::<f32>::tuned();
+    /// assert!(cfg.stable_for(1e-3));
+    /// ```
+    pub fn tuned() -> Self {
+        let wn = 50.0;
+        let zeta = 1.0;
+        ObserverConfig {
+            model: SliderCrank::paper(),
+            k0: [c(0.5); 4],
+            k1: [c(wn * wn); 4],
+            lp: [c(2.0 * zeta * wn); 4],
+            switching: Switching::Saturation {
+                boundary_layer: c(1e-3),
+            },
+            model_term: ModelTerm::Constrained,
+            projection: VelocityProjection::Tangent,
+        }
+    }
+
+    /// The same configuration with another nominal model.
+    pub fn with_model(mut self, model: SliderCrank<T>) -> Self {
+        self.model = model;
+        self
+    }
+
+    /// Checks every gain (finite, `>= 0`) and the boundary layer.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for i in 0..4 {
+            check_non_negative(self.k0[i], "k0")?;
+            check_non_negative(self.k1[i], "k1")?;
+            check_non_negative(self.lp[i], "lp")?;
+        }
+        self.switching.validate("boundary_layer")?;
+        self.model.params().validate()?;
+        Ok(())
+    }
+
+    /// Whether the discretized linear error dynamics are stable at sample time `dt` in every
+    /// coordinate: `0 < dt k1_eff < 2 lp` and `dt lp < 2`, with `k1_eff = k1 + k0 / phi`
+    /// for the boundary layer (`k1` alone for the sign function).
+    pub fn stable_for(&self, dt: T) -> bool {
+        (0..4).all(|i| {
+            let k1 = match self.switching {
+                Switching::Sign => self.k1[i],
+                Switching::Saturation { boundary_layer } => {
+                    self.k1[i] + self.k0[i] / boundary_layer
+                }
+            };
+            let two = c::<T>(2.0);
+            dt > T::zero() && k1 > T::zero() && dt * k1 < two * self.lp[i] && dt * self.lp[i] < two
+        })
+    }
+}
+
+impl<T: Real> Default for ObserverConfig<T> {
+    fn default() -> Self {
+        Self::tuned()
+    }
+}
+
+/// One observer output.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObserverOutput<T: Real> {
+    /// Position estimate xhat1 at the time of the measurement.
+    pub q_hat: Vector4<T>,
+    /// Velocity estimate (xhat2, or its tangent-space projection).
+    pub qd_hat: Vector4<T>,
+    /// Fault status of this sample.
+    pub fault: Fault,
+}
+
+/// The sliding-mode observer of eq. (7).
+#[derive(Clone, Copy, Debug)]
+pub struct Observer<T: Real> {
+    cfg: ObserverConfig<T>,
+    x1: Vector4<T>,
+    x2: Vector4<T>,
+    q_prev: Vector4<T>,
+    primed: bool,
+    last: ObserverOutput<T>,
+}
+
+/// Constrained forward dynamics by the null-space method: the KKT solution of
+/// `[D A^T; A 0] [qdd; -lambda] = [tau - C qd - g; -dA/dt qd]`, `tau = (0, 0, 0, force)`,
+/// for any `qd` (also off the constraint tangent space).
+///
+/// With `n` spanning the null space of `A(q)` (`n = (1, -A11/A12, A11/A12 - 1, A21 - A22 A11/A12)`,
+/// equal to `Jc` on the chain) and a particular solution `p` of `A p = -dA/dt qd` with
+/// `p1 = 0`, `qdd = n thetadd + p` where `thetadd = n . (rhs - D p) / (n . D n)`, because
+/// `D qdd - rhs` must lie in the range of `A^T`, which is orthogonal to `n`. This costs one
+/// scalar division instead of a 7 x 7 LU. `A12 = l2 cos(theta1 + theta2)` is at least
+/// `sqrt(l2^2 - l1^2)` on the assembly branch; returns `None` if it is not usable or the
+/// result is not finite.
+pub fn constrained_acceleration<T: Real>(
+    model: &SliderCrank<T>,
+    q: &Vector4<T>,
+    qd: &Vector4<T>,
+    force: T,
+) -> Option<Vector4<T>> {
+    let p = model.params();
+    let (l1, l2) = (p.l1, p.l2);
+    let (s1, c1) = q[0].sin_cos();
+    let (s12, c12) = (q[0] + q[1]).sin_cos();
+    let a11 = l1 * c1 + l2 * c12;
+    let a12 = l2 * c12;
+    let a21 = -l1 * s1 - l2 * s12;
+    let a22 = -l2 * s12;
+    if !(a12.abs() > c::<T>(1e-6) * l2) {
+        return None;
+    }
+    let w1 = qd[0] * qd[0];
+    let w12 = (qd[0] + qd[1]) * (qd[0] + qd[1]);
+    let b1 = -l1 * s1 * w1 - l2 * s12 * w12;
+    let b2 = -l1 * c1 * w1 - l2 * c12 * w12;
+    let r = a11 / a12;
+    let n = Vector4::new(T::one(), -r, r - T::one(), a21 - a22 * r);
+    let p2 = -b1 / a12;
+    let part = Vector4::new(T::zero(), p2, -p2, a22 * p2 + b2);
+    let d = model.mass_matrix(q);
+    let rhs = Vector4::new(T::zero(), T::zero(), T::zero(), force)
+        - model.coriolis(q, qd) * qd
+        - model.gravity_vector(q);
+    let dn = d * n;
+    let den = n.dot(&dn);
+    let thdd = (n.dot(&rhs) - dn.dot(&part)) / den;
+    let qdd = n * thdd + part;
+    qdd.iter().all(|v| v.is_finite()).then_some(qdd)
+}
+
+impl<T: Real> Observer<T> {
+    /// An observer with a validated configuration, state zero (call [`Observer::reset`]).
+    pub fn new(cfg: ObserverConfig<T>) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let z = Vector4::zeros();
+        Ok(Observer {
+            cfg,
+            x1: z,
+            x2: z,
+            q_prev: z,
+            primed: false,
+            last: ObserverOutput {
+                q_hat: z,
+                qd_hat: z,
+                fault: Fault::None,
+            },
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ObserverConfig<T> {
+        &self.cfg
+    }
+
+    /// Replaces the configuration after validating it; the state is kept.
+    pub fn set_config(&mut self, cfg: ObserverConfig<T>) -> Result<(), ConfigError> {
+        cfg.validate()?;
+        self.cfg = cfg;
+        Ok(())
+    }
+
+    /// Sets the estimate `(q0, qd0)` for the instant of the next measurement (the next
+    /// [`Observer::update`] does not propagate). Non-finite values are rejected and nothing
+    /// changes.
+    pub fn reset(&mut self, q0: &Vector4<T>, qd0: &Vector4<T>) -> Result<(), ConfigError> {
+        if !q0.iter().all(|v| v.is_finite()) {
+            return Err(ConfigError::NonFinite("q0"));
+        }
+        if !qd0.iter().all(|v| v.is_finite()) {
+            return Err(ConfigError::NonFinite("qd0"));
+        }
+        self.x1 = *q0;
+        self.x2 = *qd0;
+        self.q_prev = *q0;
+        self.primed = false;
+        self.last = ObserverOutput {
+            q_hat: *q0,
+            qd_hat: *qd0,
+            fault: Fault::None,
+        };
+        Ok(())
+    }
+
+    /// The last output (finite).
+    pub fn last(&self) -> &ObserverOutput<T> {
+        &self.last
+    }
+
+    /// The raw state `(xhat1, xhat2)` (before any output projection).
+    pub fn state(&self) -> (Vector4<T>, Vector4<T>) {
+        (self.x1, self.x2)
+    }
+
+    fn model_term(&self, q: &Vector4<T>, v: &Vector4<T>, force: T) -> Option<Vector4<T>> {
+        match self.cfg.model_term {
+            ModelTerm::Constrained => constrained_acceleration(&self.cfg.model, q, v, force),
+            ModelTerm::Unconstrained => {
+                let tau = Vector4::new(T::zero(), T::zero(), T::zero(), force);
+                self.cfg.model.unconstrained_dynamics(q, v, &tau).ok()
+            }
+            ModelTerm::None => Some(Vector4::zeros()),
+        }
+    }
+
+    fn hold(&mut self, fault: Fault) -> ObserverOutput<T> {
+        let mut out = self.last;
+        out.fault = fault;
+        out
+    }
+
+    /// One sample: `q_measured` at `t_k`, `force` the slider force held over
+    /// `[t_{k-1}, t_k]`, `dt = t_k - t_{k-1}`. Returns the estimate at `t_k`.
+    pub fn update(&mut self, q_measured: &Vector4<T>, force: T, dt: T) -> ObserverOutput<T> {
+        if !(q_measured.iter().all(|v| v.is_finite())
+            && force.is_finite()
+            && dt.is_finite()
+            && dt > T::zero())
+        {
+            return self.hold(Fault::NonFiniteInput);
+        }
+        let (x1, x2) = if self.primed {
+            let e = self.x1 - self.q_prev;
+            let fa = match self.model_term(&self.q_prev, &self.x2, force) {
+                Some(f) => f,
+                None => return self.hold(Fault::NonFiniteOutput),
+            };
+            let half = c::<T>(0.5);
+            let mut inj = Vector4::zeros();
+            for i in 0..4 {
+                inj[i] = self.cfg.k1[i] * e[i] + self.cfg.k0[i] * self.cfg.switching.apply(e[i]);
+            }
+            // Predictor (explicit Euler), then the model term at the end of the interval,
+            // at the measured q_k: trapezoid on f.
+            let x2p = self.x2 + (fa - inj) * dt;
+            let fb = match self.model_term(q_measured, &x2p, force) {
+                Some(f) => f,
+                None => return self.hold(Fault::NonFiniteOutput),
+            };
+            let mut x1 = self.x1;
+            let mut x2 = self.x2;
+            for i in 0..4 {
+                let v_new = self.x2[i] + dt * (half * (fa[i] + fb[i]) - inj[i]);
+                x1[i] = self.x1[i] + dt * (half * (self.x2[i] + v_new) - self.cfg.lp[i] * e[i]);
+                x2[i] = v_new;
+            }
+            (x1, x2)
+        } else {
+            (self.x1, self.x2)
+        };
+        let qd_hat = match self.cfg.projection {
+            VelocityProjection::None => x2,
+            VelocityProjection::Tangent => match tangent(&self.cfg.model, q_measured) {
+                Some(n) => n * (n.dot(&x2) / n.dot(&n)),
+                None => return self.hold(Fault::NonFiniteOutput),
+            },
+        };
+        if !(x1.iter().all(|v| v.is_finite())
+            && x2.iter().all(|v| v.is_finite())
+            && qd_hat.iter().all(|v| v.is_finite()))
+        {
+            return self.hold(Fault::NonFiniteOutput);
+        }
+        self.x1 = x1;
+        self.x2 = x2;
+        self.q_prev = *q_measured;
+        self.primed = true;
+        self.last = ObserverOutput {
+            q_hat: x1,
+            qd_hat,
+            fault: Fault::None,
+        };
+        self.last
+    }
+}
+
+/// Null-space vector of the constraint Jacobian at `q` (first component 1).
+fn tangent<T: Real>(model: &SliderCrank<T>, q: &Vector4<T>) -> Option<Vector4<T>> {
+    let p = model.params();
+    let (s1, c1) = q[0].sin_cos();
+    let (s12, c12) = (q[0] + q[1]).sin_cos();
+    let a12 = p.l2 * c12;
+    if !(a12.abs() > c::<T>(1e-6) * p.l2) {
+        return None;
+    }
+    let r = (p.l1 * c1 + p.l2 * c12) / a12;
+    Some(Vector4::new(
+        T::one(),
+        -r,
+        r - T::one(),
+        -p.l1 * s1 - p.l2 * s12 + p.l2 * s12 * r,
+    ))
+}
+
+#[cfg(test)]
+mod tests;
