@@ -9,6 +9,7 @@
 
 pub mod control;
 pub mod model;
+pub mod observer;
 pub mod reference;
 pub mod srwnn;
 
