@@ -5,3 +5,6 @@
 
 pub mod integrate;
 pub mod plant;
+pub mod closed_loop;
+pub mod metrics;
+pub mod train;

@@ -1,0 +1,617 @@
+//! The closed-loop runner: a fixed-rate controller driving the plant through a zero-order hold.
+//!
+//! One run, sample by sample (`k = 0, 1, ..., N-1`, `t_k = k dt`):
+//!
+//! 1. the plant's true state `(q_k, qd_k)` is read;
+//! 2. the measurement is `q_meas = Q(q_k + n_k)`: optional Gaussian noise `n_k` (seeded,
+//!    per coordinate) and encoder quantization `Q` (resolution in rad for the angles and in m for
+//!    the slider; 0 switches it off);
+//! 3. the velocity estimate comes from the observer (the default), which is fed `q_meas` and the
+//!    force held over the previous interval, or, for ablations, the true velocities `qd_k`;
+//! 4. the controller is called with `Measurement { q: q_meas, qd: qd_hat }`, the reference sample
+//!    at `t_k` and `dt`; its force is clipped to the runner's force limit (the actuator);
+//! 5. the plant integrates `[t_k, t_k + dt]` with that force held (Dormand–Prince, see
+//!    [`crate::plant`]).
+//!
+//! The controller and the observer are built on the *nominal* model; the plant uses the *true*
+//! parameters of [`ClosedLoopConfig::plant_params`], so model mismatch is a matter of passing two
+//! different [`Params`]. Everything recorded per sample is preallocated once per run from the
+//! number of steps (one allocation per array, none per step).
+//!
+//! ```
+//! use nalgebra::Vector4;
+//! use slidercrank_control::control::{ControlOutput, Controller, Measurement};
+//! use slidercrank_control::reference::ReferenceSample;
+//! use slidercrank_sim::closed_loop::{run_closed_loop, ClosedLoopConfig, VelocitySource};
+//!
+//! /// A slider PD law with a spring-like feed-forward, enough to follow slowly.
+//! struct Pd;
+//! impl Controller<f64> for Pd {
+//!     fn update(&mut self, m: &Measurement<f64>, r: &ReferenceSample<f64>, _dt: f64)
+//!         -> ControlOutput<f64> {
+//!         let e = r.a - m.q[3];
+//!         let f = 400.0 * e + 40.0 * (r.da - m.qd[3]);
+//!         ControlOutput { force: f, u_smc: f, e4: e, ..Default::default() }
+//!     }
+//!     fn reset(&mut self) {}
+//! }
+//!
+//! let mut cfg = ClosedLoopConfig::paper();
+//! cfg.t_final = 1.0;
+//! cfg.velocity = VelocitySource::True;
+//! let run = run_closed_loop(&mut Pd, None, &cfg).unwrap();
+//! assert_eq!(run.len(), 1000);
+//! assert!(run.status.is_completed());
+//! ```
+
+use std::fmt;
+
+use nalgebra::Vector4;
+use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
+use slidercrank_control::model::{Params, SliderCrank};
+use slidercrank_control::reference::{ReferenceSample, SineReference};
+use slidercrank_control::srwnn::SplitMix64;
+
+use crate::integrate::Stats;
+use crate::plant::{Plant, PlantConfig, PlantError};
+
+pub mod presets;
+
+/// A velocity observer as the runner drives it: it sees only the measured positions and the
+/// force that was held over the last sample interval.
+///
+/// Implementations adapt the observers of `slidercrank-control` (see [`presets`]); a test can
+/// implement it with anything.
+pub trait Observer {
+    /// Restarts the observer at the estimate `(q_hat, qd_hat)`.
+    fn reset_to(&mut self, q_hat: &Vector4<f64>, qd_hat: &Vector4<f64>);
+
+    /// One sample: `q_meas` measured now, `force` held over the interval of length `dt` that
+    /// just ended. Returns the estimate `(q_hat, qd_hat)` at the current sample.
+    fn observe(
+        &mut self,
+        q_meas: &Vector4<f64>,
+        force: f64,
+        dt: f64,
+    ) -> (Vector4<f64>, Vector4<f64>);
+}
+
+/// Where the controller's velocities come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum VelocitySource {
+    /// The observer's estimate (the paper's set-up; the default).
+    #[default]
+    Observer,
+    /// The plant's true velocities (ablation: the controller without the observer's lag). The
+    /// observer, if one is given, still runs and is recorded.
+    True,
+}
+
+/// Settings of one closed-loop run (SI units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClosedLoopConfig {
+    /// Controller sample time, s (> 0).
+    pub dt: f64,
+    /// Duration, s (> 0); the run has `round(t_final / dt)` samples.
+    pub t_final: f64,
+    /// True parameters of the plant (the controller's nominal model is set separately).
+    pub plant_params: Params<f64>,
+    /// Integrator and friction settings of the plant.
+    pub plant_config: PlantConfig<f64>,
+    /// The slider reference.
+    pub reference: SineReference<f64>,
+    /// Initial plant state `(theta1, omega1)`; `None`: the reference-consistent state of the spec.
+    pub initial_state: Option<(f64, f64)>,
+    /// Initial velocity estimate of the observer, rad/s and m/s (the spec: zero).
+    pub observer_qd0: [f64; 4],
+    /// Standard deviation of the Gaussian measurement noise on each coordinate (rad, rad, rad, m).
+    pub noise_std: [f64; 4],
+    /// Encoder resolution of the angles, rad (0: none).
+    pub quant_rad: f64,
+    /// Encoder resolution of the slider, m (0: none).
+    pub quant_m: f64,
+    /// Seed of the measurement noise.
+    pub seed: u64,
+    /// Actuator force limit |F1| <= limit, N (`None`: unlimited).
+    pub force_limit: Option<f64>,
+    /// Where the controller's velocities come from.
+    pub velocity: VelocitySource,
+    /// The run stops as diverged when |e4| exceeds this, m (> 0; the stroke is 0.6 m).
+    pub divergence_bound: f64,
+}
+
+impl ClosedLoopConfig {
+    /// The paper's scenario (spec): 10 s at 1 kHz on the nominal plant, no noise, no limit,
+    /// observer velocities starting from zero.
+    pub fn paper() -> Self {
+        ClosedLoopConfig {
+            dt: 1e-3,
+            t_final: 10.0,
+            plant_params: Params::paper(),
+            plant_config: PlantConfig::default(),
+            reference: SineReference::paper(),
+            initial_state: None,
+            observer_qd0: [0.0; 4],
+            noise_std: [0.0; 4],
+            quant_rad: 0.0,
+            quant_m: 0.0,
+            seed: 0,
+            force_limit: None,
+            velocity: VelocitySource::Observer,
+            divergence_bound: 1.0,
+        }
+    }
+
+    /// Number of controller samples of the run.
+    pub fn steps(&self) -> usize {
+        (self.t_final / self.dt).round().max(0.0) as usize
+    }
+
+    /// Checks every field; the error names the first one out of range.
+    pub fn validate(&self) -> Result<(), ClosedLoopError> {
+        let pos = |v: f64, n: &'static str| {
+            if !v.is_finite() {
+                Err(ClosedLoopError::NonFinite(n))
+            } else if v <= 0.0 {
+                Err(ClosedLoopError::OutOfRange(n))
+            } else {
+                Ok(())
+            }
+        };
+        let nonneg = |v: f64, n: &'static str| {
+            if !v.is_finite() {
+                Err(ClosedLoopError::NonFinite(n))
+            } else if v < 0.0 {
+                Err(ClosedLoopError::OutOfRange(n))
+            } else {
+                Ok(())
+            }
+        };
+        pos(self.dt, "dt")?;
+        pos(self.t_final, "t_final")?;
+        if self.steps() == 0 {
+            return Err(ClosedLoopError::OutOfRange("t_final"));
+        }
+        if self.steps() > 100_000_000 {
+            return Err(ClosedLoopError::OutOfRange("t_final"));
+        }
+        self.plant_params.validate().map_err(PlantError::Model)?;
+        self.plant_config.validate()?;
+        if let Some((th, om)) = self.initial_state {
+            if !th.is_finite() {
+                return Err(ClosedLoopError::NonFinite("theta0"));
+            }
+            if !om.is_finite() {
+                return Err(ClosedLoopError::NonFinite("omega0"));
+            }
+        }
+        if self.observer_qd0.iter().any(|v| !v.is_finite()) {
+            return Err(ClosedLoopError::NonFinite("observer_qd0"));
+        }
+        for &s in &self.noise_std {
+            nonneg(s, "noise_std")?;
+        }
+        nonneg(self.quant_rad, "quant_rad")?;
+        nonneg(self.quant_m, "quant_m")?;
+        if let Some(l) = self.force_limit {
+            if l.is_nan() {
+                return Err(ClosedLoopError::NonFinite("force_limit"));
+            }
+            if l <= 0.0 {
+                return Err(ClosedLoopError::OutOfRange("force_limit"));
+            }
+        }
+        pos(self.divergence_bound, "divergence_bound")?;
+        Ok(())
+    }
+}
+
+impl Default for ClosedLoopConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// Why a run could not start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ClosedLoopError {
+    /// The named setting is NaN or infinite.
+    NonFinite(&'static str),
+    /// The named setting is out of range.
+    OutOfRange(&'static str),
+    /// The plant rejected its parameters or settings.
+    Plant(PlantError),
+    /// A controller or observer configuration was rejected (argument named).
+    Config(&'static str, slidercrank_control::control::ConfigError),
+    /// The preset layer does not know this combination.
+    Unsupported(&'static str),
+}
+
+impl ClosedLoopError {
+    /// The name of the offending argument or setting, where there is one.
+    pub fn argument(&self) -> Option<&'static str> {
+        match *self {
+            ClosedLoopError::NonFinite(n)
+            | ClosedLoopError::OutOfRange(n)
+            | ClosedLoopError::Unsupported(n) => Some(n),
+            ClosedLoopError::Plant(p) => p.argument(),
+            ClosedLoopError::Config(n, _) => Some(n),
+        }
+    }
+}
+
+impl fmt::Display for ClosedLoopError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ClosedLoopError::NonFinite(n) => write!(f, "{n} must be finite (got NaN or infinity)"),
+            ClosedLoopError::OutOfRange(n) => write!(f, "{n} is out of range"),
+            ClosedLoopError::Plant(p) => write!(f, "{p}"),
+            ClosedLoopError::Config(n, e) => write!(f, "{n}: {e}"),
+            ClosedLoopError::Unsupported(n) => write!(f, "{n} is not supported"),
+        }
+    }
+}
+
+impl std::error::Error for ClosedLoopError {}
+
+impl From<PlantError> for ClosedLoopError {
+    fn from(e: PlantError) -> Self {
+        ClosedLoopError::Plant(e)
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RunStatus {
+    /// All samples were simulated.
+    Completed,
+    /// |e4| exceeded the divergence bound (or the state became non-finite) at time `t`; the
+    /// record stops there.
+    Diverged {
+        /// Time of the sample that crossed the bound, s.
+        t: f64,
+    },
+    /// The plant's integrator failed at time `t` (for example on a huge force); the record
+    /// stops there.
+    PlantFailed {
+        /// Start of the interval that failed, s.
+        t: f64,
+        /// The plant's error.
+        error: PlantError,
+    },
+}
+
+impl RunStatus {
+    /// Whether all samples were simulated.
+    pub fn is_completed(&self) -> bool {
+        matches!(self, RunStatus::Completed)
+    }
+}
+
+impl fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunStatus::Completed => write!(f, "completed"),
+            RunStatus::Diverged { t } => write!(f, "diverged at t = {t:.3} s"),
+            RunStatus::PlantFailed { t, error } => {
+                write!(f, "plant integration failed at t = {t:.3} s: {error}")
+            }
+        }
+    }
+}
+
+/// Fault code of a recorded sample: 0 none, 1 non-finite input, 2 non-finite output.
+pub fn fault_code(f: Fault) -> u8 {
+    match f {
+        Fault::None => 0,
+        Fault::NonFiniteInput => 1,
+        Fault::NonFiniteOutput => 2,
+    }
+}
+
+/// The record of a closed-loop run, one entry per controller sample `t_k = k dt` (time-first).
+/// The force `force[k]` is held over `[t_k, t_k + dt)`; the state is the one at `t_k`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedLoopRun {
+    /// Sample time, s.
+    pub dt: f64,
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// True positions q = (theta1, theta2, theta3, a).
+    pub q: Vec<[f64; 4]>,
+    /// True velocities.
+    pub qd: Vec<[f64; 4]>,
+    /// Measured positions (after noise and quantization).
+    pub q_meas: Vec<[f64; 4]>,
+    /// Observer's position estimate (the measurement when no observer runs).
+    pub q_hat: Vec<[f64; 4]>,
+    /// Observer's velocity estimate (the true velocities when no observer runs).
+    pub qd_hat: Vec<[f64; 4]>,
+    /// Slider reference a_d, m.
+    pub a_d: Vec<f64>,
+    /// Slider reference velocity, m/s.
+    pub da_d: Vec<f64>,
+    /// Crank-angle reference theta1_d(a_d), rad (kinematically consistent, not wrapped).
+    pub theta1_d: Vec<f64>,
+    /// True slider tracking error e4 = a_d - a, m.
+    pub e4: Vec<f64>,
+    /// The controller's sliding variable s4, m/s.
+    pub s4: Vec<f64>,
+    /// The controller's SMC / feedback part, N.
+    pub u_smc: Vec<f64>,
+    /// The controller's network / feed-forward part, N.
+    pub u_nn: Vec<f64>,
+    /// The force applied to the plant, N (after both the controller's and the runner's limit).
+    pub force: Vec<f64>,
+    /// The norm of the adapted weights.
+    pub weight_norm: Vec<f64>,
+    /// Whether a force limit clipped the sample.
+    pub saturated: Vec<bool>,
+    /// Fault codes ([`fault_code`]).
+    pub fault: Vec<u8>,
+    /// How the run ended.
+    pub status: RunStatus,
+    /// Integrator statistics of the run.
+    pub stats: Stats,
+}
+
+impl ClosedLoopRun {
+    fn with_capacity(n: usize, dt: f64) -> Self {
+        ClosedLoopRun {
+            dt,
+            t: Vec::with_capacity(n),
+            q: Vec::with_capacity(n),
+            qd: Vec::with_capacity(n),
+            q_meas: Vec::with_capacity(n),
+            q_hat: Vec::with_capacity(n),
+            qd_hat: Vec::with_capacity(n),
+            a_d: Vec::with_capacity(n),
+            da_d: Vec::with_capacity(n),
+            theta1_d: Vec::with_capacity(n),
+            e4: Vec::with_capacity(n),
+            s4: Vec::with_capacity(n),
+            u_smc: Vec::with_capacity(n),
+            u_nn: Vec::with_capacity(n),
+            force: Vec::with_capacity(n),
+            weight_norm: Vec::with_capacity(n),
+            saturated: Vec::with_capacity(n),
+            fault: Vec::with_capacity(n),
+            status: RunStatus::Completed,
+            stats: Stats::default(),
+        }
+    }
+
+    /// Number of recorded samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+}
+
+/// Standard normal deviates by the Box–Muller transform on [`SplitMix64`] (both deviates of a
+/// pair are used).
+#[derive(Clone, Debug)]
+pub struct Gaussian {
+    rng: SplitMix64,
+    spare: Option<f64>,
+}
+
+impl Gaussian {
+    /// A generator seeded with `seed`.
+    pub fn new(seed: u64) -> Self {
+        Gaussian {
+            rng: SplitMix64::new(seed),
+            spare: None,
+        }
+    }
+
+    /// The next standard normal deviate.
+    pub fn next(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        // u1 in (0, 1]: ln never sees 0.
+        let u1 = 1.0 - self.rng.next_f64();
+        let u2 = self.rng.next_f64();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
+}
+
+/// Rounds `x` to the nearest multiple of `res` (no quantization for `res == 0`).
+#[inline]
+pub fn quantize(x: f64, res: f64) -> f64 {
+    if res > 0.0 {
+        (x / res).round() * res
+    } else {
+        x
+    }
+}
+
+#[inline]
+fn arr(v: &Vector4<f64>) -> [f64; 4] {
+    [v[0], v[1], v[2], v[3]]
+}
+
+/// Runs one closed loop from `t = 0`. The controller is reset first; the observer (if any) is
+/// restarted at the first measurement with the velocity estimate `cfg.observer_qd0`.
+///
+/// With [`VelocitySource::Observer`] an observer must be given (else
+/// [`ClosedLoopError::Unsupported`]`("observer")`). The run never panics on a bad controller:
+/// a non-finite force is replaced by the last applied one and flagged as a fault; a run whose
+/// tracking error exceeds `cfg.divergence_bound` or whose plant fails stops early, and
+/// [`ClosedLoopRun::status`] says so.
+pub fn run_closed_loop<C>(
+    controller: &mut C,
+    mut observer: Option<&mut dyn Observer>,
+    cfg: &ClosedLoopConfig,
+) -> Result<ClosedLoopRun, ClosedLoopError>
+where
+    C: Controller<f64> + ?Sized,
+{
+    cfg.validate()?;
+    if cfg.velocity == VelocitySource::Observer && observer.is_none() {
+        return Err(ClosedLoopError::Unsupported("observer"));
+    }
+    let model = SliderCrank::new(cfg.plant_params).map_err(PlantError::Model)?;
+    let mut plant = Plant::new(model, cfg.plant_config)?;
+    if let Some((th, om)) = cfg.initial_state {
+        plant.set_state(th, om)?;
+    }
+    let n = cfg.steps();
+    let dt = cfg.dt;
+    let mut run = ClosedLoopRun::with_capacity(n, dt);
+    let mut noise = Gaussian::new(cfg.seed);
+    let noisy = cfg.noise_std.iter().any(|&s| s > 0.0);
+    let limit = cfg.force_limit.unwrap_or(f64::INFINITY);
+    let qd0 = Vector4::from(cfg.observer_qd0);
+    controller.reset();
+    let mut last_force = 0.0;
+
+    for k in 0..n {
+        let t = k as f64 * dt;
+        let (q, qd) = plant.state();
+        // Measurement: noise, then the encoder's quantization.
+        let mut q_meas = q;
+        if noisy {
+            for i in 0..4 {
+                if cfg.noise_std[i] > 0.0 {
+                    q_meas[i] += cfg.noise_std[i] * noise.next();
+                }
+            }
+        }
+        for i in 0..3 {
+            q_meas[i] = quantize(q_meas[i], cfg.quant_rad);
+        }
+        q_meas[3] = quantize(q_meas[3], cfg.quant_m);
+
+        let (q_hat, qd_hat) = match observer.as_deref_mut() {
+            Some(obs) => {
+                if k == 0 {
+                    obs.reset_to(&q_meas, &qd0);
+                    (q_meas, qd0)
+                } else {
+                    obs.observe(&q_meas, last_force, dt)
+                }
+            }
+            None => (q_meas, qd),
+        };
+        let qd_ctrl = match cfg.velocity {
+            VelocitySource::Observer => qd_hat,
+            VelocitySource::True => qd,
+        };
+        let r: ReferenceSample<f64> = cfg.reference.sample(plant.model(), t);
+        let out: ControlOutput<f64> = controller.update(
+            &Measurement {
+                q: q_meas,
+                qd: qd_ctrl,
+            },
+            &r,
+            dt,
+        );
+        let mut fault = out.fault;
+        let mut force = out.force;
+        if !force.is_finite() {
+            // The controllers promise a finite output; the runner does not rely on it.
+            force = last_force;
+            fault = Fault::NonFiniteOutput;
+        }
+        let mut saturated = out.saturated;
+        if force.abs() > limit {
+            force = force.clamp(-limit, limit);
+            saturated = true;
+        }
+        let e4 = r.a - q[3];
+        run.t.push(t);
+        run.q.push(arr(&q));
+        run.qd.push(arr(&qd));
+        run.q_meas.push(arr(&q_meas));
+        run.q_hat.push(arr(&q_hat));
+        run.qd_hat.push(arr(&qd_hat));
+        run.a_d.push(r.a);
+        run.da_d.push(r.da);
+        run.theta1_d.push(r.theta1);
+        run.e4.push(e4);
+        run.s4.push(out.s4);
+        run.u_smc.push(out.u_smc);
+        run.u_nn.push(out.u_nn);
+        run.force.push(force);
+        run.weight_norm.push(out.weight_norm);
+        run.saturated.push(saturated);
+        run.fault.push(fault_code(fault));
+        if !(e4.abs() <= cfg.divergence_bound) || !qd[0].is_finite() {
+            run.status = RunStatus::Diverged { t };
+            break;
+        }
+        if let Err(error) = plant.step(force, dt) {
+            run.status = RunStatus::PlantFailed { t, error };
+            break;
+        }
+        last_force = force;
+    }
+    run.stats = plant.stats();
+    Ok(run)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_moments() {
+        let mut g = Gaussian::new(42);
+        let n = 200_000;
+        let (mut s1, mut s2, mut s4) = (0.0, 0.0, 0.0);
+        for _ in 0..n {
+            let z = g.next();
+            s1 += z;
+            s2 += z * z;
+            s4 += z * z * z * z;
+        }
+        let nf = n as f64;
+        let mean = s1 / nf;
+        let var = s2 / nf - mean * mean;
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.015, "var {var}");
+        assert!((s4 / nf - 3.0).abs() < 0.08, "kurtosis {}", s4 / nf);
+        // Same seed, same stream.
+        let (mut a, mut b) = (Gaussian::new(7), Gaussian::new(7));
+        for _ in 0..10 {
+            assert_eq!(a.next().to_bits(), b.next().to_bits());
+        }
+    }
+
+    #[test]
+    fn quantize_rounds_to_resolution() {
+        assert_eq!(quantize(0.123_456, 0.0), 0.123_456);
+        assert!((quantize(0.123_456, 1e-3) - 0.123).abs() < 1e-15);
+        assert!((quantize(-0.1236, 1e-3) + 0.124).abs() < 1e-15);
+    }
+
+    #[test]
+    fn config_errors_name_the_setting() {
+        let mut c = ClosedLoopConfig::paper();
+        c.dt = 0.0;
+        assert_eq!(c.validate(), Err(ClosedLoopError::OutOfRange("dt")));
+        let mut c = ClosedLoopConfig::paper();
+        c.noise_std[3] = f64::NAN;
+        assert_eq!(c.validate(), Err(ClosedLoopError::NonFinite("noise_std")));
+        let mut c = ClosedLoopConfig::paper();
+        c.force_limit = Some(-1.0);
+        assert_eq!(
+            c.validate(),
+            Err(ClosedLoopError::OutOfRange("force_limit"))
+        );
+        let mut c = ClosedLoopConfig::paper();
+        c.t_final = 1e-5;
+        assert_eq!(c.validate(), Err(ClosedLoopError::OutOfRange("t_final")));
+        assert!(ClosedLoopConfig::paper().validate().is_ok());
+        assert_eq!(ClosedLoopConfig::paper().steps(), 10_000);
+    }
+}

@@ -1,0 +1,333 @@
+//! The closed-loop runner with controllers and an observer defined here (independent of the
+//! controllers of `slidercrank-control`): timing of the zero-order hold, measurement noise and
+//! quantization, force limit, fault handling, divergence, preallocation and model mismatch.
+
+use nalgebra::Vector4;
+use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
+use slidercrank_control::model::{Params, SliderCrank};
+use slidercrank_control::reference::ReferenceSample;
+use slidercrank_sim::closed_loop::{
+    run_closed_loop, ClosedLoopConfig, ClosedLoopError, Observer, RunStatus, VelocitySource,
+};
+use slidercrank_sim::metrics::{Metrics, MetricsConfig};
+
+/// Slider PD with a model-based feed-forward along the reference on a nominal model: the
+/// crank-angle inverse dynamics `F = (J alpha + J'/2 omega^2) / a'` where `a'` is not tiny.
+struct PdFf {
+    model: Option<SliderCrank<f64>>,
+    kp: f64,
+    kd: f64,
+    seen: Vec<(Measurement<f64>, f64)>,
+}
+
+impl PdFf {
+    fn new(model: Option<SliderCrank<f64>>) -> Self {
+        PdFf {
+            model,
+            kp: 2500.0,
+            kd: 100.0,
+            seen: Vec::new(),
+        }
+    }
+}
+
+impl Controller<f64> for PdFf {
+    fn update(
+        &mut self,
+        m: &Measurement<f64>,
+        r: &ReferenceSample<f64>,
+        _dt: f64,
+    ) -> ControlOutput<f64> {
+        self.seen.push((*m, r.t));
+        let e = r.a - m.q[3];
+        let de = r.da - m.qd[3];
+        let fb = self.kp * e + self.kd * de;
+        let ff = match &self.model {
+            Some(model) => {
+                let red = model.reduced(r.theta1);
+                let tau = red.j * r.alpha1 + 0.5 * red.dj * r.omega1 * r.omega1 + red.dv;
+                if red.da.abs() > 0.02 {
+                    tau / red.da
+                } else {
+                    0.0
+                }
+            }
+            None => 0.0,
+        };
+        ControlOutput {
+            force: fb + ff,
+            u_smc: fb,
+            u_nn: ff,
+            e4: e,
+            ..Default::default()
+        }
+    }
+
+    fn reset(&mut self) {
+        self.seen.clear();
+    }
+}
+
+/// Outputs a constant (possibly non-finite) force.
+struct Constant(f64);
+
+impl Controller<f64> for Constant {
+    fn update(
+        &mut self,
+        _m: &Measurement<f64>,
+        _r: &ReferenceSample<f64>,
+        _dt: f64,
+    ) -> ControlOutput<f64> {
+        ControlOutput {
+            force: self.0,
+            fault: if self.0.is_finite() {
+                Fault::None
+            } else {
+                Fault::NonFiniteOutput
+            },
+            ..Default::default()
+        }
+    }
+
+    fn reset(&mut self) {}
+}
+
+/// A backward-difference "observer" that records what the runner gives it.
+#[derive(Default)]
+struct Differencer {
+    last: Vector4<f64>,
+    forces: Vec<f64>,
+    resets: usize,
+}
+
+impl Observer for Differencer {
+    fn reset_to(&mut self, q_hat: &Vector4<f64>, _qd_hat: &Vector4<f64>) {
+        self.last = *q_hat;
+        self.resets += 1;
+    }
+
+    fn observe(
+        &mut self,
+        q_meas: &Vector4<f64>,
+        force: f64,
+        dt: f64,
+    ) -> (Vector4<f64>, Vector4<f64>) {
+        self.forces.push(force);
+        let v = (q_meas - self.last) / dt;
+        self.last = *q_meas;
+        (*q_meas, v)
+    }
+}
+
+fn short(t_final: f64) -> ClosedLoopConfig {
+    let mut c = ClosedLoopConfig::paper();
+    c.t_final = t_final;
+    c.velocity = VelocitySource::True;
+    c
+}
+
+#[test]
+fn records_every_sample_preallocated() {
+    let cfg = short(2.0);
+    let run = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    assert_eq!(run.status, RunStatus::Completed);
+    assert_eq!(run.len(), 2000);
+    // One allocation per array: the capacity is exactly the number of steps.
+    assert_eq!(run.t.capacity(), 2000);
+    assert_eq!(run.q.capacity(), 2000);
+    assert_eq!(run.force.capacity(), 2000);
+    assert_eq!(run.fault.capacity(), 2000);
+    for (k, &t) in run.t.iter().enumerate() {
+        assert!((t - k as f64 * 1e-3).abs() < 1e-12);
+    }
+    // The first sample is the reference-consistent initial state: zero error.
+    assert!(run.e4[0].abs() < 1e-12);
+    assert!((run.q[0][3] - 0.3).abs() < 1e-12);
+    // e4 recorded is the true error a_d - a.
+    for k in 0..run.len() {
+        assert!((run.e4[k] - (run.a_d[k] - run.q[k][3])).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn feed_forward_on_the_true_model_tracks_better_than_pd_alone() {
+    let cfg = short(5.0);
+    let mcfg = MetricsConfig {
+        t_start: 2.5,
+        t_end: 5.0,
+        ..MetricsConfig::default()
+    };
+    let pd = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    let ff = run_closed_loop(&mut PdFf::new(Some(SliderCrank::paper())), None, &cfg).unwrap();
+    let (mp, mf) = (Metrics::of_run(&pd, &mcfg), Metrics::of_run(&ff, &mcfg));
+    assert!(mp.rms_e4.is_finite() && mf.rms_e4.is_finite());
+    assert!(mp.rms_e4 < 0.02, "PD rms e4 {}", mp.rms_e4);
+    assert!(
+        mf.rms_e4 < 0.5 * mp.rms_e4,
+        "{} vs {}",
+        mf.rms_e4,
+        mp.rms_e4
+    );
+    // Model mismatch: the same controller on a 30% heavier plant tracks worse.
+    let mut heavy = cfg;
+    heavy.plant_params = Params::paper().scaled_inertia(1.3);
+    let fh = run_closed_loop(&mut PdFf::new(Some(SliderCrank::paper())), None, &heavy).unwrap();
+    let mh = Metrics::of_run(&fh, &mcfg);
+    assert!(
+        mh.rms_e4 > 1.2 * mf.rms_e4,
+        "{} vs {}",
+        mh.rms_e4,
+        mf.rms_e4
+    );
+}
+
+#[test]
+fn zero_order_hold_timing_and_observer_wiring() {
+    let mut cfg = short(0.5);
+    cfg.velocity = VelocitySource::Observer;
+    cfg.observer_qd0 = [1.0, 2.0, 3.0, 4.0];
+    let mut obs = Differencer::default();
+    let mut ctrl = PdFf::new(None);
+    let run = run_closed_loop(&mut ctrl, Some(&mut obs), &cfg).unwrap();
+    assert_eq!(obs.resets, 1);
+    // The observer at sample k sees the force held over [t_{k-1}, t_k].
+    assert_eq!(obs.forces.len(), run.len() - 1);
+    for k in 1..run.len() {
+        assert_eq!(obs.forces[k - 1], run.force[k - 1]);
+    }
+    // The first velocity estimate is the configured one; later ones are the differences.
+    assert_eq!(run.qd_hat[0], [1.0, 2.0, 3.0, 4.0]);
+    assert_eq!(ctrl.seen[0].0.qd, Vector4::new(1.0, 2.0, 3.0, 4.0));
+    for k in 1..run.len() {
+        let v = (run.q_meas[k][3] - run.q_meas[k - 1][3]) / 1e-3;
+        assert!((run.qd_hat[k][3] - v).abs() < 1e-9);
+        // ... and reach the controller.
+        assert_eq!(ctrl.seen[k].0.qd[3], run.qd_hat[k][3]);
+        assert_eq!(ctrl.seen[k].1, run.t[k]);
+    }
+    // The force at t_k changes the state only after t_k: the state at t_1 depends on F_0 only.
+    let mut c2 = short(0.002);
+    c2.velocity = VelocitySource::True;
+    let a = run_closed_loop(&mut Constant(5.0), None, &c2).unwrap();
+    let b = run_closed_loop(&mut Constant(-5.0), None, &c2).unwrap();
+    assert_eq!(a.q[0], b.q[0]);
+    assert!(a.q[1][3] != b.q[1][3]);
+}
+
+#[test]
+fn observer_required_unless_true_velocities() {
+    let mut cfg = short(0.1);
+    cfg.velocity = VelocitySource::Observer;
+    let e = run_closed_loop(&mut Constant(0.0), None, &cfg).unwrap_err();
+    assert_eq!(e, ClosedLoopError::Unsupported("observer"));
+    assert_eq!(e.argument(), Some("observer"));
+}
+
+#[test]
+fn noise_is_seeded_and_has_the_requested_spread() {
+    let mut cfg = short(2.0);
+    cfg.noise_std = [1e-3, 0.0, 0.0, 1e-4];
+    cfg.seed = 11;
+    let r1 = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    let r2 = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    assert_eq!(r1, r2, "same seed, same run");
+    cfg.seed = 12;
+    let r3 = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    assert_ne!(r1.force, r3.force);
+    let n = r1.len() as f64;
+    let sd = |i: usize| {
+        let s: f64 = r1
+            .q_meas
+            .iter()
+            .zip(&r1.q)
+            .map(|(m, q)| (m[i] - q[i]).powi(2))
+            .sum();
+        (s / n).sqrt()
+    };
+    assert!((sd(0) / 1e-3 - 1.0).abs() < 0.06, "{}", sd(0));
+    assert_eq!(sd(1), 0.0);
+    assert!((sd(3) / 1e-4 - 1.0).abs() < 0.06, "{}", sd(3));
+}
+
+#[test]
+fn encoder_quantization() {
+    let mut cfg = short(0.5);
+    cfg.quant_m = 1e-5;
+    cfg.quant_rad = 2.0 * std::f64::consts::PI / 4096.0;
+    let run = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    for (m, q) in run.q_meas.iter().zip(&run.q) {
+        let a = m[3] / 1e-5;
+        assert!((a - a.round()).abs() < 1e-6);
+        assert!((m[3] - q[3]).abs() <= 0.5e-5 + 1e-12);
+        let th = m[0] / cfg.quant_rad;
+        assert!((th - th.round()).abs() < 1e-6);
+        assert!((m[0] - q[0]).abs() <= 0.5 * cfg.quant_rad + 1e-12);
+    }
+}
+
+#[test]
+fn force_limit_clips_and_flags() {
+    let mut cfg = short(0.3);
+    cfg.force_limit = Some(10.0);
+    let run = run_closed_loop(&mut Constant(1000.0), None, &cfg).unwrap();
+    assert!(run.force.iter().all(|&f| f == 10.0));
+    assert!(run.saturated.iter().all(|&s| s));
+    let m = Metrics::of_run(
+        &run,
+        &MetricsConfig {
+            t_start: 0.0,
+            ..MetricsConfig::default()
+        },
+    );
+    assert_eq!(m.saturation_fraction, 1.0);
+    assert_eq!(m.max_force, 10.0);
+}
+
+#[test]
+fn non_finite_controller_output_is_held_and_flagged() {
+    let cfg = short(0.2);
+    let run = run_closed_loop(&mut Constant(f64::NAN), None, &cfg).unwrap();
+    assert!(run.status.is_completed());
+    assert!(run.force.iter().all(|&f| f == 0.0));
+    assert!(run.fault.iter().all(|&f| f == 2));
+    assert!(run.q.iter().flatten().all(|v| v.is_finite()));
+}
+
+#[test]
+fn divergence_stops_the_run_and_says_so() {
+    // A positive-feedback PD pushes the slider away from its reference.
+    let mut bad = PdFf::new(None);
+    bad.kp = -5000.0;
+    bad.kd = -50.0;
+    let mut cfg = short(10.0);
+    cfg.divergence_bound = 0.05;
+    let run = run_closed_loop(&mut bad, None, &cfg).unwrap();
+    match run.status {
+        RunStatus::Diverged { t } => {
+            assert!(t < 10.0);
+            assert_eq!(run.len(), (t / 1e-3).round() as usize + 1);
+            assert!(run.e4.last().unwrap().abs() > 0.05);
+        }
+        other => panic!("expected divergence, got {other}"),
+    }
+}
+
+#[test]
+fn bad_settings_are_rejected_by_name() {
+    let mut cfg = short(1.0);
+    cfg.plant_params.m1 = -1.0;
+    let e = run_closed_loop(&mut Constant(0.0), None, &cfg).unwrap_err();
+    assert_eq!(e.argument(), Some("m1"));
+    let mut cfg = short(1.0);
+    cfg.initial_state = Some((f64::NAN, 0.0));
+    let e = run_closed_loop(&mut Constant(0.0), None, &cfg).unwrap_err();
+    assert_eq!(e.argument(), Some("theta0"));
+}
+
+#[test]
+fn dyn_controller_works() {
+    let cfg = short(0.1);
+    let mut c: Box<dyn Controller<f64>> = Box::new(PdFf::new(None));
+    let run = run_closed_loop(c.as_mut(), None, &cfg).unwrap();
+    assert_eq!(run.len(), 100);
+}
