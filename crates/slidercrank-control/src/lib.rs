@@ -7,6 +7,7 @@
 //! compares against.
 #![cfg_attr(not(any(test, doctest, feature = "std")), no_std)]
 
+pub mod computed_torque;
 pub mod control;
 pub mod model;
 pub mod observer;
