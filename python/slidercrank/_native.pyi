@@ -8,10 +8,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __version__: str
+# PyO3 fills __all__ with everything the module registers; each section below adds its names
+# (stubtest checks that the lists agree).
+__all__ = ["__version__"]
 
 # ---------------------------------------------------------------------------------------------
 # mechanism.rs: the mechanism model (issue 2)
 # ---------------------------------------------------------------------------------------------
+
+__all__ += ["SliderCrank", "_slider_crank_from_params"]
 
 @final
 class SliderCrank:
@@ -73,12 +78,10 @@ class SliderCrank:
     @property
     def stroke(self) -> float: ...
     def params(self) -> dict[str, float]: ...
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
     def __hash__(self) -> int: ...
     def __reduce__(self) -> tuple[Any, tuple[list[float]]]: ...
-    def kinematics(
-        self, theta1: float
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+    def kinematics(self, theta1: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
     def kinematics_second(self, theta1: float) -> NDArray[np.float64]: ...
     def slider_position(self, theta1: float) -> float: ...
     def theta_from_slider(self, a: float, upper: bool = True) -> float: ...
@@ -103,6 +106,8 @@ def _slider_crank_from_params(values: list[float]) -> SliderCrank: ...
 # ---------------------------------------------------------------------------------------------
 # simulation.rs: open loop (issue 2)
 # ---------------------------------------------------------------------------------------------
+
+__all__ += ["default_initial_state", "open_loop"]
 
 def open_loop(
     force: ArrayLike,

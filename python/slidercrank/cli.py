@@ -94,6 +94,7 @@ def _plot_demo(res: OpenLoopResult, path: Path) -> None:
     fig = Figure(figsize=(8.0, 9.0), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
     res.plot(list(axes[:3]))
+    axes[2].set_xlabel("")
     ax = axes[3]
     ax.plot(res.t, res.energy, label="total energy E")
     ax.plot(res.t, res.energy[0] + res.work + res.work_other, "--", label="E(0) + work of F1")
@@ -130,9 +131,7 @@ def _add_demo(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--force-amplitude", type=float, default=5.0, help="amplitude of F1, N (default: 5)"
     )
-    p.add_argument(
-        "--friction", type=float, default=0.0, help="viscous crank friction, N m s/rad"
-    )
+    p.add_argument("--friction", type=float, default=0.0, help="viscous crank friction, N m s/rad")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
     p.set_defaults(func=_cmd_demo)
 

@@ -81,7 +81,8 @@ class OpenLoopResult:
     @property
     def energy_residual(self) -> FloatArray:
         """``energy - energy[0] - work - work_other`` (J): the integration error of the balance."""
-        return self.energy - self.energy[0] - self.work - self.work_other
+        out: FloatArray = self.energy - self.energy[0] - self.work - self.work_other
+        return out
 
     def __repr__(self) -> str:
         n = self.force.shape[0]
