@@ -11,8 +11,10 @@ pub mod computed_torque;
 pub mod control;
 pub mod model;
 pub mod observer;
+pub mod pid;
 pub mod reference;
 pub mod srwnn;
+pub mod wnn;
 
 /// The scalar type every algorithm of this crate is generic over: `f32` or `f64`.
 ///
