@@ -18,8 +18,9 @@ VPY := $(VENV)/bin/python
 # Written by the editable install (maturin builds in release mode for pip). Its time stamp
 # tells make whether the Rust sources changed since the last build.
 EXT := python/slidercrank/_native.abi3.so
+# (Only what goes into the extension: the crates' src/ folders and manifests, not their tests.)
 RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
-	$(shell find crates -name '*.rs' -o -name Cargo.toml 2>/dev/null)
+	$(shell find crates -path '*/src/*.rs' -o -name Cargo.toml 2>/dev/null)
 PIP := $(VPY) -m pip --disable-pip-version-check
 
 .PHONY: help setup demo test rust-test embedded-check python-check clean
