@@ -11,6 +11,7 @@ pub mod computed_torque;
 pub mod control;
 pub mod model;
 pub mod observer;
+pub mod smc;
 pub mod pid;
 pub mod reference;
 pub mod srwnn;

@@ -490,4 +490,4 @@ fn tangent<T: Real>(model: &SliderCrank<T>, q: &Vector4<T>) -> Option<Vector4<T>
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -298,3 +298,87 @@ fn config_validation_names_the_argument() {
         Some("boundary_layer")
     );
 }
+
+/// Metrics of a closed-loop test run.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LoopMetrics<T> {
+    /// RMS of e4 over t in [2.5, t_final], m.
+    pub rms_e4: T,
+    /// max |e4| over t in [2.5, t_final], m.
+    pub max_e4: T,
+    /// max |F1| over t in [2.5, t_final], N.
+    pub max_f: T,
+    /// RMS of the observer's slider velocity error after 0.5 s, m/s.
+    pub rms_obs: T,
+    /// Whether every output was finite and fault-free.
+    pub clean: bool,
+}
+
+/// The paper's scenario in closed loop at 1 kHz with zero-order hold: plant = exact reduced
+/// dynamics of `plant` (RK4, 10 sub-steps), observer `obs_cfg` (nominal model inside) from a
+/// zero velocity estimate, controller `ctrl`.
+pub(crate) fn closed_loop<T: Real, C: crate::control::Controller<T>>(
+    plant: &SliderCrank<T>,
+    obs_cfg: ObserverConfig<T>,
+    ctrl: &mut C,
+    t_final: f64,
+) -> LoopMetrics<T> {
+    use crate::control::Measurement;
+    use crate::reference::SineReference;
+    let dt = c::<T>(1e-3);
+    let n = (t_final / 1e-3).round() as usize;
+    let reference = SineReference::<T>::paper();
+    let nominal = obs_cfg.model;
+    let (mut th, mut om) = initial_state(plant);
+    let mut obs = Observer::new(obs_cfg).unwrap();
+    obs.reset(&plant.kinematics(th).q, &Vector4::zeros())
+        .unwrap();
+    ctrl.reset();
+    let mut f = T::zero();
+    let (mut se, mut me, mut mf, mut so, mut no, mut ne) =
+        (T::zero(), T::zero(), T::zero(), T::zero(), 0usize, 0usize);
+    let mut clean = true;
+    let sub = 10;
+    let h = dt / c::<T>(sub as f64);
+    for k in 0..n {
+        let t = c::<T>(k as f64) * dt;
+        let (q, qd) = plant.state_from_reduced(th, om);
+        let est = obs.update(&q, f, dt);
+        let r = reference.sample(&nominal, t);
+        let out = ctrl.update(&Measurement { q, qd: est.qd_hat }, &r, dt);
+        clean &= out.fault == Fault::None && est.fault == Fault::None && out.force.is_finite();
+        f = out.force;
+        let tf = k as f64 * 1e-3;
+        if tf >= 0.5 {
+            so += (est.qd_hat[3] - qd[3]) * (est.qd_hat[3] - qd[3]);
+            no += 1;
+        }
+        if tf >= 2.5 {
+            let e4 = r.a - q[3];
+            se += e4 * e4;
+            me = me.max(e4.abs());
+            mf = mf.max(f.abs());
+            ne += 1;
+        }
+        let acc = |t: T, w: T| plant.reduced_acceleration(t, w, f, T::zero());
+        let half = c::<T>(0.5);
+        for _ in 0..sub {
+            let k1w = acc(th, om);
+            let k2w = acc(th + half * h * om, om + half * h * k1w);
+            let k3w = acc(th + half * h * (om + half * h * k1w), om + half * h * k2w);
+            let k4w = acc(th + h * (om + half * h * k2w), om + h * k3w);
+            let six = c::<T>(6.0);
+            let two = c::<T>(2.0);
+            th += h / six
+                * (om + two * (om + half * h * k1w) + two * (om + half * h * k2w) + om + h * k3w);
+            om += h / six * (k1w + two * (k2w + k3w) + k4w);
+        }
+    }
+    LoopMetrics {
+        rms_e4: (se / c::<T>(ne.max(1) as f64)).sqrt(),
+        max_e4: me,
+        max_f: mf,
+        rms_obs: (so / c::<T>(no.max(1) as f64)).sqrt(),
+        clean,
+    }
+}
