@@ -244,7 +244,6 @@ struct RodAngle<T> {
     c: T,
     se: T,
     ce: T,
-    eps: T,
     de: T,
     dde: T,
 }
@@ -284,7 +283,6 @@ impl<T: Real> SliderCrank<T> {
             c,
             se,
             ce,
-            eps: se.atan2(ce),
             de,
             dde,
         }
@@ -300,12 +298,14 @@ impl<T: Real> SliderCrank<T> {
     pub fn kinematics(&self, theta1: T) -> Kinematics<T> {
         let (l1, l2) = (self.p.l1, self.p.l2);
         let r = self.rod_angle(theta1);
+        // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).
+        let eps = r.se.asin();
         let a = l1 * r.c + l2 * r.ce - (l2 - l1);
         let da = -l1 * r.s - l2 * r.se * r.de;
         let dda = -l1 * r.c - l2 * r.ce * r.de * r.de - l2 * r.se * r.dde;
         let one = T::one();
         Kinematics {
-            q: Vector4::new(theta1, r.eps - theta1, -r.eps, a),
+            q: Vector4::new(theta1, eps - theta1, -eps, a),
             dq: Vector4::new(one, r.de - one, -r.de, da),
             ddq: Vector4::new(T::zero(), r.dde, -r.dde, dda),
         }
