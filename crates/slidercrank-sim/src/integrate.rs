@@ -298,8 +298,13 @@ pub struct DormandPrince<T> {
     config: DormandPrinceConfig<T>,
     /// Step-size proposal for the next step (0 = not known yet).
     h: T,
-    /// Previous accepted error norm (PI controller memory).
-    err_old: T,
+    /// `err_old^beta` of the previous accepted error norm (PI controller memory).
+    err_old_pow: T,
+    /// `(1e-4)^beta`: the memory term for errors at or below the floor 1e-4.
+    err_floor_pow: T,
+    /// Errors at or below this give the largest step ratio whatever the memory, so the
+    /// powers need not be evaluated (common when a short sample period limits the step).
+    err_tiny: T,
     stats: Stats,
 }
 
@@ -307,10 +312,15 @@ impl<T: RealField + Copy> DormandPrince<T> {
     /// A new integrator; fails if the configuration does not validate.
     pub fn new(config: DormandPrinceConfig<T>) -> Result<Self, IntegrateError> {
         config.validate()?;
+        let err_floor_pow = c::<T>(1e-4).powf(config.beta);
+        let expo1 = c::<T>(0.2) - config.beta * c(0.75);
+        let err_tiny = (err_floor_pow * config.safety / config.fac_max).powf(T::one() / expo1);
         Ok(Self {
             config,
             h: config.h_initial,
-            err_old: c(1e-4),
+            err_old_pow: err_floor_pow,
+            err_floor_pow,
+            err_tiny,
             stats: Stats::default(),
         })
     }
@@ -339,7 +349,7 @@ impl<T: RealField + Copy> DormandPrince<T> {
     /// after a jump of the state.
     pub fn reset(&mut self) {
         self.h = self.config.h_initial;
-        self.err_old = c(1e-4);
+        self.err_old_pow = self.err_floor_pow;
     }
 
     /// Integrates `y` from `t0` to exactly `t1` (`t1 >= t0`).
@@ -497,16 +507,23 @@ impl<T: RealField + Copy> DormandPrince<T> {
             let finite = err.is_finite() && all_finite(&k7);
 
             if finite && err <= one {
-                let fac11 = err.powf(expo1);
-                let fac = (fac11 / self.err_old.powf(cfg.beta) / cfg.safety)
-                    .min(inv_fac_min)
-                    .max(inv_fac_max);
+                let fac = if err <= self.err_tiny {
+                    inv_fac_max
+                } else {
+                    (err.powf(expo1) / self.err_old_pow / cfg.safety)
+                        .min(inv_fac_min)
+                        .max(inv_fac_max)
+                };
                 let mut h_new = hs / fac;
                 if last_rejected {
                     h_new = h_new.min(hs);
                 }
                 h_new = h_new.min(cfg.h_max);
-                self.err_old = err.max(c(1e-4));
+                self.err_old_pow = if err <= c(1e-4) {
+                    self.err_floor_pow
+                } else {
+                    err.powf(cfg.beta)
+                };
                 *y = yn;
                 *dy = k7;
                 t = t_new;

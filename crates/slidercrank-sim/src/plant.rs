@@ -170,10 +170,165 @@ impl<T: RealField + Copy> PlantConfig<T> {
 /// Number of ODE states: theta, omega, work of F1, other non-conservative work.
 const NS: usize = 4;
 
-/// The reduced right-hand side with the held force; caches a' and J at the last evaluation so
+/// The closed-form reduced terms of `SliderCrank::reduced` with the parameter products
+/// precomputed and the sine and cosine of the crank angle passed in, so that the plant can
+/// share one trigonometric evaluation between nearby angles (see [`SinCos`]). The test
+/// `fast_terms_match_the_model` pins these expressions to the model to round-off.
+#[derive(Debug, Clone, Copy)]
+struct Terms<T> {
+    l1: T,
+    l2: T,
+    lc2: T,
+    lam: T,
+    /// m1 lc1^2 + izz1.
+    j0: T,
+    m2: T,
+    m3: T,
+    izz2: T,
+    /// gravity m1 lc1.
+    gm1: T,
+    /// gravity m2.
+    gm2: T,
+}
+
+/// Reduced terms at one crank angle (the subset the plant needs).
+#[derive(Debug, Clone, Copy)]
+struct Eval<T> {
+    /// sin(eps) of the rod's absolute angle.
+    se: T,
+    /// cos(eps).
+    ce: T,
+    /// eps'(theta).
+    de: T,
+    /// a'(theta).
+    da: T,
+    /// J(theta).
+    j: T,
+    /// J'(theta).
+    dj: T,
+    /// V'(theta).
+    dv: T,
+}
+
+impl<T: RealField + Copy> Terms<T> {
+    fn new(model: &SliderCrank<T>) -> Self {
+        let p = model.params();
+        Self {
+            l1: p.l1,
+            l2: p.l2,
+            lc2: p.lc2,
+            lam: p.l1 / p.l2,
+            j0: p.m1 * p.lc1 * p.lc1 + p.izz1,
+            m2: p.m2,
+            m3: p.m3,
+            izz2: p.izz2,
+            gm1: p.gravity * p.m1 * p.lc1,
+            gm2: p.gravity * p.m2,
+        }
+    }
+
+    #[inline(always)]
+    fn eval(&self, s: T, cth: T) -> Eval<T> {
+        let (l1, l2, lc2, lam) = (self.l1, self.l2, self.lc2, self.lam);
+        let se = -lam * s;
+        // l2 > l1 keeps the radicand >= 1 - lam^2 > 0.
+        let ce = (T::one() - se * se).sqrt();
+        let inv_ce = T::one() / ce;
+        let de = -lam * cth * inv_ce;
+        let de2 = de * de;
+        let dde = (lam * s + se * de2) * inv_ce;
+        let da = -l1 * s - l2 * se * de;
+        let dda = -l1 * cth - l2 * ce * de2 - l2 * se * dde;
+        let p2x1 = -l1 * s - lc2 * se * de;
+        let p2y1 = l1 * cth + lc2 * ce * de;
+        let p2x2 = -l1 * cth - lc2 * (se * dde + ce * de2);
+        let p2y2 = -l1 * s + lc2 * (ce * dde - se * de2);
+        let j =
+            self.j0 + self.m2 * (p2x1 * p2x1 + p2y1 * p2y1) + self.izz2 * de2 + self.m3 * da * da;
+        let dj = c::<T>(2.0)
+            * (self.m2 * (p2x1 * p2x2 + p2y1 * p2y2) + self.izz2 * de * dde + self.m3 * da * dda);
+        let dv = self.gm1 * cth + self.gm2 * p2y1;
+        Eval {
+            se,
+            ce,
+            de,
+            da,
+            j,
+            dj,
+            dv,
+        }
+    }
+
+    /// Potential energy V(theta) = g (m1 lc1 sin theta + m2 (l1 sin theta + lc2 sin eps)).
+    #[inline]
+    fn potential(&self, s: T, se: T) -> T {
+        self.gm1 * s + self.gm2 * (self.l1 * s + self.lc2 * se)
+    }
+}
+
+/// Sine and cosine of the crank angle from those at an anchor angle by the angle-addition
+/// formulas, with sin and cos of the small offset (< 0.05 rad) from their Taylor series
+/// (truncation below 1e-21). The stages of an integration step lie within a few
+/// milliradians of each other, so the library `sin_cos` runs only when the crank has
+/// turned 0.05 rad away from the anchor.
+#[derive(Debug, Clone, Copy)]
+struct SinCos<T> {
+    theta: T,
+    s: T,
+    c: T,
+}
+
+impl<T: RealField + Copy> SinCos<T> {
+    fn new() -> Self {
+        // NaN anchor: the first call always evaluates sin_cos.
+        Self {
+            theta: c(f64::NAN),
+            s: T::zero(),
+            c: T::one(),
+        }
+    }
+
+    #[inline(always)]
+    fn get(&mut self, theta: T) -> (T, T) {
+        let d = theta - self.theta;
+        if d.abs() < c(0.05) {
+            let d2 = d * d;
+            // sin d = d (1 - d^2/6 (1 - d^2/20 (1 - d^2/42 (1 - d^2/72))))
+            let sd = d
+                * (T::one()
+                    - d2 * c::<T>(1.0 / 6.0)
+                        * (T::one()
+                            - d2 * c::<T>(1.0 / 20.0)
+                                * (T::one()
+                                    - d2 * c::<T>(1.0 / 42.0)
+                                        * (T::one() - d2 * c::<T>(1.0 / 72.0)))));
+            // cos d - 1 = -d^2/2 (1 - d^2/12 (1 - d^2/30 (1 - d^2/56 (1 - d^2/90))))
+            let cdm1 = -d2
+                * c::<T>(0.5)
+                * (T::one()
+                    - d2 * c::<T>(1.0 / 12.0)
+                        * (T::one()
+                            - d2 * c::<T>(1.0 / 30.0)
+                                * (T::one()
+                                    - d2 * c::<T>(1.0 / 56.0)
+                                        * (T::one() - d2 * c::<T>(1.0 / 90.0)))));
+            (
+                self.s + (self.s * cdm1 + self.c * sd),
+                self.c + (self.c * cdm1 - self.s * sd),
+            )
+        } else {
+            let (s, cth) = theta.sin_cos();
+            *self = Self { theta, s, c: cth };
+            (s, cth)
+        }
+    }
+}
+
+/// The reduced right-hand side with the held force; keeps a' and J of the last evaluation so
 /// that the derivative for the next sample's force can be formed without a new evaluation.
 struct ReducedRhs<'a, T: RealField + Copy> {
-    model: &'a SliderCrank<T>,
+    terms: &'a Terms<T>,
+    sincos: &'a mut SinCos<T>,
     force: T,
     friction: T,
     load: T,
@@ -187,7 +342,8 @@ impl<T: RealField + Copy> OdeSystem<T, NS> for ReducedRhs<'_, T> {
     #[inline]
     fn rhs(&mut self, t: T, y: &[T; NS], dy: &mut [T; NS]) {
         let (theta, omega) = (y[0], y[1]);
-        let r = self.model.reduced(theta);
+        let (s, cth) = self.sincos.get(theta);
+        let r = self.terms.eval(s, cth);
         let d = match self.disturbance {
             Some(f) => f(t),
             None => T::zero(),
@@ -222,6 +378,8 @@ struct Fsal<T> {
 /// in the held force), so a sample costs six right-hand-side evaluations per integration step.
 pub struct Plant<T: RealField + Copy> {
     model: SliderCrank<T>,
+    terms: Terms<T>,
+    sincos: SinCos<T>,
     config: PlantConfig<T>,
     solver: DormandPrince<T>,
     disturbance: Option<Disturbance<T>>,
@@ -254,6 +412,8 @@ impl<T: RealField + Copy> Plant<T> {
         let (theta0, omega0) = default_initial_state(&model);
         let mut plant = Self {
             model,
+            terms: Terms::new(&model),
+            sincos: SinCos::new(),
             config,
             solver,
             disturbance: None,
@@ -318,7 +478,8 @@ impl<T: RealField + Copy> Plant<T> {
         let t0 = self.t;
         let t1 = t0 + dt;
         let mut sys = ReducedRhs {
-            model: &self.model,
+            terms: &self.terms,
+            sincos: &mut self.sincos,
             force,
             friction: self.config.friction_viscous,
             load: self.config.load_torque,
@@ -387,24 +548,44 @@ impl<T: RealField + Copy> Plant<T> {
         self.y[1]
     }
 
+    /// Positions, velocities and energy from one trigonometric evaluation.
+    fn sample(&self) -> (Vector4<T>, Vector4<T>, T) {
+        let t = &self.terms;
+        let (theta, omega) = (self.y[0], self.y[1]);
+        let (s, cth) = theta.sin_cos();
+        let r = t.eval(s, cth);
+        let eps = r.se.atan2(r.ce);
+        let a = t.l1 * cth + t.l2 * r.ce - (t.l2 - t.l1);
+        let q = Vector4::new(theta, eps - theta, -eps, a);
+        let qd = Vector4::new(
+            omega,
+            (r.de - T::one()) * omega,
+            -r.de * omega,
+            r.da * omega,
+        );
+        let e = c::<T>(0.5) * r.j * omega * omega + t.potential(s, r.se);
+        (q, qd, e)
+    }
+
     /// Positions in the paper's coordinates q = (theta1, theta2, theta3, a).
     pub fn q(&self) -> Vector4<T> {
-        self.model.kinematics(self.y[0]).q
+        self.sample().0
     }
 
     /// Velocities in the paper's coordinates, `qd = dq/dtheta1 * omega`.
     pub fn qd(&self) -> Vector4<T> {
-        self.model.kinematics(self.y[0]).dq * self.y[1]
+        self.sample().1
     }
 
-    /// Positions and velocities together (one kinematics evaluation).
+    /// Positions and velocities together.
     pub fn state(&self) -> (Vector4<T>, Vector4<T>) {
-        self.model.state_from_reduced(self.y[0], self.y[1])
+        let (q, qd, _) = self.sample();
+        (q, qd)
     }
 
     /// Total mechanical energy `1/2 J omega^2 + V`, J.
     pub fn energy(&self) -> T {
-        self.model.reduced_energy(self.y[0], self.y[1])
+        self.sample().2
     }
 
     /// Work done by the input force F1 since the last [`set_state`](Self::set_state), J.
@@ -421,10 +602,12 @@ impl<T: RealField + Copy> Plant<T> {
     /// Crank acceleration (rad/s^2) the plant's equation gives now for a held `force`
     /// (including friction, load and the disturbance at the current time).
     pub fn acceleration(&self, force: T) -> T {
+        let (theta, omega) = (self.y[0], self.y[1]);
+        let (s, cth) = theta.sin_cos();
+        let r = self.terms.eval(s, cth);
         let d = self.disturbance.as_ref().map_or(T::zero(), |f| f(self.t));
-        let tau = self.config.load_torque - self.config.friction_viscous * self.y[1];
-        self.model
-            .reduced_acceleration(self.y[0], self.y[1], force + d, tau)
+        let tau = self.config.load_torque - self.config.friction_viscous * omega;
+        ((force + d) * r.da + tau - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j
     }
 
     /// Accelerations in the paper's coordinates for a held `force`:
@@ -492,13 +675,13 @@ impl<T: RealField + Copy> OpenLoopRun<T> {
     }
 
     fn record(&mut self, plant: &Plant<T>) {
-        let (q, qd) = plant.state();
+        let (q, qd, e) = plant.sample();
         self.t.push(plant.time());
         self.q.push([q[0], q[1], q[2], q[3]]);
         self.qd.push([qd[0], qd[1], qd[2], qd[3]]);
         self.theta.push(plant.theta());
         self.omega.push(plant.omega());
-        self.energy.push(plant.energy());
+        self.energy.push(e);
         self.work.push(plant.work());
         self.work_other.push(plant.work_other());
     }
@@ -564,4 +747,85 @@ pub fn open_loop<T: RealField + Copy>(
     let (th, om) = default_initial_state(&model);
     plant.set_state(theta0.unwrap_or(th), omega0.unwrap_or(om))?;
     run_open_loop(&mut plant, force, dt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use slidercrank_control::model::Params;
+
+    /// The plant's closed-form reduced terms equal the model's, including gravity and
+    /// unequal masses, over several turns of the crank (both directions of theta).
+    #[test]
+    fn fast_terms_match_the_model() {
+        let mut p = Params::<f64>::paper();
+        p.m1 = 1.7;
+        p.m2 = 0.6;
+        p.m3 = 2.3;
+        p.izz2 = 0.05;
+        p.gravity = 9.81;
+        for model in [SliderCrank::paper(), SliderCrank::new(p).unwrap()] {
+            let terms = Terms::new(&model);
+            for k in -2000..=2000 {
+                let theta = k as f64 * 0.00731;
+                let (s, cth) = theta.sin_cos();
+                let r = terms.eval(s, cth);
+                let m = model.reduced(theta);
+                let kin = model.kinematics(theta);
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-14 * b.abs().max(1.0);
+                assert!(close(r.da, m.da), "da at {theta}");
+                assert!(close(r.j, m.j), "J at {theta}");
+                assert!(close(r.dj, m.dj), "J' at {theta}");
+                assert!(close(r.dv, m.dv), "V' at {theta}");
+                assert!(close(r.de, kin.dq[2] * -1.0), "eps' at {theta}");
+                let v = model.potential_energy(&kin.q);
+                assert!(close(terms.potential(s, r.se), v), "V at {theta}");
+            }
+        }
+    }
+
+    /// Anchored sine and cosine: within a few ulp of the library for offsets up to the
+    /// re-anchoring threshold, on both sides of the anchor; re-anchors beyond it.
+    #[test]
+    fn anchored_sin_cos_is_accurate() {
+        let mut worst = 0.0f64;
+        for anchor in [-47.3, -1.0, 0.0, 0.3, 3.14159, 100.0] {
+            let mut sc = SinCos::<f64>::new();
+            sc.get(anchor);
+            for k in -499..=499 {
+                let theta = anchor + k as f64 * 1e-4;
+                let (s, cth) = sc.get(theta);
+                assert_eq!(sc.theta, anchor, "no re-anchoring within 0.05 rad");
+                let (s0, c0) = theta.sin_cos();
+                worst = worst.max((s - s0).abs()).max((cth - c0).abs());
+            }
+            sc.get(anchor + 0.06);
+            assert_eq!(sc.theta, anchor + 0.06);
+        }
+        assert!(worst < 1e-15, "worst {worst:e}");
+    }
+
+    /// The plant's positions, velocities and energy equal the model's kinematics and its
+    /// four-coordinate energy.
+    #[test]
+    fn sample_matches_model_kinematics_and_energy() {
+        let model = SliderCrank::<f64>::paper();
+        let mut plant = Plant::new(model, PlantConfig::default()).unwrap();
+        for k in -300..=300 {
+            let theta = k as f64 * 0.0217;
+            let omega = 3.0 * (k as f64 * 0.1).sin();
+            plant.set_state(theta, omega).unwrap();
+            let (q, qd) = model.state_from_reduced(theta, omega);
+            let (pq, pqd) = plant.state();
+            assert!((pq - q).amax() < 1e-15, "q at {theta}");
+            assert!((pqd - qd).amax() < 1e-14, "qd at {theta}");
+            let e = model.energy(&q, &qd);
+            assert!(
+                (plant.energy() - e).abs() < 1e-14 * e.max(1.0),
+                "E at {theta}"
+            );
+            let acc = model.reduced_acceleration(theta, omega, 2.5, 0.0);
+            assert!((plant.acceleration(2.5) - acc).abs() < 1e-13 * acc.abs().max(1.0));
+        }
+    }
 }
