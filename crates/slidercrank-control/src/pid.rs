@@ -109,16 +109,18 @@ impl<T: Real> PidConfig<T> {
         }
     }
 
-    /// The project's tuning (see `docs/baselines.md`): the stiffest triple-pole placement that
-    /// keeps the peak force at or below 40 N on the nominal plant with true velocities:
-    /// pole at 12 rad/s on an effective slider mass of 8 kg (the slider feels `J/a'^2 >= 4.4`
-    /// kg), `kd = 288 N s/m`, `kp = 3456 N/m`, `ki = 13824 N/(m s)`; measured velocity,
-    /// back-calculation anti-windup (kt = 50 1/s), integral bounded by 40 N.
+    /// The project's tuning (see `docs/baselines.md`): a triple pole at 32 rad/s on an
+    /// effective slider mass of 16 kg (`kd = 3 w M = 1536 N s/m`, `kp = 3 w^2 M = 49152 N/m`,
+    /// `ki = w^3 M = 524288 N/(m s)`), the stiffest placement of a scan that keeps, in the
+    /// runner with the tuned observer, the peak force at or below 40 N and the chattering with
+    /// 10 um slider noise at or below 1000 N/s (the criterion all tuned baselines share);
+    /// measured velocity, back-calculation anti-windup (`kt = 50 1/s`), integral term bounded
+    /// by 40 N; no force limit.
     pub fn tuned() -> Self {
         PidConfig {
-            kp: c(3456.0),
-            ki: c(13824.0),
-            kd: c(288.0),
+            kp: c(49152.0),
+            ki: c(524288.0),
+            kd: c(1536.0),
             derivative: Derivative::Measured,
             anti_windup: AntiWindup::BackCalculation { kt: c(50.0) },
             integral_limit: ForceLimit::new(c(40.0)).unwrap_or(ForceLimit::none()),

@@ -195,14 +195,19 @@ impl<T: Real, const NW: usize> WaiWnnConfig<T, NW> {
         }
     }
 
-    /// The project's tuning (see `docs/baselines.md`).
+    /// The project's tuning (see `docs/baselines.md`): inputs `(s4, e4)` with
+    /// `lambda = 40 1/s`, the paper preset's scales and layout, `eta_w = 3e5`,
+    /// `eta_m = eta_d = 10`, robust gain adapted from 2 N (`eta_rb = 10`, cap 10 N) with a
+    /// 0.01 m/s boundary layer, a damping term `kd = 20 N s/m` (no `kp`): the best of a scan
+    /// under the criterion all tuned baselines share (peak force at most 40 N, chattering
+    /// with 10 um slider noise at most 1000 N/s, runner with the tuned observer).
     pub fn tuned() -> Self {
         WaiWnnConfig {
             inputs: WnnInputs::SlidingError,
-            lambda: c(20.0),
+            lambda: c(40.0),
             input_scale: [c(10.0), c(100.0)],
             init: WnnWeights::diagonal(T::one()),
-            eta_w: c(1.0e5),
+            eta_w: c(3.0e5),
             eta_m: c(10.0),
             eta_d: c(10.0),
             d_min: c(0.05),
@@ -212,8 +217,8 @@ impl<T: Real, const NW: usize> WaiWnnConfig<T, NW> {
             eta_rb: c(10.0),
             k_rb_max: c(10.0),
             boundary_layer: c(0.01),
-            kp: c(400.0),
-            kd: c(40.0),
+            kp: T::zero(),
+            kd: c(20.0),
             adapt: true,
             force_limit: ForceLimit::none(),
         }
