@@ -6,6 +6,7 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod closed_loop;
 mod errors;
 mod mechanism;
 mod network;
@@ -18,5 +19,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mechanism::register(m)?;
     network::register(m)?;
     simulation::register(m)?;
+    closed_loop::register(m)?;
     Ok(())
 }

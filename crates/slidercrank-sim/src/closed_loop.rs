@@ -118,6 +118,9 @@ pub struct ClosedLoopConfig {
     pub velocity: VelocitySource,
     /// The run stops as diverged when |e4| exceeds this, m (> 0; the stroke is 0.6 m).
     pub divergence_bound: f64,
+    /// The run also stops as diverged when the crank speed exceeds this, rad/s (> 0; the
+    /// reference needs at most about 4 rad/s), before the integrator grinds on a runaway.
+    pub divergence_speed: f64,
 }
 
 impl ClosedLoopConfig {
@@ -138,7 +141,8 @@ impl ClosedLoopConfig {
             seed: 0,
             force_limit: None,
             velocity: VelocitySource::Observer,
-            divergence_bound: 1.0,
+            divergence_bound: 0.5,
+            divergence_speed: 1000.0,
         }
     }
 
@@ -202,6 +206,7 @@ impl ClosedLoopConfig {
             }
         }
         pos(self.divergence_bound, "divergence_bound")?;
+        pos(self.divergence_speed, "divergence_speed")?;
         Ok(())
     }
 }
@@ -265,8 +270,8 @@ impl From<PlantError> for ClosedLoopError {
 pub enum RunStatus {
     /// All samples were simulated.
     Completed,
-    /// |e4| exceeded the divergence bound (or the state became non-finite) at time `t`; the
-    /// record stops there.
+    /// |e4| or the crank speed exceeded its divergence bound (or the state became non-finite)
+    /// at time `t`; the record stops there.
     Diverged {
         /// Time of the sample that crossed the bound, s.
         t: f64,
@@ -545,7 +550,7 @@ where
         run.weight_norm.push(out.weight_norm);
         run.saturated.push(saturated);
         run.fault.push(fault_code(fault));
-        if !(e4.abs() <= cfg.divergence_bound) || !qd[0].is_finite() {
+        if !(e4.abs() <= cfg.divergence_bound) || !(qd[0].abs() <= cfg.divergence_speed) {
             run.status = RunStatus::Diverged { t };
             break;
         }

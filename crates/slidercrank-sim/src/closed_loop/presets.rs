@@ -1,8 +1,27 @@
-//! Controller kinds and presets: which controller, with which gains, on which nominal model.
+//! Controller kinds and presets: which controller, with which gains, on which nominal model,
+//! and scenario batches run in parallel.
 //!
-//! (Filled in as the controllers of `slidercrank-control` land.)
+//! A [`ControllerSpec`] names a kind ([`ControllerKind`]), a preset ([`Preset`]) and optional
+//! overrides (`name = value` pairs applied on top of the preset's configuration, so Python and
+//! the command line can pass any configuration without a binding per field). The configs
+//! themselves belong to the controllers of `slidercrank-control`; this layer only picks the
+//! preset constructor, sets the nominal model and the force limit, and applies the overrides.
+//! The project's tuned values are documented in `docs/tuning.md`.
 
-use super::ClosedLoopError;
+use rayon::prelude::*;
+use slidercrank_control::computed_torque::{
+    FullComputedTorque, FullComputedTorqueConfig, SlaveRowComputedTorque,
+    SlaveRowComputedTorqueConfig,
+};
+use slidercrank_control::control::{ConfigError, Controller, ForceLimit};
+use slidercrank_control::model::{Params, SliderCrank};
+use slidercrank_control::observer::{
+    Observer as SmObserver, ObserverConfig, Switching, VelocityProjection,
+};
+use slidercrank_control::smc::{SlidingLaw, Smc, SmcConfig};
+
+use super::{run_closed_loop, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Observer};
+use nalgebra::Vector4;
 
 /// The controllers the runner knows by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -79,4 +98,310 @@ impl Preset {
             _ => Err(ClosedLoopError::Unsupported("preset")),
         }
     }
+}
+
+/// A controller by kind, preset and overrides.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerSpec {
+    /// Which controller.
+    pub kind: ControllerKind,
+    /// Which preset of its configuration.
+    pub preset: Preset,
+    /// `name = value` pairs applied on top of the preset (names per kind: see
+    /// [`override_names`]). Booleans and switches are `0.0`/`1.0`.
+    pub overrides: Vec<(String, f64)>,
+}
+
+impl ControllerSpec {
+    /// A controller with its preset configuration.
+    pub fn new(kind: ControllerKind, preset: Preset) -> Self {
+        ControllerSpec {
+            kind,
+            preset,
+            overrides: Vec::new(),
+        }
+    }
+}
+
+/// A controller that can be sent to a worker thread.
+pub type BoxedController = Box<dyn Controller<f64> + Send>;
+
+/// The names [`ControllerSpec::overrides`] accepts for a kind (observer names are separate:
+/// [`OBSERVER_OVERRIDES`]).
+pub fn override_names(kind: ControllerKind) -> &'static [&'static str] {
+    match kind {
+        ControllerKind::Smc => &[
+            "lambda",
+            "ka",
+            "kb",
+            "boundary_layer",
+            "paper_literal",
+            "ds4_filter",
+        ],
+        ControllerKind::ComputedTorque => &["kp", "kv"],
+        ControllerKind::ComputedTorqueFull => &[
+            "kp", "kv", "kp_crank", "kv_crank", "blend_lo", "blend_hi", "delta",
+        ],
+        ControllerKind::Hybrid | ControllerKind::Wnn | ControllerKind::Pid => &[],
+    }
+}
+
+/// Observer overrides (prefix `observer.` in a [`ControllerSpec`]'s overrides): `wn` and `zeta`
+/// set `k1 = wn^2`, `lp = 2 zeta wn` on every coordinate; `k0` the switching gain;
+/// `boundary_layer` (0: sign); `project` (0/1) the tangent projection.
+pub const OBSERVER_OVERRIDES: &[&str] = &["wn", "zeta", "k0", "boundary_layer", "project"];
+
+fn cfg_err(name: &'static str) -> impl Fn(ConfigError) -> ClosedLoopError {
+    move |e| ClosedLoopError::Config(name, e)
+}
+
+fn limit_of(force_limit: Option<f64>) -> Result<ForceLimit<f64>, ClosedLoopError> {
+    match force_limit {
+        None => Ok(ForceLimit::none()),
+        Some(l) => ForceLimit::new(l).ok_or(ClosedLoopError::OutOfRange("force_limit")),
+    }
+}
+
+/// Finds the static name of an override (so errors can name it).
+fn known(kind: ControllerKind, key: &str) -> Result<&'static str, ClosedLoopError> {
+    override_names(kind)
+        .iter()
+        .copied()
+        .find(|n| *n == key)
+        .ok_or(ClosedLoopError::Unsupported("override"))
+}
+
+fn switching_of(v: f64) -> Switching<f64> {
+    if v > 0.0 {
+        Switching::Saturation { boundary_layer: v }
+    } else {
+        Switching::Sign
+    }
+}
+
+/// The SMC configuration of a preset (also the SMC part of the hybrid controller).
+pub fn smc_config(preset: Preset) -> SmcConfig<f64> {
+    match preset {
+        Preset::Paper => SmcConfig::paper(),
+        Preset::Tuned => SmcConfig::tuned(),
+    }
+}
+
+fn apply_smc(cfg: &mut SmcConfig<f64>, key: &'static str, v: f64) {
+    match key {
+        "lambda" => cfg.lambda = v,
+        "ka" => cfg.ka = v,
+        "kb" => cfg.kb = v,
+        "boundary_layer" => cfg.switching = switching_of(v),
+        "paper_literal" => {
+            cfg.law = if v != 0.0 {
+                SlidingLaw::PaperLiteral
+            } else {
+                SlidingLaw::Usual
+            }
+        }
+        "ds4_filter" => cfg.ds4_filter = v,
+        _ => {}
+    }
+}
+
+/// Builds the controller of `spec` on the nominal model `nominal`, with the actuator limit
+/// `force_limit` (`None`: the preset's own limit, if any).
+pub fn build_controller(
+    spec: &ControllerSpec,
+    nominal: &Params<f64>,
+    force_limit: Option<f64>,
+) -> Result<BoxedController, ClosedLoopError> {
+    let model =
+        SliderCrank::new(*nominal).map_err(|e| ClosedLoopError::Config("nominal", e.into()))?;
+    let mut ctrl_overrides: Vec<(&'static str, f64)> = Vec::new();
+    for (k, v) in &spec.overrides {
+        if k.starts_with("observer.") {
+            continue;
+        }
+        let name = known(spec.kind, k)?;
+        if !v.is_finite() {
+            return Err(ClosedLoopError::NonFinite(name));
+        }
+        ctrl_overrides.push((name, *v));
+    }
+    match spec.kind {
+        ControllerKind::Smc => {
+            let mut cfg = smc_config(spec.preset);
+            if let Some(l) = force_limit {
+                cfg.force_limit = limit_of(Some(l))?;
+            }
+            for (k, v) in ctrl_overrides {
+                apply_smc(&mut cfg, k, v);
+            }
+            Ok(Box::new(Smc::new(cfg).map_err(cfg_err("smc"))?))
+        }
+        ControllerKind::ComputedTorque => {
+            let mut cfg = match spec.preset {
+                Preset::Paper => SlaveRowComputedTorqueConfig::paper(),
+                Preset::Tuned => SlaveRowComputedTorqueConfig::tuned(),
+            };
+            cfg.model = model;
+            if let Some(l) = force_limit {
+                cfg.force_limit = limit_of(Some(l))?;
+            }
+            for (k, v) in ctrl_overrides {
+                match k {
+                    "kp" => cfg.kp = v,
+                    "kv" => cfg.kv = v,
+                    _ => {}
+                }
+            }
+            Ok(Box::new(
+                SlaveRowComputedTorque::new(cfg).map_err(cfg_err("computed_torque"))?,
+            ))
+        }
+        ControllerKind::ComputedTorqueFull => {
+            let mut cfg = match spec.preset {
+                Preset::Paper => FullComputedTorqueConfig::paper(),
+                Preset::Tuned => FullComputedTorqueConfig::tuned(),
+            };
+            cfg.model = model;
+            if let Some(l) = force_limit {
+                cfg.force_limit = limit_of(Some(l))?;
+            }
+            for (k, v) in ctrl_overrides {
+                match k {
+                    "kp" => cfg.kp = v,
+                    "kv" => cfg.kv = v,
+                    "kp_crank" => cfg.kp_crank = v,
+                    "kv_crank" => cfg.kv_crank = v,
+                    "blend_lo" => cfg.blend_lo = v,
+                    "blend_hi" => cfg.blend_hi = v,
+                    "delta" => cfg.delta = v,
+                    _ => {}
+                }
+            }
+            Ok(Box::new(
+                FullComputedTorque::new(cfg).map_err(cfg_err("computed_torque_full"))?,
+            ))
+        }
+        ControllerKind::Hybrid | ControllerKind::Wnn | ControllerKind::Pid => {
+            Err(ClosedLoopError::Unsupported("controller"))
+        }
+    }
+}
+
+/// The runner's view of the sliding-mode observer of `slidercrank-control`.
+#[derive(Clone, Debug)]
+pub struct ObserverAdapter(pub SmObserver<f64>);
+
+impl Observer for ObserverAdapter {
+    fn reset_to(&mut self, q_hat: &Vector4<f64>, qd_hat: &Vector4<f64>) {
+        // The runner checked the values; a non-finite measurement leaves the old state.
+        if self.0.reset(q_hat, qd_hat).is_ok() {
+            // The first update after a reset takes the reset state as the estimate now.
+            let _ = self.0.update(q_hat, 0.0, 1.0);
+        }
+    }
+
+    fn observe(
+        &mut self,
+        q_meas: &Vector4<f64>,
+        force: f64,
+        dt: f64,
+    ) -> (Vector4<f64>, Vector4<f64>) {
+        let out = self.0.update(q_meas, force, dt);
+        (out.q_hat, out.qd_hat)
+    }
+}
+
+/// The observer configuration of a preset on the nominal model, with `observer.*` overrides.
+pub fn observer_config(
+    preset: Preset,
+    nominal: &Params<f64>,
+    overrides: &[(String, f64)],
+) -> Result<ObserverConfig<f64>, ClosedLoopError> {
+    let model =
+        SliderCrank::new(*nominal).map_err(|e| ClosedLoopError::Config("nominal", e.into()))?;
+    let mut cfg = match preset {
+        Preset::Paper => ObserverConfig::paper(),
+        Preset::Tuned => ObserverConfig::tuned(),
+    }
+    .with_model(model);
+    let (mut wn, mut zeta) = (None, None);
+    for (k, v) in overrides {
+        let v = *v;
+        let Some(key) = k.strip_prefix("observer.") else {
+            continue;
+        };
+        let name = OBSERVER_OVERRIDES
+            .iter()
+            .copied()
+            .find(|n| *n == key)
+            .ok_or(ClosedLoopError::Unsupported("override"))?;
+        if !v.is_finite() {
+            return Err(ClosedLoopError::NonFinite(name));
+        }
+        match name {
+            "wn" => wn = Some(v),
+            "zeta" => zeta = Some(v),
+            "k0" => cfg.k0 = [v; 4],
+            "boundary_layer" => cfg.switching = switching_of(v),
+            "project" => {
+                cfg.projection = if v != 0.0 {
+                    VelocityProjection::Tangent
+                } else {
+                    VelocityProjection::None
+                }
+            }
+            _ => {}
+        }
+    }
+    if wn.is_some() || zeta.is_some() {
+        let wn = wn.unwrap_or_else(|| cfg.k1[0].sqrt());
+        let zeta = zeta.unwrap_or(if wn > 0.0 {
+            cfg.lp[0] / (2.0 * wn)
+        } else {
+            1.0
+        });
+        cfg.k1 = [wn * wn; 4];
+        cfg.lp = [2.0 * zeta * wn; 4];
+    }
+    cfg.validate().map_err(cfg_err("observer"))?;
+    Ok(cfg)
+}
+
+/// Builds the observer of a preset.
+pub fn build_observer(
+    preset: Preset,
+    nominal: &Params<f64>,
+    overrides: &[(String, f64)],
+) -> Result<ObserverAdapter, ClosedLoopError> {
+    let cfg = observer_config(preset, nominal, overrides)?;
+    Ok(ObserverAdapter(
+        SmObserver::new(cfg).map_err(cfg_err("observer"))?,
+    ))
+}
+
+/// One closed-loop scenario: a controller (and the observer of its preset) on a nominal model,
+/// and the run's settings (true plant, noise, limit, ...).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// A label (for tables).
+    pub label: String,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// The nominal model of the controller and the observer.
+    pub nominal: Params<f64>,
+    /// The run's settings, including the true plant parameters.
+    pub run: ClosedLoopConfig,
+}
+
+/// Runs one scenario: builds the controller and the observer, then [`run_closed_loop`].
+pub fn run_scenario(s: &Scenario) -> Result<ClosedLoopRun, ClosedLoopError> {
+    s.run.validate()?;
+    let mut ctrl = build_controller(&s.controller, &s.nominal, s.run.force_limit)?;
+    let mut obs = build_observer(s.controller.preset, &s.nominal, &s.controller.overrides)?;
+    run_closed_loop(ctrl.as_mut(), Some(&mut obs), &s.run)
+}
+
+/// Runs scenarios in parallel (rayon), results in the order of `scenarios`.
+pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<ClosedLoopRun, ClosedLoopError>> {
+    scenarios.par_iter().map(run_scenario).collect()
 }
