@@ -777,7 +777,7 @@ mod tests {
                 assert!(close(r.j, m.j), "J at {theta}");
                 assert!(close(r.dj, m.dj), "J' at {theta}");
                 assert!(close(r.dv, m.dv), "V' at {theta}");
-                assert!(close(r.de, kin.dq[2] * -1.0), "eps' at {theta}");
+                assert!(close(r.de, -kin.dq[2]), "eps' at {theta}");
                 let v = model.potential_energy(&kin.q);
                 assert!(close(terms.potential(s, r.se), v), "V at {theta}");
             }
@@ -789,7 +789,7 @@ mod tests {
     #[test]
     fn anchored_sin_cos_is_accurate() {
         let mut worst = 0.0f64;
-        for anchor in [-47.3, -1.0, 0.0, 0.3, 3.14159, 100.0] {
+        for anchor in [-47.3, -1.0, 0.0, 0.3, 3.1, 100.0] {
             let mut sc = SinCos::<f64>::new();
             sc.get(anchor);
             for k in -499..=499 {
