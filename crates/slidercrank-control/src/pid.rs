@@ -111,9 +111,10 @@ impl<T: Real> PidConfig<T> {
 
     /// The project's tuning (see `docs/baselines.md`): a triple pole at 32 rad/s on an
     /// effective slider mass of 16 kg (`kd = 3 w M = 1536 N s/m`, `kp = 3 w^2 M = 49152 N/m`,
-    /// `ki = w^3 M = 524288 N/(m s)`), the stiffest placement of a scan that keeps, in the
-    /// runner with the tuned observer, the peak force at or below 40 N and the chattering with
-    /// 10 um slider noise at or below 1000 N/s (the criterion all tuned baselines share);
+    /// `ki = w^3 M = 524288 N/(m s)`), the stiffest placement of a scan that meets the
+    /// criterion all tuned baselines share (in the runner with the tuned observer: peak force
+    /// at most 40 N, also with 10 um slider noise, chattering with that noise at most
+    /// 1000 N/s, peak force at most 60 N on a 30% heavier plant);
     /// measured velocity, back-calculation anti-windup (`kt = 50 1/s`), integral term bounded
     /// by 40 N; no force limit.
     pub fn tuned() -> Self {

@@ -199,8 +199,9 @@ impl<T: Real, const NW: usize> WaiWnnConfig<T, NW> {
     /// `lambda = 40 1/s`, the paper preset's scales and layout, `eta_w = 3e5`,
     /// `eta_m = eta_d = 10`, robust gain adapted from 2 N (`eta_rb = 10`, cap 10 N) with a
     /// 0.01 m/s boundary layer, a damping term `kd = 20 N s/m` (no `kp`): the best of a scan
-    /// under the criterion all tuned baselines share (peak force at most 40 N, chattering
-    /// with 10 um slider noise at most 1000 N/s, runner with the tuned observer).
+    /// (at `NW = 5`) under the criterion all tuned baselines share (in the runner with the
+    /// tuned observer: peak force at most 40 N, also with 10 um slider noise, chattering with
+    /// that noise at most 1000 N/s, peak force at most 60 N on a 30% heavier plant).
     pub fn tuned() -> Self {
         WaiWnnConfig {
             inputs: WnnInputs::SlidingError,
