@@ -586,41 +586,26 @@ mod tests {
         let x = [0.37, -0.21];
         let (_, g) = net.forward(&x);
         let h = 1e-6;
-        let fd = |f: &dyn Fn(&mut WnnWeights<f64, 3>)| {
-            let mut p = net;
-            let mut m = net;
-            f(&mut p.weights);
-            let mut wm = m.weights;
-            // mirror the perturbation
-            let mut diff = p.weights;
-            for j in 0..3 {
-                diff.w[j] -= net.weights.w[j];
-                for k in 0..2 {
-                    diff.m[j][k] -= net.weights.m[j][k];
-                    diff.d[j][k] -= net.weights.d[j][k];
-                }
-            }
-            for j in 0..3 {
-                wm.w[j] -= diff.w[j];
-                for k in 0..2 {
-                    wm.m[j][k] -= diff.m[j][k];
-                    wm.d[j][k] -= diff.d[j][k];
-                }
-            }
-            m.weights = wm;
-            (p.forward(&x).0 - m.forward(&x).0) / (2.0 * h)
+        // Output with one weight moved by `delta` (the weight picked by `pick`).
+        let moved = |pick: &dyn Fn(&mut WnnWeights<f64, 3>) -> &mut f64, delta: f64| {
+            let mut n = net;
+            *pick(&mut n.weights) += delta;
+            n.forward(&x).0
+        };
+        let cd = |pick: &dyn Fn(&mut WnnWeights<f64, 3>) -> &mut f64| {
+            (moved(pick, h) - moved(pick, -h)) / (2.0 * h)
         };
         for j in 0..3 {
-            let n = fd(&|w| w.w[j] += h);
+            let n = cd(&|w| &mut w.w[j]);
             assert!((n - g.w[j]).abs() < 1e-8, "w {j}: {n} vs {}", g.w[j]);
             for k in 0..2 {
-                let n = fd(&|w| w.m[j][k] += h);
+                let n = cd(&|w| &mut w.m[j][k]);
                 assert!(
                     (n - g.m[j][k]).abs() < 1e-8,
                     "m {j}{k}: {n} vs {}",
                     g.m[j][k]
                 );
-                let n = fd(&|w| w.d[j][k] += h);
+                let n = cd(&|w| &mut w.d[j][k]);
                 assert!(
                     (n - g.d[j][k]).abs() < 1e-8,
                     "d {j}{k}: {n} vs {}",
