@@ -10,7 +10,7 @@
 //!   with `e4 = a_d - a`, `de4 = da_d - qd4`. In this model `D44 = m3`, `C4j = 0` and `g4 = 0`
 //!   (they are still evaluated from the model, so the form stays general). The law does not see
 //!   the reaction of the linkage on the slider (the constraint forces), so it underestimates the
-//!   inertia the slider actually feels, `J / a'^2 >= 4 kg` against `m3 = 1 kg` here, and has no
+//!   inertia the slider actually feels, `J / a'^2 >= 3.5 kg` against `m3 = 1 kg` here, and has no
 //!   authority at the dead centres. Its feedback does the real work.
 //!
 //! * [`FullComputedTorque`]: model-based computed torque on the nominal closed chain, in slider
@@ -148,7 +148,7 @@ impl<T: Real> SlaveRowComputedTorqueConfig<T> {
     /// force at or below 40 N (the force target of the proposed controller) on the nominal
     /// plant with true velocities, `kp = 1600 1/s^2`, `kv = 110 1/s` (natural frequency
     /// 40 rad/s and damping ratio 1.4 on the nominal 1 kg; the slider really feels at least
-    /// 4.4 kg, so at most about 19 rad/s and 0.65 on the plant); paper model, no force limit.
+    /// 3.55 kg, so at most about 21 rad/s and 0.73 on the plant); paper model, no force limit.
     pub fn tuned() -> Self {
         SlaveRowComputedTorqueConfig {
             kp: c(1600.0),
@@ -288,7 +288,7 @@ impl<T: Real> FullComputedTorqueConfig<T> {
     /// Gains a reader of the paper would pick (an assumption, the paper has no such
     /// controller): the same error dynamics as [`SlaveRowComputedTorqueConfig::paper`],
     /// `kp = kp_c = 100 1/s^2`, `kv = kv_c = 20 1/s`; blend between `|a'|` = 0.02 and
-    /// 0.06 m/rad (the peak `|a'|` is about 0.33 m/rad), `delta = 0.005 m/rad`; no force limit.
+    /// 0.06 m/rad (the peak `|a'|` is about 0.35 m/rad), `delta = 0.005 m/rad`; no force limit.
     pub fn paper() -> Self {
         FullComputedTorqueConfig {
             model: SliderCrank::paper(),

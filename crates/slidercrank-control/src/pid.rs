@@ -365,7 +365,7 @@ mod tests {
     }
 
     /// The paper preset (a triple pole at 10 rad/s on the 1 kg slider mass) sees a mass at
-    /// least 4.4 times larger and is poorly damped: it stays bounded but tracks badly
+    /// least 3.5 times larger and is poorly damped: it stays bounded but tracks badly
     /// (measured RMS about 6 cm, peak force about 95 N). The bounds only say "did not diverge".
     #[test]
     fn paper_preset_bounded() {
