@@ -15,6 +15,8 @@ time-first; coordinates are the paper's q = (theta1, theta2, theta3, a); units a
 
 from slidercrank._native import SliderCrank, __version__
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
+from .network import SRWNN, train
+from .simulate import simulate
 
 __all__ = [
     "OpenLoopResult",

@@ -127,3 +127,91 @@ def default_initial_state(mech: SliderCrank | None = None) -> tuple[float, float
 # ---------------------------------------------------------------------------------------------
 # network.rs: the SRWNN (issue 3)
 # ---------------------------------------------------------------------------------------------
+
+__all__ += [
+    "SRWNN",
+    "SRWNN_SUPPORTED_N_INPUTS",
+    "SRWNN_SUPPORTED_N_WAVELONS",
+    "srwnn_teacher_data",
+    "train_srwnn",
+]
+
+SRWNN_SUPPORTED_N_INPUTS: str
+SRWNN_SUPPORTED_N_WAVELONS: str
+
+@final
+class SRWNN:
+    """Self-recurrent wavelet neural network (f64); flat weights [a_k, m_jk, d_jk, theta_jk, w_j]."""
+
+    def __new__(
+        cls,
+        n_inputs: int,
+        n_wavelons: int,
+        *,
+        seed: int = 0,
+        weights: ArrayLike | None = None,
+        d_min: float = 0.001,
+        sensitivity_limit: float = 100000000.0,
+    ) -> SRWNN: ...
+    @staticmethod
+    def paper() -> SRWNN: ...
+    @property
+    def n_inputs(self) -> int: ...
+    @property
+    def n_wavelons(self) -> int: ...
+    @property
+    def n_weights(self) -> int: ...
+    @property
+    def d_min(self) -> float: ...
+    @property
+    def sensitivity_limit(self) -> float: ...
+    @property
+    def weights(self) -> NDArray[np.float64]: ...
+    @weights.setter
+    def weights(self, value: ArrayLike) -> None: ...
+    @property
+    def memory(self) -> NDArray[np.float64]: ...
+    @property
+    def sensitivities(self) -> NDArray[np.float64]: ...
+    @property
+    def sensitivity_clips(self) -> int: ...
+    def set_state(self, memory: ArrayLike, sensitivities: ArrayLike) -> None: ...
+    def reset(self) -> None: ...
+    def run(self, x: ArrayLike) -> NDArray[np.float64]: ...
+    def gradient(self, x_n: ArrayLike, mode: str = "exact") -> tuple[float, NDArray[np.float64]]: ...
+    def evaluate(self, x: Any, y_target: Any) -> float: ...
+    def copy(self) -> SRWNN: ...
+    def __copy__(self) -> SRWNN: ...
+    def __deepcopy__(self, _memo: Any) -> SRWNN: ...
+
+def train_srwnn(
+    net: SRWNN,
+    x: Any,
+    y_target: Any,
+    *,
+    epochs: int = 200,
+    lr: float | dict[str, float] | None = None,
+    mode: str = "exact",
+    optimizer: str = "sgd",
+    momentum: float = 0.9,
+    beta1: float = 0.9,
+    beta2: float = 0.999,
+    eps: float = 1e-08,
+    shuffle: bool = True,
+    seed: int = 0,
+    callback: Any | None = None,
+) -> NDArray[np.float64]: ...
+def srwnn_teacher_data(
+    *,
+    runs: int = 8,
+    t_final: float = 5.0,
+    dt: float = 0.001,
+    inertia_scale: tuple[float, float] = (0.7, 1.3),
+    theta0_offset: float = 0.1,
+    omega0_offset: float = 0.5,
+    kp: float = 400.0,
+    kv: float = 40.0,
+    delta: float = 0.02,
+    force_limit: float = 200.0,
+    seed: int = 0,
+) -> dict[str, Any]: ...

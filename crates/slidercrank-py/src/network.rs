@@ -1,8 +1,880 @@
-//! Bindings (filled in by the owning issue).
+//! Bindings of the self-recurrent wavelet neural network: the `SRWNN` class, the training
+//! loop `train_srwnn` (releases the GIL, reports every epoch to a Python callback) and the
+//! plant teacher data `srwnn_teacher_data`.
+//!
+//! The Rust network has its sizes as const generics; Python chooses them at run time, so this
+//! file instantiates a fixed set of sizes ([`SUPPORTED`]) behind one object-safe trait
+//! ([`DynNet`]). Everything is `f64` here.
 
+use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use slidercrank_control::srwnn::{
+    GradientMode, LearningRates, Srwnn, SrwnnConfig, SrwnnError, SrwnnState, Weights,
+};
+use slidercrank_sim::train::{
+    self, OptimizerKind, Sequence, TeacherDataConfig, TrainConfig, TrainError, TrainReport,
+};
+
+use crate::arrays::{positive, read_array, shape_str, vec_to_py1};
+use crate::errors::{Error, Result};
+
+/// The supported numbers of inputs, and of product nodes for each.
+const SUPPORTED_NI: &str = "1, 2, 3, 4, 5, 6";
+const SUPPORTED_NW: &str = "1, 2, 3, 4, 5, 6, 8, 10, 12, 16";
+
+/// Human-readable list of the supported sizes (for the error message).
+const SUPPORTED: &str =
+    "n_inputs in {1, 2, 3, 4, 5, 6} and n_wavelons in {1, 2, 3, 4, 5, 6, 8, 10, 12, 16}";
+
+/// Converts a network error into a binding error naming `arg`.
+fn net_err(arg: &str, e: SrwnnError) -> Error {
+    match e {
+        SrwnnError::NonFiniteInput { index } => Error::value(
+            arg,
+            format!("must be finite (input {index} is NaN or infinite)"),
+        ),
+        SrwnnError::NonFiniteWeight { index } => {
+            Error::value(arg, format!("must be finite (entry {index} is not)"))
+        }
+        SrwnnError::NonFiniteTarget => Error::value(arg, "must be finite"),
+        SrwnnError::NonFiniteResult => Error::value(
+            arg,
+            "gives a non-finite network output (input too large for the dilations); state left unchanged",
+        ),
+        SrwnnError::InvalidConfig(name) => Error::value(arg, format!("is invalid ({name})")),
+        SrwnnError::BadLength { expected, got } => {
+            Error::value(arg, format!("must have length {expected}, got {got}"))
+        }
+        SrwnnError::IndexOutOfRange { index, len } => {
+            Error::value(arg, format!("index {index} out of range for length {len}"))
+        }
+    }
+}
+
+fn train_err(e: TrainError) -> Error {
+    match e {
+        TrainError::Empty => Error::value("x", "must contain at least one non-empty sequence"),
+        TrainError::LengthMismatch {
+            sequence,
+            inputs,
+            targets,
+        } => Error::value(
+            "y_target",
+            format!("sequence {sequence} has {targets} targets for {inputs} input samples"),
+        ),
+        TrainError::NonFiniteData { sequence, sample } => Error::value(
+            "x",
+            format!("sequence {sequence}, sample {sample}: must be finite"),
+        ),
+        TrainError::InvalidConfig(n) => Error::value(n, "is invalid"),
+        TrainError::Network {
+            epoch,
+            sequence,
+            sample,
+            error,
+        } => Error::Runtime(format!(
+            "training stopped at epoch {epoch}, sequence {sequence}, sample {sample}: {error} \
+             (weights are those before that step; lower the learning rates)"
+        )),
+        TrainError::Plant(p) => Error::from(p),
+        TrainError::Model(m) => Error::from(m),
+    }
+}
+
+fn parse_mode(mode: &str) -> Result<GradientMode> {
+    match mode {
+        "exact" => Ok(GradientMode::Exact),
+        "truncated" => Ok(GradientMode::Truncated),
+        other => Err(Error::value(
+            "mode",
+            format!("must be 'exact' or 'truncated', got {other:?}"),
+        )),
+    }
+}
+
+/// A network of any supported size, seen through flat `f64` slices.
+pub(crate) trait DynNet: Send + Sync {
+    fn n_inputs(&self) -> usize;
+    fn n_wavelons(&self) -> usize;
+    fn n_weights(&self) -> usize;
+    fn weights(&self) -> Vec<f64>;
+    fn set_weights(&mut self, w: &[f64]) -> core::result::Result<(), SrwnnError>;
+    fn config(&self) -> SrwnnConfig<f64>;
+    fn reset(&mut self);
+    /// `(memory, sens)` flattened: memory `(NW, NI)`, sens `(NW, NI, 3)`, row-major.
+    fn state(&self) -> (Vec<f64>, Vec<f64>);
+    fn set_state(&mut self, memory: &[f64], sens: &[f64]) -> Result<()>;
+    fn sensitivity_clips(&self) -> u32;
+    /// Runs a row-major `(N, NI)` input; all or nothing.
+    fn run(&mut self, x: &[f64]) -> core::result::Result<Vec<f64>, SrwnnError>;
+    fn gradient(
+        &mut self,
+        x: &[f64],
+        mode: GradientMode,
+    ) -> core::result::Result<(f64, Vec<f64>), SrwnnError>;
+    fn train(
+        &mut self,
+        seqs: &[(Vec<f64>, Vec<f64>)],
+        cfg: &TrainConfig,
+        on_epoch: &mut dyn FnMut(usize, f64) -> bool,
+    ) -> core::result::Result<TrainReport, TrainError>;
+    fn evaluate(&self, seqs: &[(Vec<f64>, Vec<f64>)]) -> core::result::Result<f64, TrainError>;
+    fn boxed_clone(&self) -> Box<dyn DynNet>;
+}
+
+fn rows<const NI: usize>(x: &[f64]) -> Vec<[f64; NI]> {
+    x.chunks_exact(NI)
+        .map(|c| core::array::from_fn(|k| c[k]))
+        .collect()
+}
+
+fn sequences<const NI: usize>(seqs: &[(Vec<f64>, Vec<f64>)]) -> Vec<Sequence<NI>> {
+    seqs.iter()
+        .map(|(x, y)| Sequence {
+            x: rows::<NI>(x),
+            y: y.clone(),
+        })
+        .collect()
+}
+
+impl<const NI: usize, const NW: usize> DynNet for Srwnn<f64, NI, NW> {
+    fn n_inputs(&self) -> usize {
+        NI
+    }
+    fn n_wavelons(&self) -> usize {
+        NW
+    }
+    fn n_weights(&self) -> usize {
+        Weights::<f64, NI, NW>::LEN
+    }
+    fn weights(&self) -> Vec<f64> {
+        Srwnn::weights(self).iter().collect()
+    }
+    fn set_weights(&mut self, w: &[f64]) -> core::result::Result<(), SrwnnError> {
+        let w = Weights::from_slice(w)?;
+        Srwnn::set_weights(self, w)
+    }
+    fn config(&self) -> SrwnnConfig<f64> {
+        *Srwnn::config(self)
+    }
+    fn reset(&mut self) {
+        Srwnn::reset(self)
+    }
+    fn state(&self) -> (Vec<f64>, Vec<f64>) {
+        let s = Srwnn::state(self);
+        (
+            s.memory.iter().flatten().copied().collect(),
+            s.sens.iter().flatten().flatten().copied().collect(),
+        )
+    }
+    fn set_state(&mut self, memory: &[f64], sens: &[f64]) -> Result<()> {
+        if memory.len() != NI * NW {
+            return Err(Error::value(
+                "memory",
+                format!("must have {} entries, got {}", NI * NW, memory.len()),
+            ));
+        }
+        if sens.len() != 3 * NI * NW {
+            return Err(Error::value(
+                "sensitivities",
+                format!("must have {} entries, got {}", 3 * NI * NW, sens.len()),
+            ));
+        }
+        let mut s = SrwnnState::<f64, NI, NW>::zeros();
+        for j in 0..NW {
+            for k in 0..NI {
+                s.memory[j][k] = memory[j * NI + k];
+                for p in 0..3 {
+                    s.sens[j][k][p] = sens[(j * NI + k) * 3 + p];
+                }
+            }
+        }
+        Srwnn::set_state(self, s).map_err(|_| {
+            Error::value(
+                "memory",
+                "must be finite with |memory| <= exp(-1/2) (the range of the wavelet)",
+            )
+        })
+    }
+    fn sensitivity_clips(&self) -> u32 {
+        Srwnn::sensitivity_clips(self)
+    }
+    fn run(&mut self, x: &[f64]) -> core::result::Result<Vec<f64>, SrwnnError> {
+        let mut t = *self;
+        let out = x
+            .chunks_exact(NI)
+            .map(|c| t.forward(&core::array::from_fn(|k| c[k])))
+            .collect::<core::result::Result<Vec<f64>, _>>()?;
+        *self = t;
+        Ok(out)
+    }
+    fn gradient(
+        &mut self,
+        x: &[f64],
+        mode: GradientMode,
+    ) -> core::result::Result<(f64, Vec<f64>), SrwnnError> {
+        let mut g = Weights::zeros();
+        let xa: [f64; NI] = core::array::from_fn(|k| x[k]);
+        let y = self.forward_gradient(&xa, mode, &mut g)?;
+        Ok((y, g.iter().collect()))
+    }
+    fn train(
+        &mut self,
+        seqs: &[(Vec<f64>, Vec<f64>)],
+        cfg: &TrainConfig,
+        on_epoch: &mut dyn FnMut(usize, f64) -> bool,
+    ) -> core::result::Result<TrainReport, TrainError> {
+        let data = sequences::<NI>(seqs);
+        train::train(self, &data, cfg, on_epoch)
+    }
+    fn evaluate(&self, seqs: &[(Vec<f64>, Vec<f64>)]) -> core::result::Result<f64, TrainError> {
+        train::evaluate(self, &sequences::<NI>(seqs))
+    }
+    fn boxed_clone(&self) -> Box<dyn DynNet> {
+        Box::new(*self)
+    }
+}
+
+/// How a new network gets its weights.
+enum Init<'a> {
+    Random(u64),
+    Given(&'a [f64]),
+}
+
+fn build<const NI: usize, const NW: usize>(
+    init: Init<'_>,
+    cfg: SrwnnConfig<f64>,
+) -> Result<Box<dyn DynNet>> {
+    let w = match init {
+        Init::Random(seed) => *Srwnn::<f64, NI, NW>::random(seed).weights(),
+        Init::Given(v) => Weights::from_slice(v).map_err(|e| net_err("weights", e))?,
+    };
+    let net = Srwnn::<f64, NI, NW>::new(w, cfg).map_err(|e| match e {
+        SrwnnError::InvalidConfig(n) => Error::value(n, "must be finite and > 0"),
+        other => net_err("weights", other),
+    })?;
+    Ok(Box::new(net))
+}
+
+macro_rules! dispatch {
+    ($ni:expr, $nw:expr, $init:expr, $cfg:expr; $( $a:literal => [$($b:literal),*] );* $(;)?) => {
+        match ($ni, $nw) {
+            $( $( ($a, $b) => Some(build::<$a, $b>($init, $cfg)), )* )*
+            _ => None,
+        }
+    };
+}
+
+fn build_dyn(
+    ni: usize,
+    nw: usize,
+    init: Init<'_>,
+    cfg: SrwnnConfig<f64>,
+) -> Result<Box<dyn DynNet>> {
+    let r = dispatch!(ni, nw, init, cfg;
+        1 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
+        2 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
+        3 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
+        4 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
+        5 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
+        6 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
+    );
+    match r {
+        Some(net) => net,
+        None => {
+            let arg = if (1..=6).contains(&ni) {
+                "n_wavelons"
+            } else {
+                "n_inputs"
+            };
+            Err(Error::value(
+                arg,
+                format!("(n_inputs, n_wavelons) = ({ni}, {nw}) is not a supported size; supported: {SUPPORTED}"),
+            ))
+        }
+    }
+}
+
+fn make_config(d_min: f64, sensitivity_limit: f64) -> Result<SrwnnConfig<f64>> {
+    Ok(SrwnnConfig {
+        d_min: positive("d_min", d_min)?,
+        sensitivity_limit: positive("sensitivity_limit", sensitivity_limit)?,
+    })
+}
+
+/// The self-recurrent wavelet neural network of the paper (eqs. 18-23), in f64.
+///
+/// `SRWNN(n_inputs, n_wavelons, *, seed=0, weights=None, d_min=1e-3, sensitivity_limit=1e8)`:
+/// `n_wavelons` product nodes, each with `n_inputs` self-recurrent wavelets. Without
+/// `weights`, they are drawn from a seeded uniform distribution suited to inputs of order one.
+/// The flat weight vector is `[a_k, m_jk, d_jk, theta_jk, w_j]` (j major).
+#[pyclass(name = "SRWNN", module = "slidercrank._native")]
+pub(crate) struct PySrwnn {
+    inner: Box<dyn DynNet>,
+}
+
+impl PySrwnn {
+    fn read_weights(&self, name: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<f64>> {
+        let (shape, data) = read_array(name, obj)?;
+        let n = self.inner.n_weights();
+        if shape != [n] {
+            return Err(Error::value(
+                name,
+                format!("must have shape ({n},), got {}", shape_str(&shape)),
+            ));
+        }
+        Ok(data)
+    }
+}
+
+#[pymethods]
+impl PySrwnn {
+    #[new]
+    #[pyo3(signature = (n_inputs, n_wavelons, *, seed=0, weights=None, d_min=1e-3, sensitivity_limit=1e8))]
+    fn py_new(
+        n_inputs: usize,
+        n_wavelons: usize,
+        seed: u64,
+        weights: Option<&Bound<'_, PyAny>>,
+        d_min: f64,
+        sensitivity_limit: f64,
+    ) -> Result<Self> {
+        let cfg = make_config(d_min, sensitivity_limit)?;
+        let given = match weights {
+            Some(w) if !w.is_none() => {
+                let (shape, data) = read_array("weights", w)?;
+                if shape.len() != 1 {
+                    return Err(Error::value(
+                        "weights",
+                        format!("must be 1-D, got shape {}", shape_str(&shape)),
+                    ));
+                }
+                Some(data)
+            }
+            _ => None,
+        };
+        let init = match &given {
+            Some(v) => Init::Given(v),
+            None => Init::Random(seed),
+        };
+        Ok(Self {
+            inner: build_dyn(n_inputs, n_wavelons, init, cfg)?,
+        })
+    }
+
+    /// The paper's initial weights, eq. (58): 2 inputs (e4, de4), 2 product nodes.
+    #[staticmethod]
+    fn paper() -> Self {
+        Self {
+            inner: Box::new(Srwnn::<f64, 2, 2>::paper()),
+        }
+    }
+
+    /// Number of inputs N_i.
+    #[getter]
+    fn n_inputs(&self) -> usize {
+        self.inner.n_inputs()
+    }
+
+    /// Number of product nodes N_w (there are N_i * N_w wavelons).
+    #[getter]
+    fn n_wavelons(&self) -> usize {
+        self.inner.n_wavelons()
+    }
+
+    /// Length of the flat weight vector, N_i + 3 N_i N_w + N_w.
+    #[getter]
+    fn n_weights(&self) -> usize {
+        self.inner.n_weights()
+    }
+
+    /// Smallest allowed |d_jk| (dilation guard).
+    #[getter]
+    fn d_min(&self) -> f64 {
+        self.inner.config().d_min
+    }
+
+    /// Clip bound of the recurrent sensitivities of exact mode.
+    #[getter]
+    fn sensitivity_limit(&self) -> f64 {
+        self.inner.config().sensitivity_limit
+    }
+
+    /// A copy of the flat weight vector `[a_k, m_jk, d_jk, theta_jk, w_j]`.
+    #[getter]
+    fn get_weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_to_py1(py, self.inner.weights())
+    }
+
+    /// Sets the weights (dilations below d_min in magnitude are raised to it, sign kept).
+    /// The memory is kept: call reset() for a clean start.
+    #[setter]
+    fn set_weights(&mut self, value: &Bound<'_, PyAny>) -> Result<()> {
+        let w = self.read_weights("weights", value)?;
+        self.inner
+            .set_weights(&w)
+            .map_err(|e| net_err("weights", e))
+    }
+
+    /// The memory phi_jk(n-1), shape (n_wavelons, n_inputs).
+    #[getter]
+    fn memory<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
+        let (m, _) = self.inner.state();
+        crate::arrays::rows_to_py(py, self.inner.n_wavelons(), self.inner.n_inputs(), m)
+    }
+
+    /// The recurrent sensitivities d phi_jk(n-1) / d(m_jk, d_jk, theta_jk), shape
+    /// (n_wavelons, n_inputs, 3).
+    #[getter]
+    fn sensitivities<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray3<f64>>> {
+        let (_, s) = self.inner.state();
+        let a = numpy::ndarray::Array3::from_shape_vec(
+            (self.inner.n_wavelons(), self.inner.n_inputs(), 3),
+            s,
+        )
+        .map_err(|e| Error::Runtime(format!("internal shape error: {e}")))?;
+        Ok(numpy::IntoPyArray::into_pyarray(a, py))
+    }
+
+    /// How many sensitivity entries were clipped since the last reset (non-zero: the exact
+    /// gradient is no longer exact).
+    #[getter]
+    fn sensitivity_clips(&self) -> u32 {
+        self.inner.sensitivity_clips()
+    }
+
+    /// Restores the recurrent state (memory (n_wavelons, n_inputs) and sensitivities
+    /// (n_wavelons, n_inputs, 3)).
+    fn set_state(
+        &mut self,
+        memory: &Bound<'_, PyAny>,
+        sensitivities: &Bound<'_, PyAny>,
+    ) -> Result<()> {
+        let (nw, ni) = (self.inner.n_wavelons(), self.inner.n_inputs());
+        let (ms, m) = read_array("memory", memory)?;
+        if ms != [nw, ni] {
+            return Err(Error::value(
+                "memory",
+                format!("must have shape ({nw}, {ni}), got {}", shape_str(&ms)),
+            ));
+        }
+        let (ss, s) = read_array("sensitivities", sensitivities)?;
+        if ss != [nw, ni, 3] {
+            return Err(Error::value(
+                "sensitivities",
+                format!("must have shape ({nw}, {ni}, 3), got {}", shape_str(&ss)),
+            ));
+        }
+        self.inner.set_state(&m, &s)
+    }
+
+    /// Zeroes the memory and the recurrent sensitivities.
+    fn reset(&mut self) {
+        self.inner.reset()
+    }
+
+    /// Runs the network over `x` of shape (N, n_inputs), carrying the memory; returns y (N,).
+    /// On an error the state is left as it was before the call.
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        let ni = self.inner.n_inputs();
+        let (shape, data) = read_array("x", x)?;
+        if shape.len() != 2 || shape[1] != ni {
+            return Err(Error::value(
+                "x",
+                format!("must have shape (N, {ni}), got {}", shape_str(&shape)),
+            ));
+        }
+        let y = if data.len() > 4096 {
+            let inner = &mut self.inner;
+            py.detach(|| inner.run(&data))
+        } else {
+            self.inner.run(&data)
+        }
+        .map_err(|e| net_err("x", e))?;
+        Ok(vec_to_py1(py, y))
+    }
+
+    /// One more step like `run` for a single sample `x_n` (n_inputs,), returning
+    /// `(y_n, dy_n/dW)`. mode "exact": through the whole sequence since reset();
+    /// "truncated": phi(n-1) held fixed (the paper's eqs. 29-33 with the product rule).
+    #[pyo3(signature = (x_n, mode="exact"))]
+    fn gradient<'py>(
+        &mut self,
+        py: Python<'py>,
+        x_n: &Bound<'py, PyAny>,
+        mode: &str,
+    ) -> Result<(f64, Bound<'py, PyArray1<f64>>)> {
+        let mode = parse_mode(mode)?;
+        let ni = self.inner.n_inputs();
+        let (shape, data) = read_array("x_n", x_n)?;
+        if shape != [ni] {
+            return Err(Error::value(
+                "x_n",
+                format!("must have shape ({ni},), got {}", shape_str(&shape)),
+            ));
+        }
+        let (y, g) = self
+            .inner
+            .gradient(&data, mode)
+            .map_err(|e| net_err("x_n", e))?;
+        Ok((y, vec_to_py1(py, g)))
+    }
+
+    /// Mean e^2/2 over sequences (each from a reset memory); the network is not changed.
+    #[pyo3(signature = (x, y_target))]
+    fn evaluate(&self, x: &Bound<'_, PyAny>, y_target: &Bound<'_, PyAny>) -> Result<f64> {
+        let seqs = read_sequences(x, y_target, self.inner.n_inputs())?;
+        self.inner.evaluate(&seqs).map_err(train_err)
+    }
+
+    /// An independent copy (weights, configuration and state).
+    fn copy(&self) -> Self {
+        Self {
+            inner: self.inner.boxed_clone(),
+        }
+    }
+
+    fn __copy__(&self) -> Self {
+        self.copy()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.copy()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "SRWNN(n_inputs={}, n_wavelons={}, n_weights={})",
+            self.inner.n_inputs(),
+            self.inner.n_wavelons(),
+            self.inner.n_weights()
+        )
+    }
+}
+
+/// Reads one 2-D `(N, ni)` input and 1-D `(N,)` target, or lists of them, or a 3-D
+/// `(S, N, ni)` input with a 2-D `(S, N)` target.
+fn read_sequences(
+    x: &Bound<'_, PyAny>,
+    y: &Bound<'_, PyAny>,
+    ni: usize,
+) -> Result<Vec<(Vec<f64>, Vec<f64>)>> {
+    let is_seq =
+        |o: &Bound<'_, PyAny>| o.is_instance_of::<PyList>() || o.is_instance_of::<PyTuple>();
+    if is_seq(x) {
+        if !is_seq(y) {
+            return Err(Error::type_(
+                "y_target",
+                "must be a list of 1-D arrays when x is a list of sequences",
+            ));
+        }
+        let xl: Vec<Bound<'_, PyAny>> = x.try_iter()?.collect::<PyResult<_>>()?;
+        let yl: Vec<Bound<'_, PyAny>> = y.try_iter()?.collect::<PyResult<_>>()?;
+        if xl.len() != yl.len() {
+            return Err(Error::value(
+                "y_target",
+                format!("has {} sequences, x has {}", yl.len(), xl.len()),
+            ));
+        }
+        if xl.is_empty() {
+            return Err(Error::value("x", "must contain at least one sequence"));
+        }
+        let mut out = Vec::with_capacity(xl.len());
+        for (i, (xo, yo)) in xl.iter().zip(&yl).enumerate() {
+            let xn = format!("x[{i}]");
+            let yn = format!("y_target[{i}]");
+            let (xs, xd) = read_array(&xn, xo)?;
+            let (ys, yd) = read_array(&yn, yo)?;
+            if xs.len() != 2 || xs[1] != ni || xs[0] == 0 {
+                return Err(Error::value(
+                    &xn,
+                    format!(
+                        "must have shape (N, {ni}) with N >= 1, got {}",
+                        shape_str(&xs)
+                    ),
+                ));
+            }
+            if ys != [xs[0]] {
+                return Err(Error::value(
+                    &yn,
+                    format!("must have shape ({},), got {}", xs[0], shape_str(&ys)),
+                ));
+            }
+            out.push((xd, yd));
+        }
+        return Ok(out);
+    }
+    let (xs, xd) = read_array("x", x)?;
+    let (ys, yd) = read_array("y_target", y)?;
+    match xs.as_slice() {
+        [n, k] if *k == ni && *n > 0 => {
+            if ys != [*n] {
+                return Err(Error::value(
+                    "y_target",
+                    format!("must have shape ({n},), got {}", shape_str(&ys)),
+                ));
+            }
+            Ok(vec![(xd, yd)])
+        }
+        [s, n, k] if *k == ni && *n > 0 && *s > 0 => {
+            if ys != [*s, *n] {
+                return Err(Error::value(
+                    "y_target",
+                    format!("must have shape ({s}, {n}), got {}", shape_str(&ys)),
+                ));
+            }
+            Ok((0..*s)
+                .map(|i| {
+                    (
+                        xd[i * n * ni..(i + 1) * n * ni].to_vec(),
+                        yd[i * n..(i + 1) * n].to_vec(),
+                    )
+                })
+                .collect())
+        }
+        _ => Err(Error::value(
+            "x",
+            format!(
+                "must have shape (N, {ni}) or (S, N, {ni}) with N, S >= 1, or be a list of (N_i, {ni}) arrays; got {}",
+                shape_str(&xs)
+            ),
+        )),
+    }
+}
+
+fn parse_lr(lr: &Bound<'_, PyAny>) -> Result<LearningRates<f64>> {
+    let check = |name: &str, v: f64| -> Result<f64> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(Error::value(
+                name,
+                format!("must be finite and >= 0, got {v}"),
+            ))
+        }
+    };
+    if let Ok(d) = lr.cast::<PyDict>() {
+        let mut out = [None; 5];
+        let names = ["a", "m", "d", "theta", "w"];
+        for (k, v) in d.iter() {
+            let key: String = k
+                .extract()
+                .map_err(|_| Error::type_("lr", "keys must be strings"))?;
+            let Some(i) = names.iter().position(|n| *n == key) else {
+                return Err(Error::value(
+                    "lr",
+                    format!("has unknown key {key:?} (allowed: a, m, d, theta, w)"),
+                ));
+            };
+            let x: f64 = v
+                .extract()
+                .map_err(|_| Error::type_(&format!("lr[{key:?}]"), "must be a number"))?;
+            out[i] = Some(check(&format!("lr[{key:?}]"), x)?);
+        }
+        let get = |i: usize| {
+            out[i].ok_or_else(|| Error::value("lr", format!("is missing the key {:?}", names[i])))
+        };
+        return Ok(LearningRates {
+            a: get(0)?,
+            m: get(1)?,
+            d: get(2)?,
+            theta: get(3)?,
+            w: get(4)?,
+        });
+    }
+    let x: f64 = lr.extract().map_err(|_| {
+        Error::type_(
+            "lr",
+            "must be a number or a dict with keys a, m, d, theta, w",
+        )
+    })?;
+    Ok(LearningRates::uniform(check("lr", x)?))
+}
+
+/// Trains `net` in place over sequences (see `slidercrank.train`). Releases the GIL while Rust
+/// works; `callback(epoch, loss)` is called after every epoch (with the GIL) and may return
+/// False to stop. Returns the per-epoch loss history (mean e^2/2, online).
+#[pyfunction]
+#[pyo3(signature = (net, x, y_target, *, epochs=200, lr=None, mode="exact", optimizer="sgd",
+    momentum=0.9, beta1=0.9, beta2=0.999, eps=1e-8, shuffle=true, seed=0, callback=None))]
+#[allow(clippy::too_many_arguments)]
+fn train_srwnn<'py>(
+    py: Python<'py>,
+    net: &Bound<'py, PySrwnn>,
+    x: &Bound<'py, PyAny>,
+    y_target: &Bound<'py, PyAny>,
+    epochs: usize,
+    lr: Option<&Bound<'py, PyAny>>,
+    mode: &str,
+    optimizer: &str,
+    momentum: f64,
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+    shuffle: bool,
+    seed: u64,
+    callback: Option<Py<PyAny>>,
+) -> Result<Bound<'py, PyArray1<f64>>> {
+    let mode = parse_mode(mode)?;
+    let lr = match lr {
+        Some(l) if !l.is_none() => parse_lr(l)?,
+        _ => LearningRates::uniform(0.01),
+    };
+    let in01 = |name: &str, v: f64| -> Result<f64> {
+        if (0.0..1.0).contains(&v) {
+            Ok(v)
+        } else {
+            Err(Error::value(name, format!("must be in [0, 1), got {v}")))
+        }
+    };
+    let optimizer = match optimizer {
+        "sgd" => OptimizerKind::Sgd,
+        "momentum" => OptimizerKind::Momentum {
+            beta: in01("momentum", momentum)?,
+        },
+        "adam" => OptimizerKind::Adam {
+            beta1: in01("beta1", beta1)?,
+            beta2: in01("beta2", beta2)?,
+            eps: positive("eps", eps)?,
+        },
+        other => {
+            return Err(Error::value(
+                "optimizer",
+                format!("must be 'sgd', 'momentum' or 'adam', got {other:?}"),
+            ))
+        }
+    };
+    let cfg = TrainConfig {
+        epochs,
+        lr,
+        mode,
+        optimizer,
+        shuffle,
+        seed,
+    };
+    let mut guard = net
+        .try_borrow_mut()
+        .map_err(|_| Error::Runtime("net is in use by another call".to_owned()))?;
+    let seqs = read_sequences(x, y_target, guard.inner.n_inputs())?;
+    let inner = &mut guard.inner;
+    let mut py_err: Option<PyErr> = None;
+    let result = py.detach(|| {
+        let mut on_epoch = |epoch: usize, loss: f64| -> bool {
+            Python::attach(|py| {
+                if let Err(e) = py.check_signals() {
+                    py_err = Some(e);
+                    return false;
+                }
+                match &callback {
+                    None => true,
+                    Some(cb) => match cb.call1(py, (epoch, loss)) {
+                        // Only an explicit False stops training.
+                        Ok(r) => {
+                            let r = r.bind(py);
+                            !r.is_instance_of::<pyo3::types::PyBool>()
+                                || r.extract::<bool>().unwrap_or(true)
+                        }
+                        Err(e) => {
+                            py_err = Some(e);
+                            false
+                        }
+                    },
+                }
+            })
+        };
+        inner.train(&seqs, &cfg, &mut on_epoch)
+    });
+    if let Some(e) = py_err {
+        return Err(Error::Python(e));
+    }
+    let report = result.map_err(train_err)?;
+    Ok(vec_to_py1(py, report.loss))
+}
+
+/// Runs the plant under the model-based teacher (crank-space computed torque on the nominal
+/// model) and returns a dict of per-run arrays: `t, e4, de4, a_d, da_d, dda_d, a, da, theta,
+/// omega, phase, force` (lists of 1-D arrays, one per run) and `inertia_scale` (1-D).
+#[pyfunction]
+#[pyo3(signature = (*, runs=8, t_final=5.0, dt=1e-3, inertia_scale=(0.7, 1.3), theta0_offset=0.1,
+    omega0_offset=0.5, kp=400.0, kv=40.0, delta=0.02, force_limit=200.0, seed=0))]
+#[allow(clippy::too_many_arguments)]
+fn srwnn_teacher_data<'py>(
+    py: Python<'py>,
+    runs: usize,
+    t_final: f64,
+    dt: f64,
+    inertia_scale: (f64, f64),
+    theta0_offset: f64,
+    omega0_offset: f64,
+    kp: f64,
+    kv: f64,
+    delta: f64,
+    force_limit: f64,
+    seed: u64,
+) -> Result<Bound<'py, PyDict>> {
+    let mut cfg = TeacherDataConfig {
+        runs,
+        t_final,
+        dt,
+        inertia_scale,
+        theta0_offset,
+        omega0_offset,
+        seed,
+        ..TeacherDataConfig::default()
+    };
+    cfg.teacher.kp = kp;
+    cfg.teacher.kv = kv;
+    cfg.teacher.delta = delta;
+    cfg.teacher.force_limit = force_limit;
+    let out = py
+        .detach(|| train::generate_teacher_runs(&cfg))
+        .map_err(|e| match e {
+            TrainError::InvalidConfig(n) => {
+                Error::value(n.trim_start_matches("teacher."), "is invalid")
+            }
+            other => train_err(other),
+        })?;
+    let d = PyDict::new(py);
+    type Field = fn(&train::TeacherSample) -> f64;
+    let fields: [(&str, Field); 12] = [
+        ("t", |s| s.t),
+        ("e4", |s| s.e4),
+        ("de4", |s| s.de4),
+        ("a_d", |s| s.a_d),
+        ("da_d", |s| s.da_d),
+        ("dda_d", |s| s.dda_d),
+        ("a", |s| s.a),
+        ("da", |s| s.da),
+        ("theta", |s| s.theta),
+        ("omega", |s| s.omega),
+        ("phase", |s| s.phase),
+        ("force", |s| s.force),
+    ];
+    for (name, f) in fields {
+        let l = PyList::empty(py);
+        for r in &out {
+            l.append(vec_to_py1(py, r.samples.iter().map(f).collect()))?;
+        }
+        d.set_item(name, l)?;
+    }
+    d.set_item(
+        "inertia_scale",
+        vec_to_py1(py, out.iter().map(|r| r.inertia_scale).collect()),
+    )?;
+    Ok(d)
+}
 
 /// Adds this part's classes and functions to the module.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySrwnn>()?;
+    m.add_function(wrap_pyfunction!(train_srwnn, m)?)?;
+    m.add_function(wrap_pyfunction!(srwnn_teacher_data, m)?)?;
+    m.add("SRWNN_SUPPORTED_N_INPUTS", SUPPORTED_NI)?;
+    m.add("SRWNN_SUPPORTED_N_WAVELONS", SUPPORTED_NW)?;
     Ok(())
 }

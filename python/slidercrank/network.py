@@ -1,0 +1,409 @@
+"""The self-recurrent wavelet neural network (SRWNN) of the paper, sections 4.1-4.2.
+
+The network runs in Rust (``slidercrank._native.SRWNN``, the ``no_std`` crate's
+``Srwnn<f64, NI, NW>``); this module adds the Python-side conveniences: the named weight
+groups, JSON ``save``/``load`` that round-trips exactly, and :func:`train` with a progress bar.
+
+>>> import numpy as np
+>>> import slidercrank as sc
+>>> net = sc.SRWNN.paper()
+>>> net.weights.shape
+(16,)
+>>> y = net.run(np.zeros((5, 2)))
+>>> y_n, g = net.gradient([0.01, -0.02], mode="exact")
+>>> g.shape
+(16,)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slidercrank import _native
+
+__all__ = ["GROUPS", "SRWNN", "teacher_data", "train"]
+
+FloatArray = NDArray[np.float64]
+
+#: The weight groups of eq. (27), in the order of the flat vector.
+GROUPS: tuple[str, ...] = ("a", "m", "d", "theta", "w")
+
+_FORMAT = "slidercrank.srwnn"
+_VERSION = 1
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+class SRWNN:
+    """Self-recurrent wavelet neural network with ``n_inputs`` inputs and ``n_wavelons``
+    product nodes (``n_inputs * n_wavelons`` self-recurrent wavelets).
+
+    Forward pass (eqs. 18-23): ``u_jk(n) = x_k(n) + theta_jk phi_jk(n-1)``,
+    ``z_jk = (u_jk - m_jk) / d_jk``, ``phi(z) = -z exp(-z^2/2)``,
+    ``y = sum_j w_j prod_k phi(z_jk) + sum_k a_k x_k``.
+
+    The flat weight vector is ``[a_k, m_jk, d_jk, theta_jk, w_j]`` with j major
+    (``m_11, m_12, m_21, ...``). Without ``weights`` they are drawn (seeded) for inputs of
+    order one: scale the data, or pass weights. Every ``|d_jk|`` is kept at or above
+    ``d_min``. Supported sizes: ``n_inputs`` in 1..6 and ``n_wavelons`` in
+    {1, 2, 3, 4, 5, 6, 8, 10, 12, 16}.
+    """
+
+    __slots__ = ("_net",)
+
+    def __init__(
+        self,
+        n_inputs: int,
+        n_wavelons: int,
+        *,
+        seed: int = 0,
+        weights: ArrayLike | None = None,
+        d_min: float = 1e-3,
+        sensitivity_limit: float = 1e8,
+    ) -> None:
+        for name, v in (("n_inputs", n_inputs), ("n_wavelons", n_wavelons), ("seed", seed)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise TypeError(f"{name} must be an integer, got {type(v).__name__}")
+            if v < 0:
+                raise ValueError(f"{name} must not be negative, got {v}")
+        self._net = _native.SRWNN(
+            int(n_inputs),
+            int(n_wavelons),
+            seed=int(seed),
+            weights=None if weights is None else np.asarray(weights, dtype=np.float64),
+            d_min=float(d_min),
+            sensitivity_limit=float(sensitivity_limit),
+        )
+
+    @classmethod
+    def _wrap(cls, native: _native.SRWNN) -> SRWNN:
+        obj = cls.__new__(cls)
+        obj._net = native
+        return obj
+
+    @classmethod
+    def paper(cls) -> SRWNN:
+        """The paper's initial weights, eq. (58): inputs (e4, de4), 2 product nodes."""
+        return cls._wrap(_native.SRWNN.paper())
+
+    # -- sizes and configuration ----------------------------------------------------------
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs N_i."""
+        return self._net.n_inputs
+
+    @property
+    def n_wavelons(self) -> int:
+        """Number of product nodes N_w."""
+        return self._net.n_wavelons
+
+    @property
+    def n_weights(self) -> int:
+        """Length of the flat weight vector, N_i + 3 N_i N_w + N_w."""
+        return self._net.n_weights
+
+    @property
+    def d_min(self) -> float:
+        """Smallest allowed |d_jk|."""
+        return self._net.d_min
+
+    @property
+    def sensitivity_limit(self) -> float:
+        """Clip bound of the recurrent sensitivities (exact mode)."""
+        return self._net.sensitivity_limit
+
+    @property
+    def native(self) -> _native.SRWNN:
+        """The underlying Rust object."""
+        return self._net
+
+    # -- weights ---------------------------------------------------------------------------
+
+    @property
+    def weights(self) -> FloatArray:
+        """A copy of the flat weight vector; assigning sets all weights (dilation guard
+        applied; the memory is kept, call :meth:`reset` for a clean start)."""
+        return self._net.weights
+
+    @weights.setter
+    def weights(self, value: ArrayLike) -> None:
+        self._net.weights = np.asarray(value, dtype=np.float64)
+
+    def layout(self) -> dict[str, slice]:
+        """The slice of each group of eq. (27) in the flat vector."""
+        ni, nw = self.n_inputs, self.n_wavelons
+        nn = ni * nw
+        starts = [0, ni, ni + nn, ni + 2 * nn, ni + 3 * nn, ni + 3 * nn + nw]
+        return {g: slice(starts[i], starts[i + 1]) for i, g in enumerate(GROUPS)}
+
+    def parts(self) -> dict[str, FloatArray]:
+        """The weights by group: ``a`` (N_i,), ``m``, ``d``, ``theta`` (N_w, N_i), ``w``
+        (N_w,) (copies)."""
+        w = self.weights
+        out: dict[str, FloatArray] = {}
+        for g, s in self.layout().items():
+            v = w[s].copy()
+            out[g] = v.reshape(self.n_wavelons, self.n_inputs) if g in ("m", "d", "theta") else v
+        return out
+
+    def weight_norm(self) -> float:
+        """Euclidean norm of the flat weight vector."""
+        return float(np.linalg.norm(self.weights))
+
+    # -- state -----------------------------------------------------------------------------
+
+    @property
+    def memory(self) -> FloatArray:
+        """The memory phi_jk(n-1), shape (n_wavelons, n_inputs) (a copy)."""
+        return self._net.memory
+
+    @property
+    def sensitivities(self) -> FloatArray:
+        """d phi_jk(n-1) / d(m_jk, d_jk, theta_jk), shape (n_wavelons, n_inputs, 3)."""
+        return self._net.sensitivities
+
+    @property
+    def sensitivity_clips(self) -> int:
+        """Sensitivity entries clipped since the last reset (0: exact mode is exact)."""
+        return self._net.sensitivity_clips
+
+    def set_state(self, memory: ArrayLike, sensitivities: ArrayLike) -> None:
+        """Restores the memory and the recurrent sensitivities."""
+        self._net.set_state(memory, sensitivities)
+
+    def reset(self) -> None:
+        """Zeroes the memory and the recurrent sensitivities."""
+        self._net.reset()
+
+    # -- running ---------------------------------------------------------------------------
+
+    def run(self, x: ArrayLike) -> FloatArray:
+        """Runs over ``x`` of shape (N, n_inputs), carrying the memory; returns y (N,)."""
+        return self._net.run(x)
+
+    def gradient(self, x_n: ArrayLike, mode: str = "exact") -> tuple[float, FloatArray]:
+        """One more step like :meth:`run` for one sample ``x_n`` (n_inputs,): returns
+        ``(y_n, dy_n/dW)``. ``"exact"`` differentiates through the whole sequence since
+        :meth:`reset`; ``"truncated"`` holds phi(n-1) fixed (eqs. 29-33 with the product
+        rule that eq. 34 omits)."""
+        return self._net.gradient(x_n, mode)
+
+    def evaluate(self, x: ArrayLike | Sequence[ArrayLike], y_target: Any) -> float:
+        """Mean e^2/2 over the sequences, each from a reset memory (net unchanged)."""
+        xs, ys = _as_sequences(x, y_target)
+        return self._net.evaluate(xs, ys)
+
+    def copy(self) -> SRWNN:
+        """An independent copy (weights, configuration and state)."""
+        return SRWNN._wrap(self._net.copy())
+
+    def __copy__(self) -> SRWNN:
+        return self.copy()
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> SRWNN:
+        return self.copy()
+
+    def __repr__(self) -> str:
+        return (
+            f"SRWNN(n_inputs={self.n_inputs}, n_wavelons={self.n_wavelons}, "
+            f"n_weights={self.n_weights})"
+        )
+
+    # -- persistence -----------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready description: sizes, configuration, weights (flat and by group) and
+        the recurrent state. Floats are written with ``repr``, which round-trips exactly."""
+        return {
+            "format": _FORMAT,
+            "version": _VERSION,
+            "n_inputs": self.n_inputs,
+            "n_wavelons": self.n_wavelons,
+            "d_min": self.d_min,
+            "sensitivity_limit": self.sensitivity_limit,
+            "layout": "[a_k, m_jk, d_jk, theta_jk, w_j], j major",
+            "weights": [float(v) for v in self.weights],
+            "memory": self.memory.tolist(),
+            "sensitivities": self.sensitivities.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SRWNN:
+        """The inverse of :meth:`to_dict`."""
+        if not isinstance(data, Mapping):
+            raise TypeError(f"data must be a mapping, got {type(data).__name__}")
+        if data.get("format") != _FORMAT:
+            raise ValueError(f"data is not an SRWNN description (format {data.get('format')!r})")
+        if data.get("version") != _VERSION:
+            raise ValueError(f"data has unsupported version {data.get('version')!r}")
+        try:
+            net = cls(
+                int(data["n_inputs"]),
+                int(data["n_wavelons"]),
+                weights=np.asarray(data["weights"], dtype=np.float64),
+                d_min=float(data["d_min"]),
+                sensitivity_limit=float(data["sensitivity_limit"]),
+            )
+        except KeyError as e:
+            raise ValueError(f"data is missing the field {e.args[0]!r}") from None
+        if "memory" in data and "sensitivities" in data:
+            net.set_state(
+                np.asarray(data["memory"], dtype=np.float64),
+                np.asarray(data["sensitivities"], dtype=np.float64),
+            )
+        return net
+
+    def save(self, path: PathLike) -> None:
+        """Writes the network (weights, configuration, state) as JSON."""
+        with open(path, "w", encoding="utf-8") as f:
+            json.dump(self.to_dict(), f, indent=1, allow_nan=False)
+            f.write("\n")
+
+    @classmethod
+    def load(cls, path: PathLike) -> SRWNN:
+        """Reads a network written by :meth:`save` (bit-exact)."""
+        with open(path, encoding="utf-8") as f:
+            return cls.from_dict(json.load(f))
+
+
+def _as_sequences(x: Any, y: Any) -> tuple[Any, Any]:
+    """Lists of sequences stay lists (of float64 arrays); arrays become float64 arrays."""
+    if isinstance(x, (list, tuple)):
+        if not isinstance(y, (list, tuple)):
+            raise TypeError("y_target must be a list of 1-D arrays when x is a list of sequences")
+        return (
+            [np.asarray(v, dtype=np.float64) for v in x],
+            [np.asarray(v, dtype=np.float64) for v in y],
+        )
+    return np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+
+
+def train(
+    net: SRWNN,
+    x: ArrayLike | Sequence[ArrayLike],
+    y_target: Any,
+    epochs: int = 200,
+    lr: float | Mapping[str, float] | None = None,
+    *,
+    mode: str = "exact",
+    optimizer: str = "sgd",
+    momentum: float = 0.9,
+    beta1: float = 0.9,
+    beta2: float = 0.999,
+    eps: float = 1e-8,
+    shuffle: bool = True,
+    seed: int = 0,
+    progress: bool = False,
+    callback: Callable[[int, float], bool | None] | None = None,
+) -> FloatArray:
+    """Offline training (eqs. 25-28) of ``net`` in place; returns the loss history.
+
+    ``x``: one sequence (N, n_inputs), several of equal length (S, N, n_inputs), or a list of
+    (N_i, n_inputs) arrays; ``y_target`` correspondingly (N,), (S, N) or a list. The memory is
+    reset at the start of every sequence, whole sequences are shuffled each epoch (seeded),
+    the samples inside a sequence keep their order.
+
+    ``lr``: one rate for all groups or ``dict(a=, m=, d=, theta=, w=)`` (eq. 27); default
+    0.01. ``optimizer``: ``"sgd"`` (the paper's plain gradient descent), ``"momentum"`` or
+    ``"adam"``. ``mode``: ``"exact"`` (real-time recurrent learning) or ``"truncated"``.
+
+    The loss of an epoch is the mean of e^2/2 over its samples, each error taken before its
+    update. Rust does the work with the GIL released; ``progress=True`` shows a tqdm bar and
+    ``callback(epoch, loss)`` is called after each epoch (returning ``False`` stops).
+    Ctrl-C interrupts between epochs (the weights are then those after the last epoch).
+    """
+    if not isinstance(net, SRWNN):
+        raise TypeError(f"net must be an SRWNN, got {type(net).__name__}")
+    if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)):
+        raise TypeError(f"epochs must be an integer, got {type(epochs).__name__}")
+    if epochs < 0:
+        raise ValueError(f"epochs must not be negative, got {epochs}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if lr is not None and not isinstance(lr, (int, float, np.floating, np.integer)):
+        if not isinstance(lr, Mapping):
+            raise TypeError(f"lr must be a number or a dict, got {type(lr).__name__}")
+        lr = {str(k): float(v) for k, v in lr.items()}
+    elif lr is not None:
+        lr = float(lr)
+    xs, ys = _as_sequences(x, y_target)
+
+    bar: Any = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=int(epochs), desc="SRWNN training", unit="epoch")
+
+    def on_epoch(epoch: int, loss: float) -> bool:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss:.4g}")
+        if callback is not None:
+            r = callback(epoch, loss)
+            if r is False:
+                return False
+        return True
+
+    try:
+        return _native.train_srwnn(
+            net.native,
+            xs,
+            ys,
+            epochs=int(epochs),
+            lr=lr,
+            mode=mode,
+            optimizer=optimizer,
+            momentum=momentum,
+            beta1=beta1,
+            beta2=beta2,
+            eps=eps,
+            shuffle=bool(shuffle),
+            seed=int(seed),
+            callback=on_epoch if (bar is not None or callback is not None) else None,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def teacher_data(
+    inputs: str = "extended",
+    *,
+    runs: int = 8,
+    t_final: float = 5.0,
+    dt: float = 1e-3,
+    inertia_scale: tuple[float, float] = (0.7, 1.3),
+    theta0_offset: float = 0.1,
+    omega0_offset: float = 0.5,
+    seed: int = 0,
+    **teacher: float,
+) -> tuple[list[FloatArray], list[FloatArray], dict[str, Any]]:
+    """Training data from the plant under the model-based teacher (crank-space computed
+    torque on the nominal model, see docs/srwnn.md): returns ``(x, y, raw)`` with ``x`` a
+    list of (N, n_inputs) arrays, ``y`` the teacher's force per run, and ``raw`` all recorded
+    signals. ``inputs``: ``"paper"`` (e4, de4) or ``"extended"`` (e4, de4, a_d, da_d, dda_d).
+    Extra keywords (kp, kv, delta, force_limit) tune the teacher. The data are unscaled (SI).
+    """
+    cols = {"paper": ("e4", "de4"), "extended": ("e4", "de4", "a_d", "da_d", "dda_d")}
+    if inputs not in cols:
+        raise ValueError(f"inputs must be 'paper' or 'extended', got {inputs!r}")
+    raw = _native.srwnn_teacher_data(
+        runs=runs,
+        t_final=t_final,
+        dt=dt,
+        inertia_scale=inertia_scale,
+        theta0_offset=theta0_offset,
+        omega0_offset=omega0_offset,
+        seed=seed,
+        **teacher,
+    )
+    x = [np.column_stack([raw[c][i] for c in cols[inputs]]) for i in range(len(raw["force"]))]
+    y = [np.asarray(f) for f in raw["force"]]
+    return x, y, raw
