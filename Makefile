@@ -60,7 +60,7 @@ embedded-check:
 
 python-check: setup
 	$(VPY) -m ruff check python tests examples
-	$(VPY) -m mypy
+	$(VPY) -m mypy python/slidercrank
 	$(VPY) -m mypy.stubtest slidercrank._native
 	$(VPY) -m pytest
 
