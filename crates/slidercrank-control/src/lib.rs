@@ -9,6 +9,7 @@
 
 pub mod computed_torque;
 pub mod control;
+pub mod hybrid;
 pub mod model;
 pub mod observer;
 pub mod smc;

@@ -77,6 +77,12 @@ use crate::control::{check_non_negative, check_positive, ConfigError, Fault};
 use crate::model::SliderCrank;
 use crate::{c, Real};
 
+/// `a > b`, false if either is NaN (reads better than a negated comparison).
+#[inline(always)]
+pub(crate) fn gt<T: Real>(a: T, b: T) -> bool {
+    a > b
+}
+
 /// The switching function of a sliding-mode term.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Switching<T> {
@@ -304,7 +310,7 @@ pub fn constrained_acceleration<T: Real>(
     let a12 = l2 * c12;
     let a21 = -l1 * s1 - l2 * s12;
     let a22 = -l2 * s12;
-    if !(a12.abs() > c::<T>(1e-6) * l2) {
+    if !gt(a12.abs(), c::<T>(1e-6) * l2) {
         return None;
     }
     let w1 = qd[0] * qd[0];
@@ -477,7 +483,7 @@ fn tangent<T: Real>(model: &SliderCrank<T>, q: &Vector4<T>) -> Option<Vector4<T>
     let (s1, c1) = q[0].sin_cos();
     let (s12, c12) = (q[0] + q[1]).sin_cos();
     let a12 = p.l2 * c12;
-    if !(a12.abs() > c::<T>(1e-6) * p.l2) {
+    if !gt(a12.abs(), c::<T>(1e-6) * p.l2) {
         return None;
     }
     let r = (p.l1 * c1 + p.l2 * c12) / a12;

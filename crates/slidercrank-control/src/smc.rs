@@ -40,6 +40,7 @@ use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
     Fault, ForceLimit, Measurement,
 };
+use crate::observer::gt;
 use crate::observer::Switching;
 use crate::reference::ReferenceSample;
 use crate::{c, Real};
@@ -127,7 +128,7 @@ impl<T: Real> SmcConfig<T> {
         check_non_negative(self.kb, "kb")?;
         check_non_negative(self.ds4_filter, "ds4_filter")?;
         self.switching.validate("boundary_layer")?;
-        if !(self.force_limit.max() > T::zero()) {
+        if !gt(self.force_limit.max(), T::zero()) {
             return Err(ConfigError::NotPositive("force_limit"));
         }
         Ok(())

@@ -1,0 +1,648 @@
+//! The hybrid SRWNN + sliding-mode controller of eq. (35), with online adaptation.
+//!
+//! ```text
+//! F1   = sat_Fmax(U_smc + U_NN)                                   (eq. 35)
+//! U_smc = ka sw(sigma) + kb s4,  s4 = de4 + lambda e4              (eq. 36, crate::smc)
+//! U_NN  = c_y * SRWNN(x),  x_i = (feature_i - offset_i) * scale_i  (eq. 37)
+//! ```
+//!
+//! The network inputs are configurable ([`InputSpec`]): the paper's `x = (e4, de4)`, or an
+//! extended, scaled set that also sees the reference (`a_d, da_d, dda_d`) so that the
+//! network can represent the inverse dynamics along the reference, which a function of the
+//! errors alone cannot.
+//!
+//! # Online adaptation law
+//!
+//! Eq. (52) cannot be used: it contains the unknown parameter error itself (see
+//! `docs/paper-notes.md`). Instead the weights descend the instantaneous cost `s4^2 / 2`
+//! through the network. Because a positive force reduces `s4` (`d ds4 / d F1 = -a'^2 / J`),
+//! the descent direction is `+s4 dU_NN/dW`, and the law, per weight group `g`, is
+//!
+//! ```text
+//! W' = Gamma_g rho s4 (dU_NN/dW)_g / N  -  sigma (W - W0)      (continuous time)
+//! N  = 1 + |dU_NN/dW|^2   (normalized)  or  1
+//! rho = (a'^2 / J)(theta1) / max (a'^2 / J)   (authority weighting)  or  1
+//! W_{k+1} = Proj( W_k + dt W'_k ),  Proj: |W - W0| <= R,  then |d_jk| >= d_min
+//! ```
+//!
+//! with `W0` the offline weights (sigma-modification leaks towards them), a dead zone
+//! (no adaptation while `|s4| <= s4_dead_zone`), optional freezing while the force limit is
+//! active (anti-windup), and `dU_NN/dW` exact (real-time recurrent learning) or truncated
+//! ([`GradientMode`]). The update is computed after the output of this step (it acts from the
+//! next step on). A non-finite update is rejected (weights unchanged, counted).
+//!
+//! ```
+//! use nalgebra::Vector4;
+//! use slidercrank_control::control::{Controller, Measurement};
+//! use slidercrank_control::hybrid::{Hybrid, HybridConfig};
+//! use slidercrank_control::model::SliderCrank;
+//! use slidercrank_control::reference::SineReference;
+//! let mech = SliderCrank::<f64>::paper();
+//! let mut ctl = Hybrid::new(HybridConfig::paper()).unwrap();
+//! let r = SineReference::paper().sample(&mech, 0.0);
+//! let (q, qd) = mech.state_from_reduced(r.theta1, r.omega1);
+//! let out = ctl.update(&Measurement { q, qd }, &r, 1e-3);
+//! assert!(out.force.is_finite());
+//! assert_eq!(out.force, out.u_smc + out.u_nn);
+//! ```
+
+use crate::control::{
+    check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
+    Fault, Measurement,
+};
+use crate::observer::gt;
+use crate::observer::{Observer, ObserverConfig, ObserverOutput};
+use crate::reference::ReferenceSample;
+use crate::smc::{slider_errors, zero_output, SmcConfig, SmcState};
+use crate::srwnn::{GradientMode, PerGroup, Srwnn, SrwnnConfig, SrwnnState, Weights};
+use crate::{c, Real};
+use nalgebra::Vector4;
+
+/// One network input feature.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Feature {
+    /// Slider error `e4 = a_d - a`, m.
+    E4,
+    /// Slider velocity error `de4 = da_d - qd4`, m/s.
+    De4,
+    /// Sliding variable `s4`, m/s.
+    S4,
+    /// Slider reference `a_d`, m.
+    RefPos,
+    /// Reference velocity `da_d`, m/s.
+    RefVel,
+    /// Reference acceleration `dda_d`, m/s^2.
+    RefAcc,
+    /// `sin(theta1_d)` of the crank reference.
+    SinRefTheta,
+    /// `cos(theta1_d)` of the crank reference.
+    CosRefTheta,
+    /// Crank reference speed `omega1_d`, rad/s.
+    RefOmega,
+    /// Crank reference acceleration `alpha1_d`, rad/s^2.
+    RefAlpha,
+    /// `sin(theta1)` of the measured crank angle.
+    SinTheta,
+    /// `cos(theta1)` of the measured crank angle.
+    CosTheta,
+    /// Crank speed `qd1` (estimated), rad/s.
+    Omega,
+    /// Slider velocity `qd4` (estimated), m/s.
+    SliderVel,
+}
+
+/// The network's inputs: `x_i = (feature_i - offset_i) * scale_i`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputSpec<T, const NI: usize> {
+    /// Which feature feeds input `i`.
+    pub features: [Feature; NI],
+    /// Subtracted from the feature.
+    pub offset: [T; NI],
+    /// Multiplies the feature after the offset (finite, non-zero).
+    pub scale: [T; NI],
+}
+
+impl<T: Real> InputSpec<T, 2> {
+    /// The paper's inputs `(e4, de4)`, unscaled (SI units), as eq. (58) expects.
+    pub fn paper() -> Self {
+        InputSpec {
+            features: [Feature::E4, Feature::De4],
+            offset: [T::zero(); 2],
+            scale: [T::one(); 2],
+        }
+    }
+}
+
+impl<T: Real> InputSpec<T, 5> {
+    /// An extended, scaled set for the paper's reference: `e4` in mm, `de4` in cm/s, and the
+    /// reference `(a_d - 0.3)/0.3`, `da_d/0.754`, `dda_d/1.895` (each in about `[-1, 1]`).
+    pub fn extended() -> Self {
+        InputSpec {
+            features: [
+                Feature::E4,
+                Feature::De4,
+                Feature::RefPos,
+                Feature::RefVel,
+                Feature::RefAcc,
+            ],
+            offset: [T::zero(), T::zero(), c(0.3), T::zero(), T::zero()],
+            scale: [
+                c(1e3),
+                c(1e2),
+                c(1.0 / 0.3),
+                c(1.0 / (0.3 * 2.5133)),
+                c(1.0 / (0.3 * 2.5133 * 2.5133)),
+            ],
+        }
+    }
+}
+
+impl<T: Real, const NI: usize> InputSpec<T, NI> {
+    /// Checks offsets (finite) and scales (finite, non-zero).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for i in 0..NI {
+            if !self.offset[i].is_finite() {
+                return Err(ConfigError::NonFinite("inputs.offset"));
+            }
+            if !self.scale[i].is_finite() {
+                return Err(ConfigError::NonFinite("inputs.scale"));
+            }
+            if self.scale[i] == T::zero() {
+                return Err(ConfigError::OutOfRange("inputs.scale"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The raw value of one feature.
+    pub fn feature(
+        f: Feature,
+        m: &Measurement<T>,
+        r: &ReferenceSample<T>,
+        e4: T,
+        de4: T,
+        s4: T,
+    ) -> T {
+        match f {
+            Feature::E4 => e4,
+            Feature::De4 => de4,
+            Feature::S4 => s4,
+            Feature::RefPos => r.a,
+            Feature::RefVel => r.da,
+            Feature::RefAcc => r.dda,
+            Feature::SinRefTheta => r.theta1.sin(),
+            Feature::CosRefTheta => r.theta1.cos(),
+            Feature::RefOmega => r.omega1,
+            Feature::RefAlpha => r.alpha1,
+            Feature::SinTheta => m.q[0].sin(),
+            Feature::CosTheta => m.q[0].cos(),
+            Feature::Omega => m.qd[0],
+            Feature::SliderVel => m.qd[3],
+        }
+    }
+
+    /// The network input vector for a measurement and a reference sample (`e4`, `de4`, `s4`
+    /// as computed by the controller). Training data must be built with this same function.
+    pub fn evaluate(
+        &self,
+        m: &Measurement<T>,
+        r: &ReferenceSample<T>,
+        e4: T,
+        de4: T,
+        s4: T,
+    ) -> [T; NI] {
+        let mut x = [T::zero(); NI];
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi = (Self::feature(self.features[i], m, r, e4, de4, s4) - self.offset[i])
+                * self.scale[i];
+        }
+        x
+    }
+}
+
+/// The online adaptation law (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptation<T> {
+    /// Online adaptation on/off.
+    pub enabled: bool,
+    /// Adaptation gains `Gamma_g` per weight group, 1/(s N m/s) in the units of `s4 dU/dW`;
+    /// finite, `>= 0`.
+    pub rates: PerGroup<T>,
+    /// Gradient of the network output: exact (RTRL) or truncated.
+    pub gradient: GradientMode,
+    /// Sigma-modification leak towards the offline weights, 1/s; `>= 0`.
+    pub sigma: T,
+    /// Radius `R` of the ball around the offline weights the weights are projected onto;
+    /// `> 0` (infinity: no projection).
+    pub radius: T,
+    /// No adaptation while `|s4|` is at most this, m/s; `>= 0`.
+    pub s4_dead_zone: T,
+    /// The adaptation sees `s4` clipped to `[-s4_limit, s4_limit]`, m/s; `> 0` (infinity: no
+    /// clip). Large `s4` comes from transients (the observer converging, a start off the
+    /// reference), not from a network error worth learning.
+    pub s4_limit: T,
+    /// Normalize the gradient step by `1 + |dU_NN/dW|^2`.
+    pub normalize: bool,
+    /// No adaptation while the force limit clips the output.
+    pub freeze_when_saturated: bool,
+    /// Weight the step by the normalized control authority `rho(theta1) = b(theta1) / b_max`,
+    /// `b = a'(theta1)^2 / J(theta1) = -d ds4 / d F1` of the nominal model at the measured
+    /// crank angle: the one-step plant sensitivity that the gradient of `s4^2/2` through the
+    /// plant contains and that vanishes at the dead centres, where the force cannot move the
+    /// slider and adapting on `s4` only winds the weights up.
+    pub authority_weighting: bool,
+}
+
+impl<T: Real> Adaptation<T> {
+    /// Adaptation switched off.
+    pub fn off() -> Self {
+        let mut a = Self::tuned();
+        a.enabled = false;
+        a
+    }
+
+    /// The paper preset's law: plain gradient descent of `s4^2/2` with the truncated
+    /// gradient of eqs. (29)–(33) (product rule included), `Gamma = 0.01` for every group
+    /// (the paper gives no rate; with `Gamma = 1` and the paper's observer the weights
+    /// drift without bound), no leak, no projection, no dead zone.
+    pub fn paper() -> Self {
+        Adaptation {
+            enabled: true,
+            rates: PerGroup::uniform(c(0.01)),
+            gradient: GradientMode::Truncated,
+            sigma: T::zero(),
+            radius: T::max_value().unwrap_or(T::one() / T::zero()),
+            s4_dead_zone: T::zero(),
+            s4_limit: T::max_value().unwrap_or(T::one() / T::zero()),
+            normalize: false,
+            freeze_when_saturated: false,
+            authority_weighting: false,
+        }
+    }
+
+    /// The project's law: normalized gradient (each step is bounded by `dt Gamma |s4| / 2`
+    /// whatever the size of the inputs), fast on the linear weights `a` and the output
+    /// weights `w` (`Gamma = 2e5`), slower on the wavelet shapes `m, d, theta` (`Gamma = 20`),
+    /// exact (RTRL) gradient, authority weighting, `s4` clipped at 0.05 m/s, leak
+    /// `sigma = 0.02 /s`, projection radius 30 around the offline weights, dead zone
+    /// `1e-4 m/s`, frozen while saturated. Unnormalized steps with these gains lose the
+    /// reference in some runs (the crank reverses at a dead centre), which is why the
+    /// normalization is on.
+    pub fn tuned() -> Self {
+        Adaptation {
+            enabled: true,
+            rates: PerGroup {
+                a: c(2e5),
+                m: c(20.0),
+                d: c(20.0),
+                theta: c(20.0),
+                w: c(2e5),
+            },
+            gradient: GradientMode::Exact,
+            sigma: c(0.02),
+            radius: c(30.0),
+            s4_dead_zone: c(1e-4),
+            s4_limit: c(0.05),
+            normalize: true,
+            freeze_when_saturated: true,
+            authority_weighting: true,
+        }
+    }
+
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (v, n) in [
+            (self.rates.a, "adaptation.rates.a"),
+            (self.rates.m, "adaptation.rates.m"),
+            (self.rates.d, "adaptation.rates.d"),
+            (self.rates.theta, "adaptation.rates.theta"),
+            (self.rates.w, "adaptation.rates.w"),
+        ] {
+            check_non_negative(v, n)?;
+        }
+        check_non_negative(self.sigma, "adaptation.sigma")?;
+        check_non_negative(self.s4_dead_zone, "adaptation.s4_dead_zone")?;
+        if !gt(self.radius, T::zero()) {
+            return Err(ConfigError::NotPositive("adaptation.radius"));
+        }
+        if !gt(self.s4_limit, T::zero()) {
+            return Err(ConfigError::NotPositive("adaptation.s4_limit"));
+        }
+        Ok(())
+    }
+}
+
+/// Hybrid controller configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HybridConfig<T, const NI: usize, const NW: usize> {
+    /// The sliding-mode part (gains, law, boundary layer, force limit).
+    pub smc: SmcConfig<T>,
+    /// The observer to pair the controller with (used by [`ObservedController`] and by the
+    /// closed-loop runner; the controller itself takes velocities from its measurement).
+    pub observer: ObserverConfig<T>,
+    /// Offline-trained weights `W0` (initial weights, centre of the leak and projection).
+    pub weights: Weights<T, NI, NW>,
+    /// Network configuration (dilation guard, sensitivity limit).
+    pub net: SrwnnConfig<T>,
+    /// Network inputs.
+    pub inputs: InputSpec<T, NI>,
+    /// Output scale `c_y`: `U_NN = c_y y`, N per network unit; finite.
+    pub output_scale: T,
+    /// Online adaptation law.
+    pub adaptation: Adaptation<T>,
+}
+
+impl<T: Real> HybridConfig<T, 2, 2> {
+    /// The paper: SRWNN with the weights of eq. (58) on `(e4, de4)`, `ka = kb = 0.01`
+    /// (eq. 36 as printed, [`SmcConfig::paper`]), the paper's observer, and
+    /// [`Adaptation::paper`]. No force limit.
+    ///
+    /// ```
+    /// let cfg = slidercrank_control::hybrid::HybridConfig::<f64, 2, 2>::paper();
+    /// assert_eq!(cfg.weights.a, [0.1999, 3.5]);
+    /// ```
+    pub fn paper() -> Self {
+        let net = Srwnn::<T, 2, 2>::paper();
+        HybridConfig {
+            smc: SmcConfig::paper(),
+            observer: ObserverConfig::paper(),
+            weights: *net.weights(),
+            net: *net.config(),
+            inputs: InputSpec::paper(),
+            output_scale: T::one(),
+            adaptation: Adaptation::paper(),
+        }
+    }
+}
+
+impl<T: Real, const NI: usize, const NW: usize> HybridConfig<T, NI, NW> {
+    /// The project's tuning around offline-trained `weights` for the given `inputs` (they must
+    /// be the inputs the weights were trained on): [`SmcConfig::tuned`] with `kb = 300 N s/m`,
+    /// [`ObserverConfig::tuned`], [`Adaptation::tuned`], output scale 1 N.
+    pub fn tuned(weights: Weights<T, NI, NW>, inputs: InputSpec<T, NI>) -> Self {
+        let mut smc = SmcConfig::tuned();
+        smc.kb = c(300.0);
+        HybridConfig {
+            smc,
+            observer: ObserverConfig::tuned(),
+            weights,
+            net: SrwnnConfig::default(),
+            inputs,
+            output_scale: T::one(),
+            adaptation: Adaptation::tuned(),
+        }
+    }
+
+    /// Checks every part.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.smc.validate()?;
+        self.observer.validate()?;
+        self.inputs.validate()?;
+        self.adaptation.validate()?;
+        if !self.output_scale.is_finite() {
+            return Err(ConfigError::NonFinite("output_scale"));
+        }
+        check_positive(self.net.d_min, "net.d_min")?;
+        check_positive(self.net.sensitivity_limit, "net.sensitivity_limit")?;
+        if self.weights.first_non_finite().is_some() {
+            return Err(ConfigError::NonFinite("weights"));
+        }
+        Ok(())
+    }
+}
+
+/// The hybrid controller (implements [`Controller`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
+    cfg: HybridConfig<T, NI, NW>,
+    w0: Weights<T, NI, NW>,
+    net: Srwnn<T, NI, NW>,
+    smc: SmcState<T>,
+    last: ControlOutput<T>,
+    rejected: u32,
+    inv_b_max: T,
+}
+
+/// `1 / max_theta a'(theta)^2 / J(theta)` of a model, sampled at 512 crank angles.
+fn inverse_max_authority<T: Real>(model: &crate::model::SliderCrank<T>) -> T {
+    let mut b_max = T::zero();
+    for i in 0..512 {
+        let th = T::two_pi() * c::<T>(i as f64 / 512.0);
+        let r = model.reduced(th);
+        b_max = b_max.max(r.da * r.da / r.j);
+    }
+    T::one() / b_max
+}
+
+impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
+    /// A controller with a validated configuration; the network starts from the offline
+    /// weights (after the dilation guard) with its memory reset.
+    pub fn new(cfg: HybridConfig<T, NI, NW>) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let net =
+            Srwnn::new(cfg.weights, cfg.net).map_err(|_| ConfigError::OutOfRange("weights"))?;
+        Ok(Hybrid {
+            cfg,
+            w0: *net.weights(),
+            net,
+            smc: SmcState::new(),
+            last: zero_output(),
+            rejected: 0,
+            inv_b_max: inverse_max_authority(&cfg.observer.model),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &HybridConfig<T, NI, NW> {
+        &self.cfg
+    }
+
+    /// The network (current weights and memory).
+    pub fn network(&self) -> &Srwnn<T, NI, NW> {
+        &self.net
+    }
+
+    /// Switches online adaptation on or off (the weights are kept).
+    pub fn set_adaptation(&mut self, enabled: bool) {
+        self.cfg.adaptation.enabled = enabled;
+    }
+
+    /// How many weight updates were rejected as non-finite since the last reset.
+    pub fn rejected_updates(&self) -> u32 {
+        self.rejected
+    }
+
+    /// The last safe output.
+    pub fn last(&self) -> &ControlOutput<T> {
+        &self.last
+    }
+
+    fn hold(&self, fault: Fault) -> ControlOutput<T> {
+        let mut out = self.last;
+        out.fault = fault;
+        out
+    }
+
+    /// The adapted weights after one step, or `None` if they would not be finite.
+    fn adapted(&self, g: &Weights<T, NI, NW>, s4: T, dt: T) -> Option<Weights<T, NI, NW>> {
+        let ad = &self.cfg.adaptation;
+        let norm = if ad.normalize {
+            T::one() + g.dot(g)
+        } else {
+            T::one()
+        };
+        let k = dt * s4 / norm;
+        let leak = dt * ad.sigma;
+        let w0 = &self.w0;
+        let mut w = *self.net.weights();
+        let r = &ad.rates;
+        for i in 0..NI {
+            w.a[i] += k * r.a * g.a[i] - leak * (w.a[i] - w0.a[i]);
+        }
+        for j in 0..NW {
+            for i in 0..NI {
+                w.m[j][i] += k * r.m * g.m[j][i] - leak * (w.m[j][i] - w0.m[j][i]);
+                w.d[j][i] += k * r.d * g.d[j][i] - leak * (w.d[j][i] - w0.d[j][i]);
+                w.theta[j][i] +=
+                    k * r.theta * g.theta[j][i] - leak * (w.theta[j][i] - w0.theta[j][i]);
+            }
+            w.w[j] += k * r.w * g.w[j] - leak * (w.w[j] - w0.w[j]);
+        }
+        if ad.radius.is_finite() {
+            let mut dev = w;
+            dev.axpy(-T::one(), w0);
+            let n = dev.norm();
+            if !n.is_finite() {
+                return None;
+            }
+            if n > ad.radius {
+                let s = ad.radius / n;
+                w = *w0;
+                w.axpy(s, &dev);
+            }
+        }
+        w.is_finite().then_some(w)
+    }
+}
+
+impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, NW> {
+    fn update(
+        &mut self,
+        measurement: &Measurement<T>,
+        reference: &ReferenceSample<T>,
+        dt: T,
+    ) -> ControlOutput<T> {
+        if !inputs_finite(measurement, reference, dt) {
+            return self.hold(Fault::NonFiniteInput);
+        }
+        let (e4, de4) = slider_errors(measurement, reference);
+        let (parts, smc_next) = self.cfg.smc.evaluate(&self.smc, e4, de4, dt);
+        if !(parts.u.is_finite() && parts.s4.is_finite() && parts.ds4.is_finite()) {
+            return self.hold(Fault::NonFiniteOutput);
+        }
+        let x = self
+            .cfg
+            .inputs
+            .evaluate(measurement, reference, e4, de4, parts.s4);
+        let adapt = self.cfg.adaptation.enabled;
+        let memory: SrwnnState<T, NI, NW> = *self.net.state();
+        let mut g = Weights::zeros();
+        let y = if adapt {
+            self.net
+                .forward_gradient(&x, self.cfg.adaptation.gradient, &mut g)
+        } else {
+            self.net.forward(&x)
+        };
+        // The network leaves its state untouched on an error (non-finite input or result).
+        let Ok(y) = y else {
+            return self.hold(Fault::NonFiniteOutput);
+        };
+        let u_nn = self.cfg.output_scale * y;
+        let u = parts.u + u_nn;
+        if !(u_nn.is_finite() && u.is_finite()) {
+            // Undo the memory step so the fault leaves no trace.
+            let _ = self.net.set_state(memory);
+            return self.hold(Fault::NonFiniteOutput);
+        }
+        let (force, saturated) = self.cfg.smc.force_limit.apply(u);
+        let ad = self.cfg.adaptation;
+        if adapt && parts.s4.abs() > ad.s4_dead_zone && !(saturated && ad.freeze_when_saturated) {
+            // dU_NN/dW = c_y dy/dW.
+            let mut gu = g;
+            if self.cfg.output_scale != T::one() {
+                gu = g.map(|v| v * self.cfg.output_scale);
+            }
+            let mut s = parts.s4.max(-ad.s4_limit).min(ad.s4_limit);
+            if ad.authority_weighting {
+                let r = self.cfg.observer.model.reduced(measurement.q[0]);
+                s *= r.da * r.da / r.j * self.inv_b_max;
+            }
+            match self.adapted(&gu, s, dt) {
+                Some(w) if self.net.set_weights(w).is_ok() => {}
+                _ => self.rejected = self.rejected.saturating_add(1),
+            }
+        }
+        self.smc = smc_next;
+        self.last = ControlOutput {
+            force,
+            u_smc: parts.u,
+            u_nn,
+            e4,
+            s4: parts.s4,
+            weight_norm: self.net.weight_norm(),
+            saturated,
+            fault: Fault::None,
+        };
+        self.last
+    }
+
+    fn reset(&mut self) {
+        // The offline weights passed validation in `new`, so this cannot fail.
+        let _ = self.net.set_weights(self.w0);
+        self.net.reset();
+        self.smc = SmcState::new();
+        self.last = zero_output();
+        self.rejected = 0;
+    }
+}
+
+/// An observer and a controller run together at one sample: the observer estimates the
+/// velocities from the measured positions (and the force it held over the last interval),
+/// the controller sees the measured positions and the estimated velocities.
+///
+/// If the observer reports a fault, the controller is not called and its last output is
+/// returned with the observer's fault.
+#[derive(Clone, Copy, Debug)]
+pub struct ObservedController<T: Real, C> {
+    /// The observer.
+    pub observer: Observer<T>,
+    /// The controller.
+    pub controller: C,
+    last: ControlOutput<T>,
+}
+
+impl<T: Real, C: Controller<T>> ObservedController<T, C> {
+    /// Pairs an observer (built from `observer`) with `controller`.
+    pub fn new(observer: ObserverConfig<T>, controller: C) -> Result<Self, ConfigError> {
+        Ok(ObservedController {
+            observer: Observer::new(observer)?,
+            controller,
+            last: zero_output(),
+        })
+    }
+
+    /// Resets both; the observer starts from `(q0, qd0)` at the next measurement.
+    pub fn reset(&mut self, q0: &Vector4<T>, qd0: &Vector4<T>) -> Result<(), ConfigError> {
+        self.observer.reset(q0, qd0)?;
+        self.controller.reset();
+        self.last = zero_output();
+        Ok(())
+    }
+
+    /// One sample: measured positions at `t_k`, the reference at `t_k`, the sample time.
+    /// Returns the observer's estimate and the controller's output (the force to hold until
+    /// the next sample; it is also what the observer is given at the next call).
+    pub fn update(
+        &mut self,
+        q_measured: &Vector4<T>,
+        reference: &ReferenceSample<T>,
+        dt: T,
+    ) -> (ObserverOutput<T>, ControlOutput<T>) {
+        let est = self.observer.update(q_measured, self.last.force, dt);
+        if est.fault != Fault::None {
+            let mut out = self.last;
+            out.fault = est.fault;
+            return (est, out);
+        }
+        let m = Measurement {
+            q: *q_measured,
+            qd: est.qd_hat,
+        };
+        let out = self.controller.update(&m, reference, dt);
+        self.last = out;
+        (est, out)
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,373 @@
+use super::*;
+use crate::model::SliderCrank;
+use crate::observer::tests::closed_loop;
+use crate::reference::SineReference;
+use crate::srwnn::InitRanges;
+
+type H5 = Hybrid<f64, 5, 4>;
+
+fn random_weights(seed: u64) -> Weights<f64, 5, 4> {
+    let ranges = InitRanges {
+        a: (-0.1, 0.1),
+        m: (-1.0, 1.0),
+        d: (0.5, 1.5),
+        theta: (-0.2, 0.2),
+        w: (-0.1, 0.1),
+    };
+    Weights::random(seed, &ranges)
+}
+
+fn sample(t: f64) -> (Measurement<f64>, ReferenceSample<f64>) {
+    let mech = SliderCrank::<f64>::paper();
+    let r = SineReference::paper().sample(&mech, t);
+    let (q, qd) = mech.state_from_reduced(r.theta1 + 0.01, r.omega1 * 0.9);
+    (Measurement { q, qd }, r)
+}
+
+#[test]
+fn output_is_the_sum_of_the_parts_and_limited() {
+    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    cfg.adaptation.enabled = false;
+    let mut ctl = H5::new(cfg).unwrap();
+    for k in 0..100 {
+        let (m, r) = sample(k as f64 * 1e-2);
+        let out = ctl.update(&m, &r, 1e-3);
+        assert_eq!(out.fault, Fault::None);
+        let (f, sat) = cfg.smc.force_limit.apply(out.u_smc + out.u_nn);
+        assert_eq!(out.force, f);
+        assert_eq!(out.saturated, sat);
+        assert!(out.force.abs() <= 40.0);
+        assert!((out.e4 - (r.a - m.q[3])).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn adaptation_step_increases_the_network_output_when_s4_is_positive() {
+    // W += dt Gamma s4 dU/dW: to first order U_NN changes by dt Gamma s4 |dU/dW|^2 >= 0.
+    for gradient in [GradientMode::Truncated, GradientMode::Exact] {
+        let mut cfg = HybridConfig::tuned(random_weights(3), InputSpec::extended());
+        cfg.adaptation.gradient = gradient;
+        cfg.adaptation.sigma = 0.0;
+        cfg.adaptation.freeze_when_saturated = false;
+        let mut ctl = H5::new(cfg).unwrap();
+        let (m, r) = sample(0.3);
+        let before = *ctl.network();
+        let out = ctl.update(&m, &r, 1e-3);
+        assert!(out.s4 > 1e-3, "s4 = {}", out.s4);
+        // Same input, same memory: the adapted network gives a larger output.
+        let x = cfg.inputs.evaluate(&m, &r, out.e4, r.da - m.qd[3], out.s4);
+        let mut old = before;
+        let mut new = before;
+        new.set_weights(*ctl.network().weights()).unwrap();
+        let y_old = old.forward(&x).unwrap();
+        let y_new = new.forward(&x).unwrap();
+        assert!(y_new > y_old, "{gradient:?}: {y_new} <= {y_old}");
+    }
+}
+
+#[test]
+fn projection_keeps_weights_in_the_ball_and_finite() {
+    let mut cfg = HybridConfig::tuned(random_weights(5), InputSpec::extended());
+    cfg.adaptation.radius = 0.5;
+    cfg.adaptation.rates = PerGroup::uniform(1e6);
+    cfg.adaptation.normalize = false;
+    cfg.adaptation.freeze_when_saturated = false;
+    let w0 = cfg.weights;
+    let mut ctl = H5::new(cfg).unwrap();
+    for k in 0..500 {
+        let (mut m, r) = sample(k as f64 * 1e-3);
+        m.q[3] -= 0.05 * ((k % 7) as f64 - 3.0);
+        let out = ctl.update(&m, &r, 1e-3);
+        assert!(out.force.is_finite() && out.force.abs() <= 40.0);
+        let mut dev = *ctl.network().weights();
+        dev.axpy(-1.0, &w0);
+        assert!(dev.norm() <= 0.5 + 1e-9, "{}", dev.norm());
+    }
+}
+
+#[test]
+fn online_update_never_makes_weights_non_finite() {
+    // Paper preset: no projection, no leak, no limit; huge but finite inputs.
+    let mut ctl = Hybrid::new(HybridConfig::<f64, 2, 2>::paper()).unwrap();
+    let mut s = 7u64;
+    for k in 0..3000 {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mag = 10f64.powi(((s >> 33) % 600) as i32 - 300);
+        let sign = if (s >> 20) & 1 == 1 { 1.0 } else { -1.0 };
+        let (mut m, r) = sample(k as f64 * 1e-3);
+        m.q[3] += sign * mag;
+        m.qd[3] -= sign * mag;
+        let out = ctl.update(&m, &r, 1e-3);
+        assert!(out.force.is_finite(), "{out:?}");
+        assert!(out.u_smc.is_finite() && out.u_nn.is_finite());
+        assert!(ctl.network().weights().is_finite());
+        assert!(out.weight_norm.is_finite());
+    }
+}
+
+#[test]
+fn non_finite_inputs_hold_last_output_and_reset_recovers() {
+    let cfg = HybridConfig::tuned(random_weights(9), InputSpec::extended());
+    let mut ctl = H5::new(cfg).unwrap();
+    let (m, r) = sample(0.1);
+    let _ = ctl.update(&m, &r, 1e-3);
+    let good = ctl.update(&m, &r, 1e-3);
+    assert_eq!(good.fault, Fault::None);
+    let net = *ctl.network();
+    let mut bad_m = m;
+    bad_m.qd[0] = f64::NAN; // also a feature-free coordinate: still rejected
+    let bad_r = ReferenceSample {
+        alpha1: f64::INFINITY,
+        ..r
+    };
+    for (mm, rr, dt) in [
+        (bad_m, r, 1e-3),
+        (m, bad_r, 1e-3),
+        (m, r, 0.0),
+        (m, r, f64::NAN),
+    ] {
+        let out = ctl.update(&mm, &rr, dt);
+        assert_eq!(out.fault, Fault::NonFiniteInput);
+        assert_eq!(out.force, good.force);
+        assert_eq!(*ctl.network(), net);
+    }
+    // Finite inputs whose law overflows: NonFiniteOutput, state untouched.
+    let mut huge = m;
+    huge.q[3] = -1e308;
+    huge.qd[3] = -1e308;
+    let hr = ReferenceSample {
+        a: 1e308,
+        da: 1e308,
+        ..r
+    };
+    let out = ctl.update(&huge, &hr, 1e-3);
+    assert_eq!(out.fault, Fault::NonFiniteOutput);
+    assert_eq!(out.force, good.force);
+    assert_eq!(*ctl.network(), net);
+    // Huge finite errors: limited output.
+    let mut big = m;
+    big.q[3] = 1e150;
+    let out = ctl.update(&big, &r, 1e-3);
+    assert!(out.force.abs() <= 40.0 && out.saturated);
+    assert!(ctl.network().weights().is_finite());
+    // Reset: offline weights, memory zero, output zero.
+    ctl.reset();
+    assert_eq!(
+        ctl.network().weights(),
+        &H5::new(cfg).unwrap().network().weights().clone()
+    );
+    assert_eq!(*ctl.last(), zero_output());
+    let out = ctl.update(&m, &r, 1e-3);
+    assert_eq!(out.fault, Fault::None);
+}
+
+#[test]
+fn config_errors_name_the_argument() {
+    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    cfg.adaptation.rates.m = -1.0;
+    assert_eq!(
+        H5::new(cfg).unwrap_err().argument(),
+        Some("adaptation.rates.m")
+    );
+    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    cfg.inputs.scale[2] = 0.0;
+    assert_eq!(H5::new(cfg).unwrap_err().argument(), Some("inputs.scale"));
+    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    cfg.weights.w[1] = f64::NAN;
+    assert_eq!(H5::new(cfg).unwrap_err().argument(), Some("weights"));
+    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    cfg.adaptation.radius = 0.0;
+    assert_eq!(
+        H5::new(cfg).unwrap_err().argument(),
+        Some("adaptation.radius")
+    );
+}
+
+#[test]
+fn paper_preset_closed_loop_is_finite() {
+    let plant = SliderCrank::<f64>::paper();
+    let cfg = HybridConfig::<f64, 2, 2>::paper();
+    let mut ctl = Hybrid::new(cfg).unwrap();
+    let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
+    std::eprintln!("paper hybrid: {m:?}");
+    assert!(m.clean);
+    assert!(m.rms_e4.is_finite() && m.max_f.is_finite());
+    // ka = kb = 0.01 N and a PD-like network of gains 0.2 and 3.5 cannot produce the ~20 N
+    // the reference needs: the paper preset does not track (documented, not hidden).
+    assert!(m.rms_e4 > 0.05, "{m:?}");
+}
+
+#[test]
+fn online_adaptation_lowers_the_tracking_error() {
+    // From small random offline weights (an untrained network), adaptation must do better
+    // than the same controller with adaptation off, on the nominal and on a 30% heavier plant.
+    for heavy in [1.0, 1.3] {
+        let plant =
+            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
+        let cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
+        let mut on = H5::new(cfg).unwrap();
+        let mut off_cfg = cfg;
+        off_cfg.adaptation.enabled = false;
+        let mut off = H5::new(off_cfg).unwrap();
+        let m_on = closed_loop(&plant, cfg.observer, &mut on, 10.0);
+        let m_off = closed_loop(&plant, cfg.observer, &mut off, 10.0);
+        std::eprintln!("heavy {heavy}: adaptation on {m_on:?}\n  off {m_off:?}");
+        assert!(m_on.clean && m_off.clean);
+        assert!(
+            m_on.rms_e4 < 0.7 * m_off.rms_e4,
+            "on {m_on:?} off {m_off:?}"
+        );
+        assert!(m_on.max_f <= 40.0);
+    }
+}
+
+#[test]
+fn hybrid_f32_closed_loop() {
+    let plant = SliderCrank::<f32>::paper();
+    let w = random_weights(11);
+    let mut flat = [0.0f64; Weights::<f64, 5, 4>::LEN];
+    w.copy_to_slice(&mut flat).unwrap();
+    let flat32: std::vec::Vec<f32> = flat.iter().map(|v| *v as f32).collect();
+    let w32 = Weights::<f32, 5, 4>::from_slice(&flat32).unwrap();
+    let cfg = HybridConfig::tuned(w32, InputSpec::extended());
+    let mut ctl = Hybrid::new(cfg).unwrap();
+    let m = closed_loop(&plant, cfg.observer, &mut ctl, 4.0);
+    std::eprintln!("f32 hybrid: {m:?}");
+    assert!(m.clean);
+    assert!(m.rms_e4 < 5e-3 && m.max_f <= 40.0, "{m:?}");
+}
+
+#[test]
+fn observed_controller_runs_observer_and_controller() {
+    let mech = SliderCrank::<f64>::paper();
+    let cfg = HybridConfig::tuned(random_weights(2), InputSpec::extended());
+    let mut oc = ObservedController::new(cfg.observer, H5::new(cfg).unwrap()).unwrap();
+    let r0 = SineReference::paper().sample(&mech, 0.0);
+    let (q0, _) = mech.state_from_reduced(r0.theta1, r0.omega1);
+    oc.reset(&q0, &Vector4::zeros()).unwrap();
+    let (est, out) = oc.update(&q0, &r0, 1e-3);
+    assert_eq!(est.q_hat, q0);
+    assert_eq!(est.fault, Fault::None);
+    assert_eq!(out.fault, Fault::None);
+    let mut bad = q0;
+    bad[3] = f64::NAN;
+    let (est, held) = oc.update(&bad, &r0, 1e-3);
+    assert_eq!(est.fault, Fault::NonFiniteInput);
+    assert_eq!(held.fault, Fault::NonFiniteInput);
+    assert_eq!(held.force, out.force);
+}
+
+#[test]
+#[ignore = "exploration: paper preset variants"]
+fn explore_paper_variants() {
+    let plant = SliderCrank::<f64>::paper();
+    for (name, adapt, rate, obs_tuned) in [
+        ("paper", true, 1.0, false),
+        ("paper, adaptation off", false, 1.0, false),
+        ("paper, rate 0.01", true, 0.01, false),
+        ("paper, tuned observer", true, 1.0, true),
+        ("paper, tuned observer, adaptation off", false, 1.0, true),
+    ] {
+        let mut cfg = HybridConfig::<f64, 2, 2>::paper();
+        cfg.adaptation.enabled = adapt;
+        cfg.adaptation.rates = PerGroup::uniform(rate);
+        if obs_tuned {
+            cfg.observer = ObserverConfig::tuned();
+        }
+        let mut ctl = Hybrid::new(cfg).unwrap();
+        let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
+        std::eprintln!("{name}: {m:?} |W| {}", ctl.network().weight_norm());
+    }
+}
+
+#[test]
+#[ignore = "exploration: adaptation gains"]
+fn explore_adaptation_gains() {
+    for heavy in [1.0, 1.3] {
+        let plant =
+            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
+        for ga in [1e4, 5e4, 2e5] {
+            for radius in [10.0, 30.0, 100.0] {
+                for normalize in [true, false] {
+                    let gs = 20.0;
+                    let mut cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
+                    cfg.adaptation.rates = PerGroup {
+                        a: ga,
+                        m: gs,
+                        d: gs,
+                        theta: gs,
+                        w: ga,
+                    };
+                    cfg.adaptation.normalize = normalize;
+                    cfg.adaptation.radius = radius;
+                    let mut ctl = H5::new(cfg).unwrap();
+                    let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
+                    std::eprintln!(
+                        "heavy {heavy} ga {ga} radius {radius} norm {normalize}: rms {:.3e} max {:.3e} F {:.1} clean {} |W| {:.2} rej {}",
+                        m.rms_e4, m.max_e4, m.max_f, m.clean, ctl.network().weight_norm(), ctl.rejected_updates()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "exploration: trace of one run"]
+fn explore_trace() {
+    let plant = SliderCrank::<f64>::paper();
+    let ga: f64 = std::env::var("GA")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5e4);
+    let radius: f64 = std::env::var("RADIUS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(30.0);
+    let mut cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
+    cfg.adaptation.rates = PerGroup {
+        a: ga,
+        m: 20.0,
+        d: 20.0,
+        theta: 20.0,
+        w: ga,
+    };
+    cfg.adaptation.normalize = std::env::var("NORM").is_ok();
+    cfg.adaptation.radius = radius;
+    let mut ctl = H5::new(cfg).unwrap();
+    let dt = 1e-3;
+    let reference = SineReference::<f64>::paper();
+    let (mut th, mut om) = crate::observer::tests::initial_state(&plant);
+    let mut obs = Observer::new(cfg.observer).unwrap();
+    obs.reset(&plant.kinematics(th).q, &Vector4::zeros())
+        .unwrap();
+    let mut f = 0.0;
+    for k in 0..10000 {
+        let t = k as f64 * dt;
+        let (q, _qd) = plant.state_from_reduced(th, om);
+        let est = obs.update(&q, f, dt);
+        let r = reference.sample(&plant, t);
+        let out = ctl.update(&Measurement { q, qd: est.qd_hat }, &r, dt);
+        f = out.force;
+        if (k % 50 == 0 && std::env::var("ALL").is_ok()) || (k > 2500 && out.force.abs() > 30.0) {
+            std::eprintln!(
+                "t {t:.2} th {:.3} thd {:.3} om {om:.3} e4 {:.2e} s4 {:.2e} usmc {:.2} unn {:.2} F {:.2} |W| {:.2} a {:?}",
+                th, r.theta1, out.e4, out.s4, out.u_smc, out.u_nn, out.force, out.weight_norm,
+                ctl.network().weights().a.map(|v| (v * 100.0).round() / 100.0)
+            );
+        }
+        let h = dt / 10.0;
+        for _ in 0..10 {
+            let acc = |t: f64, w: f64| plant.reduced_acceleration(t, w, f, 0.0);
+            let k1w = acc(th, om);
+            let k2w = acc(th + 0.5 * h * om, om + 0.5 * h * k1w);
+            let k3w = acc(th + 0.5 * h * (om + 0.5 * h * k1w), om + 0.5 * h * k2w);
+            let k4w = acc(th + h * (om + 0.5 * h * k2w), om + h * k3w);
+            th += h / 6.0
+                * (om + 2.0 * (om + 0.5 * h * k1w) + 2.0 * (om + 0.5 * h * k2w) + om + h * k3w);
+            om += h / 6.0 * (k1w + 2.0 * (k2w + k3w) + k4w);
+        }
+    }
+}
