@@ -167,12 +167,13 @@ impl<T: RealField + Copy> PlantConfig<T> {
     }
 }
 
-/// Number of ODE states: theta, omega, work of F1, other non-conservative work.
-const NS: usize = 4;
+/// Number of ODE states: theta, omega, work of F1, other non-conservative work, and
+/// sin theta, cos theta (see [`Plant`]).
+const NS: usize = 6;
 
 /// The closed-form reduced terms of `SliderCrank::reduced` with the parameter products
-/// precomputed and the sine and cosine of the crank angle passed in, so that the plant can
-/// share one trigonometric evaluation between nearby angles (see [`SinCos`]). The test
+/// precomputed and the sine and cosine of the crank angle passed in (the plant carries them as
+/// ODE states, so no stage evaluates a trigonometric function). The test
 /// `fast_terms_match_the_model` pins these expressions to the model to round-off.
 #[derive(Debug, Clone, Copy)]
 struct Terms<T> {
@@ -180,11 +181,17 @@ struct Terms<T> {
     l2: T,
     lc2: T,
     lam: T,
+    /// lc2 lam.
+    lc2_lam: T,
     /// m1 lc1^2 + izz1.
     j0: T,
     m2: T,
     m3: T,
     izz2: T,
+    /// 2 m2, 2 m3, 2 izz2.
+    m2x2: T,
+    m3x2: T,
+    izz2x2: T,
     /// gravity m1 lc1.
     gm1: T,
     /// gravity m2.
@@ -198,6 +205,8 @@ struct Eval<T> {
     se: T,
     /// cos(eps).
     ce: T,
+    /// 1 / cos(eps).
+    inv_ce: T,
     /// eps'(theta).
     de: T,
     /// a'(theta).
@@ -218,39 +227,52 @@ impl<T: RealField + Copy> Terms<T> {
             l2: p.l2,
             lc2: p.lc2,
             lam: p.l1 / p.l2,
+            lc2_lam: p.lc2 * (p.l1 / p.l2),
             j0: p.m1 * p.lc1 * p.lc1 + p.izz1,
             m2: p.m2,
             m3: p.m3,
             izz2: p.izz2,
+            m2x2: p.m2 + p.m2,
+            m3x2: p.m3 + p.m3,
+            izz2x2: p.izz2 + p.izz2,
             gm1: p.gravity * p.m1 * p.lc1,
             gm2: p.gravity * p.m2,
         }
     }
 
+    /// The reduced terms from sin and cos of the crank angle. Same quantities as the model,
+    /// rearranged with `se = -lam s` and `l2 lam = l1`: `a' = -l1 s (1 - eps')`,
+    /// `eps'' = lam s (1 - eps'^2) / ce`.
     #[inline(always)]
     fn eval(&self, s: T, cth: T) -> Eval<T> {
+        let one = T::one();
         let (l1, l2, lc2, lam) = (self.l1, self.l2, self.lc2, self.lam);
         let se = -lam * s;
         // l2 > l1 keeps the radicand >= 1 - lam^2 > 0.
-        let ce = (T::one() - se * se).sqrt();
-        let inv_ce = T::one() / ce;
+        let x = one - se * se;
+        let ce = x.sqrt();
+        // 1/ce = ce/x: the square root and the division run in parallel.
+        let inv_ce = ce * (one / x);
         let de = -lam * cth * inv_ce;
         let de2 = de * de;
-        let dde = (lam * s + se * de2) * inv_ce;
-        let da = -l1 * s - l2 * se * de;
-        let dda = -l1 * cth - l2 * ce * de2 - l2 * se * dde;
-        let p2x1 = -l1 * s - lc2 * se * de;
+        let dde = lam * s * (one - de2) * inv_ce;
+        let da = -l1 * s * (one - de);
+        let u = se * dde + ce * de2;
+        let dda = -l1 * cth - l2 * u;
+        // Rod centre of mass p2 = l1 e(theta) + lc2 e(eps): first and second derivatives.
+        let p2x1 = -s * (l1 - self.lc2_lam * de);
         let p2y1 = l1 * cth + lc2 * ce * de;
-        let p2x2 = -l1 * cth - lc2 * (se * dde + ce * de2);
+        let p2x2 = -l1 * cth - lc2 * u;
         let p2y2 = -l1 * s + lc2 * (ce * dde - se * de2);
         let j =
             self.j0 + self.m2 * (p2x1 * p2x1 + p2y1 * p2y1) + self.izz2 * de2 + self.m3 * da * da;
-        let dj = c::<T>(2.0)
-            * (self.m2 * (p2x1 * p2x2 + p2y1 * p2y2) + self.izz2 * de * dde + self.m3 * da * dda);
+        let dj =
+            self.m2x2 * (p2x1 * p2x2 + p2y1 * p2y2) + self.izz2x2 * de * dde + self.m3x2 * da * dda;
         let dv = self.gm1 * cth + self.gm2 * p2y1;
         Eval {
             se,
             ce,
+            inv_ce,
             de,
             da,
             j,
@@ -266,69 +288,10 @@ impl<T: RealField + Copy> Terms<T> {
     }
 }
 
-/// Sine and cosine of the crank angle from those at an anchor angle by the angle-addition
-/// formulas, with sin and cos of the small offset (< 0.05 rad) from their Taylor series
-/// (truncation below 1e-21). The stages of an integration step lie within a few
-/// milliradians of each other, so the library `sin_cos` runs only when the crank has
-/// turned 0.05 rad away from the anchor.
-#[derive(Debug, Clone, Copy)]
-struct SinCos<T> {
-    theta: T,
-    s: T,
-    c: T,
-}
-
-impl<T: RealField + Copy> SinCos<T> {
-    fn new() -> Self {
-        // NaN anchor: the first call always evaluates sin_cos.
-        Self {
-            theta: c(f64::NAN),
-            s: T::zero(),
-            c: T::one(),
-        }
-    }
-
-    #[inline(always)]
-    fn get(&mut self, theta: T) -> (T, T) {
-        let d = theta - self.theta;
-        if d.abs() < c(0.05) {
-            let d2 = d * d;
-            // sin d = d (1 - d^2/6 (1 - d^2/20 (1 - d^2/42 (1 - d^2/72))))
-            let sd = d
-                * (T::one()
-                    - d2 * c::<T>(1.0 / 6.0)
-                        * (T::one()
-                            - d2 * c::<T>(1.0 / 20.0)
-                                * (T::one()
-                                    - d2 * c::<T>(1.0 / 42.0)
-                                        * (T::one() - d2 * c::<T>(1.0 / 72.0)))));
-            // cos d - 1 = -d^2/2 (1 - d^2/12 (1 - d^2/30 (1 - d^2/56 (1 - d^2/90))))
-            let cdm1 = -d2
-                * c::<T>(0.5)
-                * (T::one()
-                    - d2 * c::<T>(1.0 / 12.0)
-                        * (T::one()
-                            - d2 * c::<T>(1.0 / 30.0)
-                                * (T::one()
-                                    - d2 * c::<T>(1.0 / 56.0)
-                                        * (T::one() - d2 * c::<T>(1.0 / 90.0)))));
-            (
-                self.s + (self.s * cdm1 + self.c * sd),
-                self.c + (self.c * cdm1 - self.s * sd),
-            )
-        } else {
-            let (s, cth) = theta.sin_cos();
-            *self = Self { theta, s, c: cth };
-            (s, cth)
-        }
-    }
-}
-
 /// The reduced right-hand side with the held force; keeps a' and J of the last evaluation so
 /// that the derivative for the next sample's force can be formed without a new evaluation.
 struct ReducedRhs<'a, T: RealField + Copy> {
     terms: &'a Terms<T>,
-    sincos: &'a mut SinCos<T>,
     force: T,
     friction: T,
     load: T,
@@ -341,8 +304,7 @@ struct ReducedRhs<'a, T: RealField + Copy> {
 impl<T: RealField + Copy> OdeSystem<T, NS> for ReducedRhs<'_, T> {
     #[inline]
     fn rhs(&mut self, t: T, y: &[T; NS], dy: &mut [T; NS]) {
-        let (theta, omega) = (y[0], y[1]);
-        let (s, cth) = self.sincos.get(theta);
+        let (theta, omega, s, cth) = (y[0], y[1], y[4], y[5]);
         let r = self.terms.eval(s, cth);
         let d = match self.disturbance {
             Some(f) => f(t),
@@ -354,6 +316,8 @@ impl<T: RealField + Copy> OdeSystem<T, NS> for ReducedRhs<'_, T> {
         dy[1] = (gen - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j;
         dy[2] = self.force * r.da * omega;
         dy[3] = other * omega;
+        dy[4] = cth * omega;
+        dy[5] = -s * omega;
         self.last_theta = theta;
         self.last_da = r.da;
         self.last_j = r.j;
@@ -379,7 +343,6 @@ struct Fsal<T> {
 pub struct Plant<T: RealField + Copy> {
     model: SliderCrank<T>,
     terms: Terms<T>,
-    sincos: SinCos<T>,
     config: PlantConfig<T>,
     solver: DormandPrince<T>,
     disturbance: Option<Disturbance<T>>,
@@ -413,7 +376,6 @@ impl<T: RealField + Copy> Plant<T> {
         let mut plant = Self {
             model,
             terms: Terms::new(&model),
-            sincos: SinCos::new(),
             config,
             solver,
             disturbance: None,
@@ -447,7 +409,8 @@ impl<T: RealField + Copy> Plant<T> {
         if !omega.is_finite() {
             return Err(PlantError::NonFinite("omega"));
         }
-        self.y = [theta1, omega, T::zero(), T::zero()];
+        let (s, cth) = theta1.sin_cos();
+        self.y = [theta1, omega, T::zero(), T::zero(), s, cth];
         self.fsal = None;
         self.solver.reset();
         Ok(())
@@ -479,7 +442,6 @@ impl<T: RealField + Copy> Plant<T> {
         let t1 = t0 + dt;
         let mut sys = ReducedRhs {
             terms: &self.terms,
-            sincos: &mut self.sincos,
             force,
             friction: self.config.friction_viscous,
             load: self.config.load_torque,
@@ -496,6 +458,9 @@ impl<T: RealField + Copy> Plant<T> {
                 let mut dy = f.dy;
                 dy[1] += df * f.da / f.j;
                 dy[2] = force * f.da * y[1];
+                // sin and cos were re-projected onto theta after the last sample.
+                dy[4] = y[5] * y[1];
+                dy[5] = -y[4] * y[1];
                 dy
             }
             None => {
@@ -507,6 +472,11 @@ impl<T: RealField + Copy> Plant<T> {
         };
         self.solver
             .integrate_with_derivative(&mut sys, t0, t1, &mut y, &mut dy)?;
+        // Project sin and cos back onto the integrated angle (they agree with it to the
+        // integration tolerance; this keeps them exact from sample to sample).
+        let (s, cth) = y[0].sin_cos();
+        y[4] = s;
+        y[5] = cth;
         self.y = y;
         self.t = t1;
         // The last evaluation of a successful call is the FSAL stage at the final state.
@@ -552,9 +522,10 @@ impl<T: RealField + Copy> Plant<T> {
     fn sample(&self) -> (Vector4<T>, Vector4<T>, T) {
         let t = &self.terms;
         let (theta, omega) = (self.y[0], self.y[1]);
-        let (s, cth) = theta.sin_cos();
+        let (s, cth) = (self.y[4], self.y[5]);
         let r = t.eval(s, cth);
-        let eps = r.se.atan2(r.ce);
+        // cos(eps) > 0 on the assembly branch.
+        let eps = (r.se * r.inv_ce).atan();
         let a = t.l1 * cth + t.l2 * r.ce - (t.l2 - t.l1);
         let q = Vector4::new(theta, eps - theta, -eps, a);
         let qd = Vector4::new(
@@ -602,9 +573,8 @@ impl<T: RealField + Copy> Plant<T> {
     /// Crank acceleration (rad/s^2) the plant's equation gives now for a held `force`
     /// (including friction, load and the disturbance at the current time).
     pub fn acceleration(&self, force: T) -> T {
-        let (theta, omega) = (self.y[0], self.y[1]);
-        let (s, cth) = theta.sin_cos();
-        let r = self.terms.eval(s, cth);
+        let omega = self.y[1];
+        let r = self.terms.eval(self.y[4], self.y[5]);
         let d = self.disturbance.as_ref().map_or(T::zero(), |f| f(self.t));
         let tau = self.config.load_torque - self.config.friction_viscous * omega;
         ((force + d) * r.da + tau - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j
@@ -782,27 +752,6 @@ mod tests {
                 assert!(close(terms.potential(s, r.se), v), "V at {theta}");
             }
         }
-    }
-
-    /// Anchored sine and cosine: within a few ulp of the library for offsets up to the
-    /// re-anchoring threshold, on both sides of the anchor; re-anchors beyond it.
-    #[test]
-    fn anchored_sin_cos_is_accurate() {
-        let mut worst = 0.0f64;
-        for anchor in [-47.3, -1.0, 0.0, 0.3, 3.1, 100.0] {
-            let mut sc = SinCos::<f64>::new();
-            sc.get(anchor);
-            for k in -499..=499 {
-                let theta = anchor + k as f64 * 1e-4;
-                let (s, cth) = sc.get(theta);
-                assert_eq!(sc.theta, anchor, "no re-anchoring within 0.05 rad");
-                let (s0, c0) = theta.sin_cos();
-                worst = worst.max((s - s0).abs()).max((cth - c0).abs());
-            }
-            sc.get(anchor + 0.06);
-            assert_eq!(sc.theta, anchor + 0.06);
-        }
-        assert!(worst < 1e-15, "worst {worst:e}");
     }
 
     /// The plant's positions, velocities and energy equal the model's kinematics and its
