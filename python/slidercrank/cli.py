@@ -4,6 +4,9 @@ Sub-commands:
 
 * ``slidercrank demo [--out results]``: a short open-loop run of the plant; prints a summary
   and writes ``open_loop.png`` to the output folder.
+* ``slidercrank reproduce [--preset tuned|paper|both] [--out results] [--t-final 10]``: the
+  paper's numerical example (figures 4-7, metrics.csv, metrics.md, targets), see
+  :mod:`slidercrank.reproduce`.
 
 Each sub-command is one ``_add_<name>(subparsers)`` function that registers its parser and
 sets ``func`` to the function that runs it (returning the exit status).
@@ -136,6 +139,35 @@ def _add_demo(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.set_defaults(func=_cmd_demo)
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from slidercrank.reproduce import reproduce
+
+    reproduce(Path(args.out), args.preset, t_final=args.t_final, dt=args.dt, quiet=args.quiet)
+    return 0
+
+
+def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="the paper's numerical example: figures 4-7, metrics table, targets",
+        description="Runs the hybrid SRWNN + SMC, the paper-form computed torque, the WNN "
+        "and the full computed torque on the nominal and on a 30%% heavier plant; writes the "
+        "figures 4-7 as PNG, metrics.csv and metrics.md, and prints the table and the verdict "
+        "on the targets.",
+    )
+    p.add_argument(
+        "--preset",
+        choices=["tuned", "paper", "both"],
+        default="tuned",
+        help="controller presets (default: tuned)",
+    )
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--t-final", type=float, default=10.0, help="duration, s (default: 10)")
+    p.add_argument("--dt", type=float, default=1e-3, help="sample time, s (default: 1e-3)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
+    p.set_defaults(func=_cmd_reproduce)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     parser = argparse.ArgumentParser(
@@ -148,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     _add_demo(sub)
+    _add_reproduce(sub)
     return parser
 
 

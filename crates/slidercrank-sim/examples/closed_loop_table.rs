@@ -20,8 +20,21 @@ fn main() {
     } else {
         ControllerKind::ALL.to_vec()
     };
+    // `name=value` arguments are overrides for every controller that has that setting.
+    let overrides: Vec<(String, f64)> = args
+        .iter()
+        .filter_map(|a| {
+            let (k, v) = a.split_once('=')?;
+            Some((k.to_owned(), v.parse().ok()?))
+        })
+        .collect();
+    let presets: Vec<Preset> = match std::env::var("PRESET").as_deref() {
+        Ok("paper") => vec![Preset::Paper],
+        Ok("tuned") => vec![Preset::Tuned],
+        _ => vec![Preset::Paper, Preset::Tuned],
+    };
     let mut scenarios = Vec::new();
-    for preset in [Preset::Paper, Preset::Tuned] {
+    for &preset in &presets {
         for (plant, scale) in [("nominal", 1.0), ("heavy", 1.3)] {
             for &kind in &kinds {
                 let mut run = ClosedLoopConfig::paper();
@@ -29,7 +42,19 @@ fn main() {
                 run.plant_params = Params::paper().scaled_inertia(scale);
                 scenarios.push(Scenario {
                     label: format!("{:<7}{:<8}{}", preset.name(), plant, kind.name()),
-                    controller: ControllerSpec::new(kind, preset),
+                    controller: ControllerSpec {
+                        kind,
+                        preset,
+                        overrides: overrides
+                            .iter()
+                            .filter(|(k, _)| {
+                                k.starts_with("observer.")
+                                    || slidercrank_sim::closed_loop::presets::override_names(kind)
+                                        .contains(&k.as_str())
+                            })
+                            .cloned()
+                            .collect(),
+                    },
                     nominal: Params::paper(),
                     run,
                 });

@@ -56,6 +56,7 @@ use crate::integrate::Stats;
 use crate::plant::{Plant, PlantConfig, PlantError};
 
 pub mod presets;
+pub mod tuned_weights;
 
 /// A velocity observer as the runner drives it: it sees only the measured positions and the
 /// force that was held over the last sample interval.

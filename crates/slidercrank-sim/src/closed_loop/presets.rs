@@ -14,14 +14,29 @@ use slidercrank_control::computed_torque::{
     SlaveRowComputedTorqueConfig,
 };
 use slidercrank_control::control::{ConfigError, Controller, ForceLimit};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig, InputSpec};
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_control::observer::{
     Observer as SmObserver, ObserverConfig, Switching, VelocityProjection,
 };
+use slidercrank_control::pid::{Pid, PidConfig};
 use slidercrank_control::smc::{SlidingLaw, Smc, SmcConfig};
+use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
 
 use super::{run_closed_loop, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Observer};
 use nalgebra::Vector4;
+
+pub use super::tuned_weights::TUNED_WEIGHTS;
+
+/// Number of inputs of the tuned hybrid's SRWNN (`InputSpec::extended()`).
+pub const TUNED_NI: usize = 5;
+/// Number of product nodes of the tuned hybrid's SRWNN.
+pub const TUNED_NW: usize = 8;
+/// Output scale of the tuned hybrid's SRWNN, N per network unit (the training target is the
+/// teacher's force divided by it).
+pub const TUNED_OUTPUT_SCALE: f64 = 10.0;
+/// Number of product nodes of the WNN baseline.
+pub const WNN_NW: usize = 5;
 
 /// The controllers the runner knows by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -142,7 +157,43 @@ pub fn override_names(kind: ControllerKind) -> &'static [&'static str] {
         ControllerKind::ComputedTorqueFull => &[
             "kp", "kv", "kp_crank", "kv_crank", "blend_lo", "blend_hi", "delta",
         ],
-        ControllerKind::Hybrid | ControllerKind::Wnn | ControllerKind::Pid => &[],
+        ControllerKind::Hybrid => &[
+            "lambda",
+            "ka",
+            "kb",
+            "boundary_layer",
+            "paper_literal",
+            "ds4_filter",
+            "adapt",
+            "rate_a",
+            "rate_m",
+            "rate_d",
+            "rate_theta",
+            "rate_w",
+            "sigma",
+            "radius",
+            "dead_zone",
+            "normalize",
+            "authority_weighting",
+            "freeze_when_saturated",
+            "exact_gradient",
+            "output_scale",
+            "smc_force_limit",
+        ],
+        ControllerKind::Wnn => &[
+            "lambda",
+            "eta_w",
+            "eta_m",
+            "eta_d",
+            "k_rb",
+            "eta_rb",
+            "k_rb_max",
+            "boundary_layer",
+            "kp",
+            "kd",
+            "adapt",
+        ],
+        ControllerKind::Pid => &["kp", "ki", "kd"],
     }
 }
 
@@ -281,10 +332,120 @@ pub fn build_controller(
                 FullComputedTorque::new(cfg).map_err(cfg_err("computed_torque_full"))?,
             ))
         }
-        ControllerKind::Hybrid | ControllerKind::Wnn | ControllerKind::Pid => {
-            Err(ClosedLoopError::Unsupported("controller"))
+        ControllerKind::Hybrid => match spec.preset {
+            Preset::Paper => {
+                let mut cfg = HybridConfig::<f64, 2, 2>::paper();
+                cfg.observer = cfg.observer.with_model(model);
+                hybrid_common(&mut cfg, force_limit, &ctrl_overrides)?;
+                Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
+            }
+            Preset::Tuned => {
+                let mut cfg = tuned_hybrid_config();
+                cfg.observer = cfg.observer.with_model(model);
+                hybrid_common(&mut cfg, force_limit, &ctrl_overrides)?;
+                Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
+            }
+        },
+        ControllerKind::Wnn => {
+            let mut cfg: WaiWnnConfig<f64, WNN_NW> = match spec.preset {
+                Preset::Paper => WaiWnnConfig::paper(),
+                Preset::Tuned => WaiWnnConfig::tuned(),
+            };
+            if let Some(l) = force_limit {
+                cfg.force_limit = limit_of(Some(l))?;
+            }
+            for (k, v) in ctrl_overrides {
+                match k {
+                    "lambda" => cfg.lambda = v,
+                    "eta_w" => cfg.eta_w = v,
+                    "eta_m" => cfg.eta_m = v,
+                    "eta_d" => cfg.eta_d = v,
+                    "k_rb" => cfg.k_rb = v,
+                    "eta_rb" => cfg.eta_rb = v,
+                    "k_rb_max" => cfg.k_rb_max = v,
+                    "boundary_layer" => cfg.boundary_layer = v,
+                    "kp" => cfg.kp = v,
+                    "kd" => cfg.kd = v,
+                    "adapt" => cfg.adapt = v != 0.0,
+                    _ => {}
+                }
+            }
+            Ok(Box::new(
+                WaiWnn::<f64, WNN_NW>::new(cfg).map_err(cfg_err("wnn"))?,
+            ))
+        }
+        ControllerKind::Pid => {
+            let mut cfg = match spec.preset {
+                Preset::Paper => PidConfig::paper(),
+                Preset::Tuned => PidConfig::tuned(),
+            };
+            if let Some(l) = force_limit {
+                cfg.force_limit = limit_of(Some(l))?;
+            }
+            for (k, v) in ctrl_overrides {
+                match k {
+                    "kp" => cfg.kp = v,
+                    "ki" => cfg.ki = v,
+                    "kd" => cfg.kd = v,
+                    _ => {}
+                }
+            }
+            Ok(Box::new(Pid::new(cfg).map_err(cfg_err("pid"))?))
         }
     }
+}
+
+/// The tuned hybrid configuration: the offline-trained weights [`TUNED_WEIGHTS`] on
+/// `InputSpec::extended()`, with the project's gains (see `docs/tuning.md`).
+pub fn tuned_hybrid_config() -> HybridConfig<f64, TUNED_NI, TUNED_NW> {
+    let mut cfg = HybridConfig::tuned(TUNED_WEIGHTS, InputSpec::extended());
+    cfg.output_scale = TUNED_OUTPUT_SCALE;
+    cfg
+}
+
+/// The force limit and the overrides shared by both hybrid presets.
+fn hybrid_common<const NI: usize, const NW: usize>(
+    cfg: &mut HybridConfig<f64, NI, NW>,
+    force_limit: Option<f64>,
+    overrides: &[(&'static str, f64)],
+) -> Result<(), ClosedLoopError> {
+    if let Some(l) = force_limit {
+        cfg.smc.force_limit = limit_of(Some(l))?;
+    }
+    for &(k, v) in overrides {
+        let ad = &mut cfg.adaptation;
+        match k {
+            "adapt" => ad.enabled = v != 0.0,
+            "rate_a" => ad.rates.a = v,
+            "rate_m" => ad.rates.m = v,
+            "rate_d" => ad.rates.d = v,
+            "rate_theta" => ad.rates.theta = v,
+            "rate_w" => ad.rates.w = v,
+            "sigma" => ad.sigma = v,
+            "radius" => ad.radius = if v > 0.0 { v } else { f64::INFINITY },
+            "dead_zone" => ad.s4_dead_zone = v,
+            "normalize" => ad.normalize = v != 0.0,
+            "authority_weighting" => ad.authority_weighting = v != 0.0,
+            "freeze_when_saturated" => ad.freeze_when_saturated = v != 0.0,
+            "exact_gradient" => {
+                ad.gradient = if v != 0.0 {
+                    slidercrank_control::srwnn::GradientMode::Exact
+                } else {
+                    slidercrank_control::srwnn::GradientMode::Truncated
+                }
+            }
+            "output_scale" => cfg.output_scale = v,
+            "smc_force_limit" => {
+                cfg.smc.force_limit = if v > 0.0 && v.is_finite() {
+                    limit_of(Some(v))?
+                } else {
+                    ForceLimit::none()
+                }
+            }
+            other => apply_smc(&mut cfg.smc, other, v),
+        }
+    }
+    Ok(())
 }
 
 /// The runner's view of the sliding-mode observer of `slidercrank-control`.
