@@ -313,7 +313,9 @@ impl<T: RealField + Copy> OdeSystem<T, NS> for ReducedRhs<'_, T> {
         let other = d * r.da - self.friction * omega + self.load;
         let gen = self.force * r.da + other;
         dy[0] = omega;
-        dy[1] = (gen - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j;
+        // 1/J is ready before J' (multiplying keeps the division off the critical path).
+        let inv_j = T::one() / r.j;
+        dy[1] = (gen - c::<T>(0.5) * r.dj * omega * omega - r.dv) * inv_j;
         dy[2] = self.force * r.da * omega;
         dy[3] = other * omega;
         dy[4] = cth * omega;
