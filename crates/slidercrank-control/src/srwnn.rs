@@ -474,14 +474,61 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         rates: &PerGroup<T>,
         scale: T,
     ) -> Result<(), SrwnnError> {
+        self.weights = self.updated_grouped(delta, rates, scale)?;
+        Ok(())
+    }
+
+    /// The weights after a grouped update (direct loops, no flat-index lookups), dilation
+    /// guard applied; an error if any entry is not finite.
+    #[allow(clippy::needless_range_loop)]
+    fn updated_grouped(
+        &self,
+        delta: &Weights<T, NI, NW>,
+        rates: &PerGroup<T>,
+        scale: T,
+    ) -> Result<Weights<T, NI, NW>, SrwnnError> {
         let mut w = self.weights;
-        for (i, (v, dv)) in w.iter_mut().zip(delta.iter()).enumerate() {
-            let g = Weights::<T, NI, NW>::slot(i)
-                .map(Slot::group)
-                .unwrap_or(Group::W);
-            *v += scale * rates.get(g) * dv;
+        let (sa, sm, sd, st, sw) = (
+            scale * rates.a,
+            scale * rates.m,
+            scale * rates.d,
+            scale * rates.theta,
+            scale * rates.w,
+        );
+        let dmin = self.config.d_min;
+        // NaN and infinity propagate into the sum, so one check at the end covers every entry.
+        let mut chk = T::zero();
+        for k in 0..NI {
+            w.a[k] += sa * delta.a[k];
+            chk += w.a[k];
         }
-        self.set_weights(w)
+        for j in 0..NW {
+            for k in 0..NI {
+                w.m[j][k] += sm * delta.m[j][k];
+                w.theta[j][k] += st * delta.theta[j][k];
+                let mut d = w.d[j][k] + sd * delta.d[j][k];
+                if d.abs() < dmin {
+                    d = if d.is_sign_negative() && d != T::zero() {
+                        -dmin
+                    } else {
+                        dmin
+                    };
+                }
+                w.d[j][k] = d;
+                chk += w.m[j][k] + w.theta[j][k] + d;
+            }
+            w.w[j] += sw * delta.w[j];
+            chk += w.w[j];
+        }
+        if chk.is_finite() {
+            Ok(w)
+        } else {
+            Err(match w.first_non_finite() {
+                Some(index) => SrwnnError::NonFiniteWeight { index },
+                // Every entry finite but their sum overflowed: weights beyond any use.
+                None => SrwnnError::NonFiniteResult,
+            })
+        }
     }
 
     /// Clamps every weight of group `g` to `[-limits_g, limits_g]` (dilations: magnitude in
@@ -531,13 +578,13 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// sensitivities). On a non-finite input or result, returns an error and leaves the state
     /// untouched.
     pub fn forward(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
-        self.step(x, None, GradientMode::Truncated)
+        let p = self.compute(x, None)?;
+        Ok(self.commit(p))
     }
 
     /// Output of one step without changing the state.
     pub fn peek(&self, x: &[T; NI]) -> Result<T, SrwnnError> {
-        let mut tmp = *self;
-        tmp.step(x, None, GradientMode::Truncated)
+        self.compute(x, None).map(|p| p.y)
     }
 
     /// One step like [`Self::forward`] that also writes `dy(n)/dW` into `grad` (in the mode
@@ -548,7 +595,10 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         mode: GradientMode,
         grad: &mut Weights<T, NI, NW>,
     ) -> Result<T, SrwnnError> {
-        self.step(x, Some(grad), mode)
+        let mut g = Weights::zeros();
+        let p = self.compute(x, Some((&mut g, mode)))?;
+        *grad = g;
+        Ok(self.commit(p))
     }
 
     /// One training sample (eqs. 25–28): forward with gradient, error `e = y_d - y`, then
@@ -565,19 +615,18 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
             return Err(SrwnnError::NonFiniteTarget);
         }
         lr.validate_rates()?;
-        let backup = *self;
         let mut g = Weights::zeros();
-        let y = self.forward_gradient(x, mode, &mut g)?;
-        let e = y_target - y;
-        if let Err(err) = self.apply_update_grouped(&g, lr, e) {
-            *self = backup;
-            return Err(err);
-        }
+        let p = self.compute(x, Some((&mut g, mode)))?;
+        let e = y_target - p.y;
+        let w = self.updated_grouped(&g, lr, e)?;
+        self.commit(p);
+        self.weights = w;
         Ok(e)
     }
 
     /// One training sample with an [`Optimizer`] instead of plain gradient descent: the
     /// optimizer receives the gradient of the loss `J = e^2/2`, `dJ/dW = -e dy/dW` (eq. 28).
+    /// On an error nothing changes (network and optimizer).
     pub fn train_step_with<O: Optimizer<T, NI, NW>>(
         &mut self,
         x: &[T; NI],
@@ -588,35 +637,49 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if !y_target.is_finite() {
             return Err(SrwnnError::NonFiniteTarget);
         }
-        let backup = *self;
-        let opt_backup = opt.clone();
         let mut g = Weights::zeros();
-        let y = self.forward_gradient(x, mode, &mut g)?;
-        let e = y_target - y;
+        let p = self.compute(x, Some((&mut g, mode)))?;
+        let e = y_target - p.y;
         let dj = g.map(|v| -e * v);
-        if let Err(err) = opt.step(self, &dj) {
-            *self = backup;
-            *opt = opt_backup;
-            return Err(err);
-        }
+        // The optimizer updates a copy, so a refused update leaves everything as it was.
+        let mut net = *self;
+        let mut o = opt.clone();
+        o.step(&mut net, &dj)?;
+        *self = net;
+        *opt = o;
+        self.commit(p);
         Ok(e)
     }
 
-    /// The core step: computes everything into temporaries, commits only if finite.
+    fn commit(&mut self, p: Pending<T, NI, NW>) -> T {
+        self.state = p.state;
+        self.sens_clips = self.sens_clips.saturating_add(p.clips);
+        p.y
+    }
+
+    /// The core step: computes the output, the next state and (optionally) the gradient into
+    /// temporaries; the caller commits them. Errors on any non-finite result.
     #[allow(clippy::needless_range_loop)] // index loops mirror the j, k of the equations
-    fn step(
-        &mut self,
+    fn compute(
+        &self,
         x: &[T; NI],
-        grad: Option<&mut Weights<T, NI, NW>>,
-        mode: GradientMode,
-    ) -> Result<T, SrwnnError> {
-        if let Some(index) = x.iter().position(|v| !v.is_finite()) {
-            return Err(SrwnnError::NonFiniteInput { index });
+        grad: Option<(&mut Weights<T, NI, NW>, GradientMode)>,
+    ) -> Result<Pending<T, NI, NW>, SrwnnError> {
+        let mut chk = T::zero();
+        for v in x.iter() {
+            chk += *v;
+        }
+        if !chk.is_finite() {
+            if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+                return Err(SrwnnError::NonFiniteInput { index });
+            }
         }
         let wts = &self.weights;
         let lim = self.config.sensitivity_limit;
+        let truncated = matches!(grad, Some((_, GradientMode::Truncated)));
         let mut phi = [[T::zero(); NI]; NW];
-        // dphi/d(m, d, theta) of this step: exact (through the memory) and truncated.
+        // dphi/d(m, d, theta) of this step: exact (through the memory; also the next state)
+        // and, when asked for, truncated (memory held fixed).
         let mut p_new = [[[T::zero(); 3]; NI]; NW];
         let mut p_trunc = [[[T::zero(); 3]; NI]; NW];
         let mut clips = 0u32;
@@ -625,47 +688,44 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
             y += wts.a[k] * x[k];
         }
         let mut big_phi = [T::zero(); NW];
+        let mut chk = T::zero();
         for j in 0..NW {
+            let mut prod = T::one();
             for k in 0..NI {
                 let p = self.state.memory[j][k];
                 let s = self.state.sens[j][k];
                 let th = wts.theta[j][k];
                 let inv_d = T::one() / wts.d[j][k];
-                let u = x[k] + th * p;
-                let z = (u - wts.m[j][k]) * inv_d;
+                let z = (x[k] + th * p - wts.m[j][k]) * inv_d;
                 let (f, df) = wavelet(z);
                 phi[j][k] = f;
-                let dz_m = (th * s[0] - T::one()) * inv_d;
-                let dz_d = (th * s[1] - z) * inv_d;
-                let dz_t = (p + th * s[2]) * inv_d;
-                let mut pn = [df * dz_m, df * dz_d, df * dz_t];
+                prod *= f;
+                let mut pn = [
+                    df * (th * s[0] - T::one()) * inv_d,
+                    df * (th * s[1] - z) * inv_d,
+                    df * (p + th * s[2]) * inv_d,
+                ];
                 for v in pn.iter_mut() {
+                    // NaN fails the comparison and stays NaN, caught by `chk` below.
                     if v.abs() > lim {
                         *v = if *v > T::zero() { lim } else { -lim };
                         clips = clips.saturating_add(1);
                     }
                 }
+                chk += f + pn[0] + pn[1] + pn[2];
                 p_new[j][k] = pn;
-                p_trunc[j][k] = [-df * inv_d, -df * z * inv_d, df * p * inv_d];
-            }
-            let mut prod = T::one();
-            for k in 0..NI {
-                prod *= phi[j][k];
+                if truncated {
+                    p_trunc[j][k] = [-df * inv_d, -df * z * inv_d, df * p * inv_d];
+                }
             }
             big_phi[j] = prod;
             y += wts.w[j] * prod;
         }
-        if !y.is_finite() {
+        // |phi| <= 0.61 and |P| <= lim, so the sum overflows only through NaN or infinity.
+        if !(y.is_finite() && chk.is_finite()) {
             return Err(SrwnnError::NonFiniteResult);
         }
-        let new_state = SrwnnState {
-            memory: phi,
-            sens: p_new,
-        };
-        if !new_state.is_finite() {
-            return Err(SrwnnError::NonFiniteResult);
-        }
-        if let Some(g) = grad {
+        if let Some((g, mode)) = grad {
             let mut out = Weights::zeros();
             out.a = *x;
             out.w = big_phi;
@@ -673,6 +733,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
                 GradientMode::Exact => &p_new,
                 GradientMode::Truncated => &p_trunc,
             };
+            let mut gchk = T::zero();
             for j in 0..NW {
                 // others[k] = prod_{i != k} phi_ji, by prefix and suffix products (no division,
                 // so exact zeros of phi are fine).
@@ -692,17 +753,30 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
                     out.m[j][k] = c * dp[j][k][0];
                     out.d[j][k] = c * dp[j][k][1];
                     out.theta[j][k] = c * dp[j][k][2];
+                    gchk += out.m[j][k] + out.d[j][k] + out.theta[j][k];
                 }
             }
-            if !out.is_finite() {
+            if !gchk.is_finite() {
                 return Err(SrwnnError::NonFiniteResult);
             }
             *g = out;
         }
-        self.state = new_state;
-        self.sens_clips = self.sens_clips.saturating_add(clips);
-        Ok(y)
+        Ok(Pending {
+            y,
+            state: SrwnnState {
+                memory: phi,
+                sens: p_new,
+            },
+            clips,
+        })
     }
+}
+
+/// A computed but not yet committed step.
+struct Pending<T, const NI: usize, const NW: usize> {
+    y: T,
+    state: SrwnnState<T, NI, NW>,
+    clips: u32,
 }
 
 #[cfg(test)]
