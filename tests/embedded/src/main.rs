@@ -7,8 +7,10 @@
 //! pulled in `alloc`, linking would fail for want of a `#[global_allocator]`.
 //!
 //! The program evaluates the model in `f32` and `f64` on inputs the optimizer cannot see
-//! (`black_box`) and exits with status 0 only if every result is finite and the kinematics
-//! satisfy the constraints, so the check also runs the code it linked.
+//! (`black_box`), then runs every controller the way firmware would (observer in the loop,
+//! fixed step, a crude explicit plant in place of the real one) for a few hundred samples. It
+//! exits with status 0 only if every result is finite and the kinematics satisfy the
+//! constraints, so the check also runs the code it linked.
 #![no_std]
 #![no_main]
 
@@ -22,8 +24,19 @@ extern crate std;
 use core::hint::black_box;
 
 use nalgebra::Vector4;
+use slidercrank_control::computed_torque::{
+    FullComputedTorque, FullComputedTorqueConfig, SlaveRowComputedTorque,
+    SlaveRowComputedTorqueConfig,
+};
+use slidercrank_control::control::Controller;
+use slidercrank_control::hybrid::{HybridConfig, ObservedController};
 use slidercrank_control::model::{Params, SliderCrank};
-use slidercrank_control::Real;
+use slidercrank_control::observer::ObserverConfig;
+use slidercrank_control::pid::{Pid, PidConfig};
+use slidercrank_control::reference::SineReference;
+use slidercrank_control::smc::{Smc, SmcConfig};
+use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
+use slidercrank_control::{c, hybrid::Hybrid, Real};
 
 /// Evaluates every model function once; true if all results are finite and consistent.
 fn exercise<T: Real>(theta1: T, omega: T, force: T, tol: T) -> bool {
@@ -67,12 +80,63 @@ fn exercise<T: Real>(theta1: T, omega: T, force: T, tol: T) -> bool {
 #[link(name = "c")]
 extern "C" {}
 
+/// Runs `ctrl` behind the paper's observer for `steps` samples of 1 ms on the model itself
+/// (semi-implicit Euler of the reduced equation as a stand-in plant); true if every force was
+/// finite.
+fn closed_loop<T: Real, C: Controller<T>>(ctrl: C, steps: usize) -> bool {
+    let mech = SliderCrank::<T>::paper();
+    let reference = SineReference::<T>::paper();
+    let Ok(mut looped) = ObservedController::new(ObserverConfig::paper(), ctrl) else {
+        return false;
+    };
+    let (mut theta, mut omega) = reference.initial_state(&mech);
+    let (q0, _) = mech.state_from_reduced(theta, omega);
+    if looped.reset(&q0, &Vector4::zeros()).is_err() {
+        return false;
+    }
+    let dt: T = black_box(c(1e-3));
+    let mut t = T::zero();
+    for _ in 0..steps {
+        let q = mech.kinematics(theta).q;
+        let (_estimate, out) = looped.update(&q, &reference.sample(&mech, t), dt);
+        if !out.force.is_finite() {
+            return false;
+        }
+        omega += mech.reduced_acceleration(theta, omega, out.force, T::zero()) * dt;
+        theta += omega * dt;
+        t += dt;
+    }
+    theta.is_finite() && omega.is_finite()
+}
+
+/// Every controller of the crate, each behind the observer.
+fn all_controllers<T: Real>(steps: usize) -> bool {
+    let (Ok(smc), Ok(pid), Ok(ct), Ok(ct_full), Ok(wnn), Ok(hybrid)) = (
+        Smc::new(SmcConfig::<T>::paper()),
+        Pid::new(PidConfig::<T>::paper()),
+        SlaveRowComputedTorque::new(SlaveRowComputedTorqueConfig::<T>::paper()),
+        FullComputedTorque::new(FullComputedTorqueConfig::<T>::paper()),
+        WaiWnn::new(WaiWnnConfig::<T, 4>::paper()),
+        Hybrid::new(HybridConfig::<T, 2, 2>::paper()),
+    ) else {
+        return false;
+    };
+    closed_loop(smc, steps)
+        & closed_loop(pid, steps)
+        & closed_loop(ct, steps)
+        & closed_loop(ct_full, steps)
+        & closed_loop(wnn, steps)
+        & closed_loop(hybrid, steps)
+}
+
 /// Entry point called by the C runtime.
 #[no_mangle]
 pub extern "C" fn main(_argc: i32, _argv: *const *const u8) -> i32 {
     let ok64 = exercise::<f64>(black_box(1.0), black_box(-2.5), black_box(3.0), 1e-9);
     let ok32 = exercise::<f32>(black_box(1.0), black_box(-2.5), black_box(3.0), 1e-4);
-    if ok64 && ok32 {
+    let steps = black_box(500);
+    let loops = all_controllers::<f64>(steps) & all_controllers::<f32>(steps);
+    if ok64 && ok32 && loops {
         0
     } else {
         1
