@@ -215,3 +215,12 @@ def srwnn_teacher_data(
     force_limit: float = 200.0,
     seed: int = 0,
 ) -> dict[str, Any]: ...
+
+# ---------------------------------------------------------------------------------------------
+# closed_loop.rs: closed-loop runs (issue 4)
+# ---------------------------------------------------------------------------------------------
+
+__all__ += ["closed_loop_batch", "closed_loop_options"]
+
+def closed_loop_batch(scenarios: list[dict[str, Any]]) -> list[dict[str, Any]]: ...
+def closed_loop_options() -> dict[str, Any]: ...

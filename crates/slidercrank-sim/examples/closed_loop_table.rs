@@ -40,6 +40,10 @@ fn main() {
                 let mut run = ClosedLoopConfig::paper();
                 run.t_final = t_final;
                 run.plant_params = Params::paper().scaled_inertia(scale);
+                // NOISE=<m>: Gaussian noise on the measured slider position (chattering check).
+                if let Some(n) = std::env::var("NOISE").ok().and_then(|v| v.parse().ok()) {
+                    run.noise_std[3] = n;
+                }
                 scenarios.push(Scenario {
                     label: format!("{:<7}{:<8}{}", preset.name(), plant, kind.name()),
                     controller: ControllerSpec {

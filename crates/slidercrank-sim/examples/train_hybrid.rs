@@ -70,8 +70,8 @@ fn main() {
         runs: 6,
         t_final: 5.0,
         inertia_scale: (0.8, 1.4),
-        theta0_offset: 0.02,
-        omega0_offset: 0.1,
+        theta0_offset: 0.0,
+        omega0_offset: 0.0,
         seed: 4,
         ..TeacherDataConfig::default()
     };
@@ -93,7 +93,7 @@ fn main() {
         a: (-0.2, 0.2),
         m: (-1.0, 1.0),
         d: (1.0, 3.0),
-        theta: (-0.05, 0.05),
+        theta: (0.0, 0.0),
         w: (-0.5, 0.5),
     };
     let mut net =
@@ -112,7 +112,7 @@ fn main() {
             a: lr,
             m: lr,
             d: lr,
-            theta: 0.1 * lr,
+            theta: 0.0,
             w: lr,
         },
         optimizer: OptimizerKind::Adam {
