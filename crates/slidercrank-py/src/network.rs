@@ -673,11 +673,11 @@ fn parse_lr(lr: &Bound<'_, PyAny>) -> Result<LearningRates<f64>> {
             };
             let x: f64 = v
                 .extract()
-                .map_err(|_| Error::type_(&format!("lr[{key:?}]"), "must be a number"))?;
-            out[i] = Some(check(&format!("lr[{key:?}]"), x)?);
+                .map_err(|_| Error::type_(&format!("lr['{key}']"), "must be a number"))?;
+            out[i] = Some(check(&format!("lr['{key}']"), x)?);
         }
         let get = |i: usize| {
-            out[i].ok_or_else(|| Error::value("lr", format!("is missing the key {:?}", names[i])))
+            out[i].ok_or_else(|| Error::value("lr", format!("is missing the key '{}'", names[i])))
         };
         return Ok(LearningRates {
             a: get(0)?,
