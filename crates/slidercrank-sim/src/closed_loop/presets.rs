@@ -397,9 +397,21 @@ pub fn build_controller(
 
 /// The tuned hybrid configuration: the offline-trained weights [`TUNED_WEIGHTS`] on
 /// `InputSpec::extended()`, with the project's gains (see `docs/tuning.md`).
+///
+/// On top of `HybridConfig::tuned` (the controller author's preset): sliding surface
+/// `lambda = 60 /s`, `kb = 1000 N s/m`, switching gain `ka = 1 N` (boundary layer 0.02 m/s
+/// as in `SmcConfig::tuned`, force limit 40 N), output scale 10 N, and the adaptation without
+/// the authority weighting (measured: it slowed the learning of the force near the dead
+/// centres and doubled the RMS error). Chosen by a scan under the criterion the tuned
+/// baselines share: peak force at most 40 N and chattering at most 1000 N/s with 10 um slider
+/// noise, then the smallest noise-free RMS e4 on the nominal plant.
 pub fn tuned_hybrid_config() -> HybridConfig<f64, TUNED_NI, TUNED_NW> {
     let mut cfg = HybridConfig::tuned(TUNED_WEIGHTS, InputSpec::extended());
     cfg.output_scale = TUNED_OUTPUT_SCALE;
+    cfg.smc.lambda = 60.0;
+    cfg.smc.kb = 1000.0;
+    cfg.smc.ka = 1.0;
+    cfg.adaptation.authority_weighting = false;
     cfg
 }
 
