@@ -2,8 +2,13 @@
 //! side) and of the open-loop plant: 10 s at 1 kHz zero-order hold.
 //!
 //! Run with `cargo bench -p slidercrank-sim --bench plant`.
+//!
+//! Besides criterion's wall-clock time, the plant runs are also measured in on-CPU time of the
+//! benchmark thread (the `*_cpu` entries, read from `/proc/thread-self/schedstat`, Linux only;
+//! wall-clock elsewhere), which stays meaningful on a shared, loaded machine.
 
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector4;
@@ -36,6 +41,24 @@ fn model_benches(c: &mut Criterion) {
     g.finish();
 }
 
+/// On-CPU time of the current thread in nanoseconds, if the kernel reports it.
+fn on_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Runs `f` `iters` times and returns the thread's on-CPU time (wall-clock as a fallback).
+fn cpu_time<R>(iters: u64, mut f: impl FnMut() -> R) -> Duration {
+    let (c0, w0) = (on_cpu_ns(), Instant::now());
+    for _ in 0..iters {
+        black_box(f());
+    }
+    match (c0, on_cpu_ns()) {
+        (Some(a), Some(b)) if b > a => Duration::from_nanos(b - a),
+        _ => w0.elapsed(),
+    }
+}
+
 fn plant_benches(c: &mut Criterion) {
     let mech = SliderCrank::<f64>::new(Params::paper()).unwrap();
     let dt = 1e-3;
@@ -52,6 +75,13 @@ fn plant_benches(c: &mut Criterion) {
         g.bench_function(format!("open_loop_{name}"), |b| {
             b.iter(|| open_loop(mech, cfg, black_box(&force), dt, None, None).unwrap())
         });
+        g.bench_function(format!("open_loop_{name}_cpu"), |b| {
+            b.iter_custom(|iters| {
+                cpu_time(iters, || {
+                    open_loop(mech, cfg, black_box(&force), dt, None, None).unwrap()
+                })
+            })
+        });
         // Stepping only (what a closed-loop runner pays for the plant).
         g.bench_function(format!("steps_only_{name}"), |b| {
             b.iter(|| {
@@ -63,6 +93,18 @@ fn plant_benches(c: &mut Criterion) {
             })
         });
     }
+    let cfg = PlantConfig::default();
+    g.bench_function("steps_only_rtol1e-9_cpu", |b| {
+        b.iter_custom(|iters| {
+            cpu_time(iters, || {
+                let mut p = Plant::new(mech, cfg).unwrap();
+                for &f in &force {
+                    p.step(black_box(f), dt).unwrap();
+                }
+                p.theta()
+            })
+        })
+    });
     // Fixed-step RK4 at the sample rate, for comparison (4 evaluations per sample).
     g.bench_function("rk4_fixed_1ms", |b| {
         let (th0, om0) = default_initial_state(&mech);
