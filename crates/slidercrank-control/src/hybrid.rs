@@ -403,6 +403,31 @@ pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
     inv_b_max: T,
 }
 
+/// `sum_i (x_i - y_i)^2` over all weights, by plain loops over the named parts (the
+/// iterator chain of the flat view costs more than the rest of a step).
+fn sq_dist<T: Real, const NI: usize, const NW: usize>(
+    x: &Weights<T, NI, NW>,
+    y: Option<&Weights<T, NI, NW>>,
+) -> T {
+    let d = |i: T, j: Option<T>| {
+        let v = i - j.unwrap_or(T::zero());
+        v * v
+    };
+    let mut acc = T::zero();
+    for k in 0..NI {
+        acc += d(x.a[k], y.map(|y| y.a[k]));
+    }
+    for j in 0..NW {
+        for k in 0..NI {
+            acc += d(x.m[j][k], y.map(|y| y.m[j][k]))
+                + d(x.d[j][k], y.map(|y| y.d[j][k]))
+                + d(x.theta[j][k], y.map(|y| y.theta[j][k]));
+        }
+        acc += d(x.w[j], y.map(|y| y.w[j]));
+    }
+    acc
+}
+
 /// `1 / max_theta a'(theta)^2 / J(theta)` of a model, sampled at 512 crank angles.
 fn inverse_max_authority<T: Real>(model: &crate::model::SliderCrank<T>) -> T {
     let mut b_max = T::zero();
@@ -467,7 +492,7 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
     fn adapted(&self, g: &Weights<T, NI, NW>, s4: T, dt: T) -> Option<Weights<T, NI, NW>> {
         let ad = &self.cfg.adaptation;
         let norm = if ad.normalize {
-            T::one() + g.dot(g)
+            T::one() + sq_dist(g, None)
         } else {
             T::one()
         };
@@ -489,19 +514,28 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             w.w[j] += k * r.w * g.w[j] - leak * (w.w[j] - w0.w[j]);
         }
         if ad.radius.is_finite() {
-            let mut dev = w;
-            dev.axpy(-T::one(), w0);
-            let n = dev.norm();
+            let n = sq_dist(&w, Some(w0)).sqrt();
             if !n.is_finite() {
                 return None;
             }
             if n > ad.radius {
+                // w = w0 + (w - w0) radius / n
                 let s = ad.radius / n;
-                w = *w0;
-                w.axpy(s, &dev);
+                let p = |v: &mut T, v0: T| *v = v0 + (*v - v0) * s;
+                for k in 0..NI {
+                    p(&mut w.a[k], w0.a[k]);
+                }
+                for j in 0..NW {
+                    for k in 0..NI {
+                        p(&mut w.m[j][k], w0.m[j][k]);
+                        p(&mut w.d[j][k], w0.d[j][k]);
+                        p(&mut w.theta[j][k], w0.theta[j][k]);
+                    }
+                    p(&mut w.w[j], w0.w[j]);
+                }
             }
         }
-        w.is_finite().then_some(w)
+        sq_dist(&w, None).is_finite().then_some(w)
     }
 }
 
@@ -569,7 +603,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
             u_nn,
             e4,
             s4: parts.s4,
-            weight_norm: self.net.weight_norm(),
+            weight_norm: sq_dist(self.net.weights(), None).sqrt(),
             saturated,
             fault: Fault::None,
         };

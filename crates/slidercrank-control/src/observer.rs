@@ -281,6 +281,8 @@ pub struct Observer<T: Real> {
     x1: Vector4<T>,
     x2: Vector4<T>,
     q_prev: Vector4<T>,
+    /// Position-only terms of the constrained model at `q_prev` (if that model term is used).
+    geo_prev: Option<ChainGeometry<T>>,
     primed: bool,
     last: ObserverOutput<T>,
 }
@@ -302,34 +304,129 @@ pub fn constrained_acceleration<T: Real>(
     qd: &Vector4<T>,
     force: T,
 ) -> Option<Vector4<T>> {
-    let p = model.params();
-    let (l1, l2) = (p.l1, p.l2);
-    let (s1, c1) = q[0].sin_cos();
-    let (s12, c12) = (q[0] + q[1]).sin_cos();
-    let a11 = l1 * c1 + l2 * c12;
-    let a12 = l2 * c12;
-    let a21 = -l1 * s1 - l2 * s12;
-    let a22 = -l2 * s12;
-    if !gt(a12.abs(), c::<T>(1e-6) * l2) {
-        return None;
+    ChainGeometry::new(model, q)?.acceleration(qd, force)
+}
+
+/// Everything of the constrained dynamics that depends on the position only (three
+/// `sin_cos` evaluations), so that the two model evaluations per observer step at the same
+/// measured position share it. `D`, `C qd` and `g` follow `SliderCrank::mass_matrix`,
+/// `coriolis` and `gravity_vector` (checked against the KKT solution in the tests).
+#[derive(Clone, Copy, Debug)]
+struct ChainGeometry<T: Real> {
+    /// Null-space vector of A(q), first component 1.
+    n: Vector4<T>,
+    /// D n.
+    dn: Vector4<T>,
+    /// 1 / (n . D n).
+    inv_den: T,
+    /// Non-zero entries of D: d11, d12, d22, Izz3 (rows/cols 1..3), m3.
+    d11: T,
+    d12: T,
+    d22: T,
+    i3: T,
+    m3: T,
+    /// m2 l1 lc2 sin(theta2) (the only dD/dq entry scale).
+    h: T,
+    /// Gravity components g1, g2.
+    g1: T,
+    g2: T,
+    s1: T,
+    c1: T,
+    s12: T,
+    c12: T,
+    a12: T,
+    a22: T,
+    l1: T,
+    l2: T,
+}
+
+impl<T: Real> ChainGeometry<T> {
+    fn new(model: &SliderCrank<T>, q: &Vector4<T>) -> Option<Self> {
+        let p = model.params();
+        let (l1, l2) = (p.l1, p.l2);
+        let (s1, c1) = q[0].sin_cos();
+        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let (s2, c2) = q[1].sin_cos();
+        let a11 = l1 * c1 + l2 * c12;
+        let a12 = l2 * c12;
+        let a21 = -l1 * s1 - l2 * s12;
+        let a22 = -l2 * s12;
+        if !gt(a12.abs(), c::<T>(1e-6) * l2) {
+            return None;
+        }
+        let r = a11 / a12;
+        let n = Vector4::new(T::one(), -r, r - T::one(), a21 - a22 * r);
+        let i3 = p.izz3;
+        let i23 = p.izz2 + i3;
+        let d22 = p.m2 * p.lc2 * p.lc2 + i23;
+        let d12 = d22 + p.m2 * p.l1 * p.lc2 * c2;
+        let d11 = p.m1 * p.lc1 * p.lc1
+            + p.m2 * (l1 * l1 + p.lc2 * p.lc2 + c::<T>(2.0) * l1 * p.lc2 * c2)
+            + p.izz1
+            + i23;
+        let g2 = p.gravity * p.m2 * p.lc2 * c12;
+        let g1 = p.gravity * (p.m1 * p.lc1 * c1 + p.m2 * l1 * c1) + g2;
+        let mut geo = ChainGeometry {
+            n,
+            dn: n,
+            inv_den: T::one(),
+            d11,
+            d12,
+            d22,
+            i3,
+            m3: p.m3,
+            h: p.m2 * l1 * p.lc2 * s2,
+            g1,
+            g2,
+            s1,
+            c1,
+            s12,
+            c12,
+            a12,
+            a22,
+            l1,
+            l2,
+        };
+        geo.dn = geo.d_times(&n);
+        geo.inv_den = T::one() / n.dot(&geo.dn);
+        Some(geo)
     }
-    let w1 = qd[0] * qd[0];
-    let w12 = (qd[0] + qd[1]) * (qd[0] + qd[1]);
-    let b1 = -l1 * s1 * w1 - l2 * s12 * w12;
-    let b2 = -l1 * c1 * w1 - l2 * c12 * w12;
-    let r = a11 / a12;
-    let n = Vector4::new(T::one(), -r, r - T::one(), a21 - a22 * r);
-    let p2 = -b1 / a12;
-    let part = Vector4::new(T::zero(), p2, -p2, a22 * p2 + b2);
-    let d = model.mass_matrix(q);
-    let rhs = Vector4::new(T::zero(), T::zero(), T::zero(), force)
-        - model.coriolis(q, qd) * qd
-        - model.gravity_vector(q);
-    let dn = d * n;
-    let den = n.dot(&dn);
-    let thdd = (n.dot(&rhs) - dn.dot(&part)) / den;
-    let qdd = n * thdd + part;
-    qdd.iter().all(|v| v.is_finite()).then_some(qdd)
+
+    #[inline]
+    fn d_times(&self, v: &Vector4<T>) -> Vector4<T> {
+        let i3s = self.i3 * (v[0] + v[1] + v[2]);
+        Vector4::new(
+            self.d11 * v[0] + self.d12 * v[1] + self.i3 * v[2],
+            self.d12 * v[0] + self.d22 * v[1] + self.i3 * v[2],
+            i3s,
+            self.m3 * v[3],
+        )
+    }
+
+    /// The constrained acceleration at velocity `qd` and slider force `force`.
+    #[inline]
+    fn acceleration(&self, qd: &Vector4<T>, force: T) -> Option<Vector4<T>> {
+        let (l1, l2) = (self.l1, self.l2);
+        let w1 = qd[0] * qd[0];
+        let w12 = (qd[0] + qd[1]) * (qd[0] + qd[1]);
+        let b1 = -l1 * self.s1 * w1 - l2 * self.s12 * w12;
+        let b2 = -l1 * self.c1 * w1 - l2 * self.c12 * w12;
+        let p2 = -b1 / self.a12;
+        let part = Vector4::new(T::zero(), p2, -p2, self.a22 * p2 + b2);
+        // C qd = dD/dt qd - 1/2 d/dq (qd^T D qd), with dD/dtheta2 = -h [[2, 1], [1, 0]].
+        let v0 = -self.h * (qd[0] + qd[0] + qd[1]);
+        let v1 = -self.h * qd[0];
+        let half = c::<T>(0.5);
+        let rhs = Vector4::new(
+            -(qd[1] * v0) - self.g1,
+            -(qd[1] * v1 - half * (v0 * qd[0] + v1 * qd[1])) - self.g2,
+            T::zero(),
+            force,
+        );
+        let thdd = (self.n.dot(&rhs) - self.dn.dot(&part)) * self.inv_den;
+        let qdd = self.n * thdd + part;
+        qdd.iter().all(|v| v.is_finite()).then_some(qdd)
+    }
 }
 
 impl<T: Real> Observer<T> {
@@ -342,6 +439,7 @@ impl<T: Real> Observer<T> {
             x1: z,
             x2: z,
             q_prev: z,
+            geo_prev: None,
             primed: false,
             last: ObserverOutput {
                 q_hat: z,
@@ -376,6 +474,7 @@ impl<T: Real> Observer<T> {
         self.x1 = *q0;
         self.x2 = *qd0;
         self.q_prev = *q0;
+        self.geo_prev = None;
         self.primed = false;
         self.last = ObserverOutput {
             q_hat: *q0,
@@ -395,9 +494,18 @@ impl<T: Real> Observer<T> {
         (self.x1, self.x2)
     }
 
-    fn model_term(&self, q: &Vector4<T>, v: &Vector4<T>, force: T) -> Option<Vector4<T>> {
+    fn model_term(
+        &self,
+        geo: Option<&ChainGeometry<T>>,
+        q: &Vector4<T>,
+        v: &Vector4<T>,
+        force: T,
+    ) -> Option<Vector4<T>> {
         match self.cfg.model_term {
-            ModelTerm::Constrained => constrained_acceleration(&self.cfg.model, q, v, force),
+            ModelTerm::Constrained => match geo {
+                Some(g) => g.acceleration(v, force),
+                None => constrained_acceleration(&self.cfg.model, q, v, force),
+            },
             ModelTerm::Unconstrained => {
                 let tau = Vector4::new(T::zero(), T::zero(), T::zero(), force);
                 self.cfg.model.unconstrained_dynamics(q, v, &tau).ok()
@@ -422,9 +530,21 @@ impl<T: Real> Observer<T> {
         {
             return self.hold(Fault::NonFiniteInput);
         }
+        // Position-only model terms at the new measurement: used for the end of this interval
+        // and (cached) for the start of the next one, and for the tangent projection.
+        let need_geo = self.cfg.model_term == ModelTerm::Constrained
+            || self.cfg.projection == VelocityProjection::Tangent;
+        let geo = if need_geo {
+            match ChainGeometry::new(&self.cfg.model, q_measured) {
+                Some(g) => Some(g),
+                None => return self.hold(Fault::NonFiniteOutput),
+            }
+        } else {
+            None
+        };
         let (x1, x2) = if self.primed {
             let e = self.x1 - self.q_prev;
-            let fa = match self.model_term(&self.q_prev, &self.x2, force) {
+            let fa = match self.model_term(self.geo_prev.as_ref(), &self.q_prev, &self.x2, force) {
                 Some(f) => f,
                 None => return self.hold(Fault::NonFiniteOutput),
             };
@@ -436,7 +556,7 @@ impl<T: Real> Observer<T> {
             // Predictor (explicit Euler), then the model term at the end of the interval,
             // at the measured q_k: trapezoid on f.
             let x2p = self.x2 + (fa - inj) * dt;
-            let fb = match self.model_term(q_measured, &x2p, force) {
+            let fb = match self.model_term(geo.as_ref(), q_measured, &x2p, force) {
                 Some(f) => f,
                 None => return self.hold(Fault::NonFiniteOutput),
             };
@@ -453,8 +573,8 @@ impl<T: Real> Observer<T> {
         };
         let qd_hat = match self.cfg.projection {
             VelocityProjection::None => x2,
-            VelocityProjection::Tangent => match tangent(&self.cfg.model, q_measured) {
-                Some(n) => n * (n.dot(&x2) / n.dot(&n)),
+            VelocityProjection::Tangent => match geo.as_ref() {
+                Some(g) => g.n * (g.n.dot(&x2) / g.n.dot(&g.n)),
                 None => return self.hold(Fault::NonFiniteOutput),
             },
         };
@@ -467,6 +587,7 @@ impl<T: Real> Observer<T> {
         self.x1 = x1;
         self.x2 = x2;
         self.q_prev = *q_measured;
+        self.geo_prev = geo;
         self.primed = true;
         self.last = ObserverOutput {
             q_hat: x1,
@@ -475,24 +596,6 @@ impl<T: Real> Observer<T> {
         };
         self.last
     }
-}
-
-/// Null-space vector of the constraint Jacobian at `q` (first component 1).
-fn tangent<T: Real>(model: &SliderCrank<T>, q: &Vector4<T>) -> Option<Vector4<T>> {
-    let p = model.params();
-    let (s1, c1) = q[0].sin_cos();
-    let (s12, c12) = (q[0] + q[1]).sin_cos();
-    let a12 = p.l2 * c12;
-    if !gt(a12.abs(), c::<T>(1e-6) * p.l2) {
-        return None;
-    }
-    let r = (p.l1 * c1 + p.l2 * c12) / a12;
-    Some(Vector4::new(
-        T::one(),
-        -r,
-        r - T::one(),
-        -p.l1 * s1 - p.l2 * s12 + p.l2 * s12 * r,
-    ))
 }
 
 #[cfg(test)]

@@ -184,7 +184,17 @@ fn discrete_stability_condition_is_sharp() {
 
 #[test]
 fn null_space_dynamics_equal_kkt() {
-    let mech = SliderCrank::<f64>::paper();
+    let mut vertical = crate::model::Params::<f64>::paper().scaled_inertia(1.7);
+    vertical.gravity = 9.81;
+    for mech in [
+        SliderCrank::<f64>::paper(),
+        SliderCrank::new(vertical).unwrap(),
+    ] {
+        null_space_case(&mech);
+    }
+}
+
+fn null_space_case(mech: &SliderCrank<f64>) {
     let mut s = 0.123_f64;
     let mut rnd = || {
         s = (s * 9301.0 + 49297.0) % 233280.0;
@@ -197,7 +207,7 @@ fn null_space_dynamics_equal_kkt() {
         let f = 30.0 * rnd();
         let tau = Vector4::new(0.0, 0.0, 0.0, f);
         let kkt = mech.forward_dynamics(&q, &qd, &tau).unwrap();
-        let ns = constrained_acceleration(&mech, &q, &qd, f).unwrap();
+        let ns = constrained_acceleration(mech, &q, &qd, f).unwrap();
         assert!(
             (kkt - ns).norm() < 1e-10 * (1.0 + kkt.norm()),
             "{kkt} vs {ns}"
