@@ -69,9 +69,7 @@ def test_all_kinds_and_presets_run() -> None:
         for p in ("paper", "tuned")
     ]
     res = simulate_many(scen)
-    assert [(r.controller, r.preset) for r in res] == [
-        (s["controller"], s["preset"]) for s in scen
-    ]
+    assert [(r.controller, r.preset) for r in res] == [(s["controller"], s["preset"]) for s in scen]
     for r in res:
         assert len(r.t) > 0
         assert np.all(np.isfinite(r.force))
@@ -79,9 +77,7 @@ def test_all_kinds_and_presets_run() -> None:
 
 def test_model_mismatch_makes_computed_torque_worse() -> None:
     nominal = sc.simulate("computed_torque_full", **SHORT)
-    heavy = sc.simulate(
-        "computed_torque_full", plant=sc.SliderCrank().scaled_inertia(1.3), **SHORT
-    )
+    heavy = sc.simulate("computed_torque_full", plant=sc.SliderCrank().scaled_inertia(1.3), **SHORT)
     assert heavy.metrics["rms_e4"] > 10 * nominal.metrics["rms_e4"]
 
 

@@ -21,6 +21,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -120,7 +121,8 @@ def _presets(preset: str) -> list[str]:
 
 
 def _wrap(x: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(x), np.cos(x))
+    out: np.ndarray = np.arctan2(np.sin(x), np.cos(x))
+    return out
 
 
 def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
@@ -130,7 +132,7 @@ def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
     import matplotlib.pyplot as plt
 
     labels = dict(CONTROLLERS)
-    styles = {
+    styles: dict[str, dict[str, Any]] = {
         "hybrid": {"color": "tab:red", "lw": 1.4},
         "computed_torque": {"color": "tab:blue", "lw": 1.0},
         "wnn": {"color": "tab:green", "lw": 1.0},
@@ -142,7 +144,7 @@ def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
             plant_txt = "nominal plant" if scale == 1.0 else f"plant {scale:g}x heavier"
             suffix = f"{preset}_{plant}"
 
-            def title(what: str, plant_txt: str = plant_txt) -> str:
+            def title(what: str, plant_txt: str = plant_txt, preset: str = preset) -> str:
                 return f"{what} - preset '{preset}', {plant_txt}"
 
             def tag(c: str, r: SimulationResult) -> str:

@@ -295,7 +295,9 @@ def _spec(controller: ControllerLike, preset: str | None) -> tuple[str, str, dic
     """(kind, preset, overrides) of the ``controller`` argument."""
     if isinstance(controller, str):
         if controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+            raise ValueError(
+                f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}"
+            )
         p = "tuned" if preset is None else preset
         return controller, p, {}
     if isinstance(controller, ControllerConfig):
@@ -316,8 +318,7 @@ def _spec(controller: ControllerLike, preset: str | None) -> tuple[str, str, dic
             raise ValueError(f"controller dict has a setting {kind} does not know: {e}") from None
         return kind, str(p), cfg.overrides()
     raise TypeError(
-        "controller must be a name, a ControllerConfig or a dict, "
-        f"got {type(controller).__name__}"
+        f"controller must be a name, a ControllerConfig or a dict, got {type(controller).__name__}"
     )
 
 
@@ -486,8 +487,8 @@ def simulate(
 def simulate_many(scenarios: Sequence[Mapping[str, Any]]) -> list[SimulationResult]:
     """Runs several closed loops in parallel (Rust threads, GIL released); each item holds
     the keyword arguments of :func:`simulate`. Results come in the order of ``scenarios``."""
-    if isinstance(scenarios, (str, bytes)) or not isinstance(scenarios, Sequence):
-        raise TypeError("scenarios must be a sequence of dicts")
+    if not isinstance(scenarios, (list, tuple)):
+        raise TypeError("scenarios must be a list of dicts")
     specs = []
     for i, s in enumerate(scenarios):
         if not isinstance(s, Mapping):
