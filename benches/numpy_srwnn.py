@@ -23,7 +23,12 @@ import slidercrank as sc
 
 
 def numpy_train(
-    w0: np.ndarray, xs: list[np.ndarray], ys: list[np.ndarray], ni: int, nw: int, lr: float,
+    w0: np.ndarray,
+    xs: list[np.ndarray],
+    ys: list[np.ndarray],
+    ni: int,
+    nw: int,
+    lr: float,
     epochs: int,
 ) -> tuple[np.ndarray, list[float]]:
     """Plain NumPy implementation of the training loop (exact RTRL gradient, SGD)."""
@@ -55,9 +60,7 @@ def numpy_train(
                 out = ww @ prod + a @ xn
                 # prod over i != k without division
                 left = np.cumprod(np.hstack([np.ones((nw, 1)), phi[:, :-1]]), axis=1)
-                right = np.cumprod(
-                    np.hstack([np.ones((nw, 1)), phi[:, :0:-1]]), axis=1
-                )[:, ::-1]
+                right = np.cumprod(np.hstack([np.ones((nw, 1)), phi[:, :0:-1]]), axis=1)[:, ::-1]
                 c = ww[:, None] * left * right
                 grad = np.concatenate(
                     [xn, (c * p_m).ravel(), (c * p_d).ravel(), (c * p_t).ravel(), prod]
@@ -93,8 +96,10 @@ def machine() -> str:
     model = ""
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        model = next((ln.split(":", 1)[1].strip() for ln in out.splitlines()
-                      if ln.startswith("Model name")), "")
+        model = next(
+            (ln.split(":", 1)[1].strip() for ln in out.splitlines() if ln.startswith("Model name")),
+            "",
+        )
     except OSError:
         pass
     return f"{model or platform.processor()}, nproc {os.cpu_count()}, load {os.getloadavg()}"

@@ -313,11 +313,11 @@ def test_same_seed_same_result_and_callbacks() -> None:
 
     seen: list[tuple[int, float]] = []
     s = sc.SRWNN(2, 2, seed=7)
-    h = sc.train(s, xs, ys, epochs=10, lr=0.02, callback=lambda e, l: seen.append((e, l)))
+    h = sc.train(s, xs, ys, epochs=10, lr=0.02, callback=lambda e, loss: seen.append((e, loss)))
     assert [e for e, _ in seen] == list(range(10))
-    np.testing.assert_array_equal([l for _, l in seen], h)
+    np.testing.assert_array_equal([loss for _, loss in seen], h)
     # Returning False stops.
-    h = sc.train(s, xs, ys, epochs=10, lr=0.02, callback=lambda e, l: e < 2)
+    h = sc.train(s, xs, ys, epochs=10, lr=0.02, callback=lambda e, loss: e < 2)
     assert h.shape == (3,)
 
     # An exception in the callback propagates.

@@ -206,7 +206,7 @@ def srwnn_teacher_data(
     runs: int = 8,
     t_final: float = 5.0,
     dt: float = 0.001,
-    inertia_scale: tuple[float, float] = (0.7, 1.3),
+    inertia_scale: tuple[float, float] = ...,
     theta0_offset: float = 0.1,
     omega0_offset: float = 0.5,
     kp: float = 400.0,
