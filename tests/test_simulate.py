@@ -31,7 +31,8 @@ def test_result_arrays_are_time_first_and_consistent() -> None:
     np.testing.assert_allclose(res.t, np.arange(n) * 1e-3, atol=1e-12)
     # e4 is the true error a_d - a.
     np.testing.assert_allclose(res.e4, res.a_d - res.q[:, 3], atol=1e-15)
-    assert res.metrics["samples"] == 2001
+    # t_k = 2.000 .. 3.999 s (the last sample is at t_final - dt).
+    assert res.metrics["samples"] == 2000
     assert set(res.metrics) >= {
         "rms_e4", "max_e4", "rms_force", "max_force", "rms_theta1", "max_theta1",
         "observer_rms_v", "observer_rms_v_pct", "chattering", "saturation_fraction", "faults",

@@ -73,10 +73,13 @@ class Target:
     bound: float
     unit: str
     passed: bool
+    note: str = ""
 
     def line(self) -> str:
         """A one-line statement: PASS/FAIL, what, measured value and bound."""
         verdict = "PASS" if self.passed else "FAIL"
+        if not math.isfinite(self.value):
+            return f"[{verdict}] ({self.preset}) {self.description}: not measured ({self.note})"
         return (
             f"[{verdict}] ({self.preset}) {self.description}: {self.value:.4g} {self.unit} "
             f"(target {self.bound:.4g} {self.unit})"
@@ -233,31 +236,49 @@ def _targets(rep: Reproduction, preset: str) -> list[Target]:
         x = float(r.metrics[key])
         return x if r.completed else math.nan
 
-    def le(desc: str, value: float, bound: float, unit: str) -> Target:
-        return Target(preset, desc, value, bound, unit, bool(value <= bound))
+    def le(desc: str, value: float, bound: float, unit: str, *runs: tuple[str, str]) -> Target:
+        note = "; ".join(
+            f"{c} on the {p} plant {m[(p, c)].message}" for p, c in runs if not m[(p, c)].completed
+        )
+        return Target(preset, desc, value, bound, unit, bool(value <= bound), note)
 
+    HN = ("nominal", "hybrid")
+    HH = ("heavy", "hybrid")
     h_nom = v("nominal", "hybrid", "rms_e4")
     h_heavy = v("heavy", "hybrid", "rms_e4")
     ct_nom = v("nominal", "computed_torque", "rms_e4")
     ct_heavy = v("heavy", "computed_torque", "rms_e4")
     wnn_nom = v("nominal", "wnn", "rms_e4")
     return [
-        le("hybrid, nominal plant: RMS e4", 1e3 * h_nom, 0.2, "mm"),
-        le("hybrid, nominal plant: max |e4|", 1e3 * v("nominal", "hybrid", "max_e4"), 1.0, "mm"),
-        le("hybrid, nominal plant: max |F1|", v("nominal", "hybrid", "max_force"), 40.0, "N"),
+        le("hybrid, nominal plant: RMS e4", 1e3 * h_nom, 0.2, "mm", HN),
+        le(
+            "hybrid, nominal plant: max |e4|", 1e3 * v("nominal", "hybrid", "max_e4"), 1.0, "mm", HN
+        ),
+        le("hybrid, nominal plant: max |F1|", v("nominal", "hybrid", "max_force"), 40.0, "N", HN),
         le(
             "hybrid, nominal plant: RMS e4 below paper-form computed torque's",
             1e3 * h_nom,
             1e3 * ct_nom,
             "mm",
+            HN,
+            ("nominal", "computed_torque"),
         ),
-        le("hybrid, nominal plant: RMS e4 below the WNN's", 1e3 * h_nom, 1e3 * wnn_nom, "mm"),
-        le("hybrid, 30% heavier plant: RMS e4", 1e3 * h_heavy, 0.5, "mm"),
+        le(
+            "hybrid, nominal plant: RMS e4 below the WNN's",
+            1e3 * h_nom,
+            1e3 * wnn_nom,
+            "mm",
+            HN,
+            ("nominal", "wnn"),
+        ),
+        le("hybrid, 30% heavier plant: RMS e4", 1e3 * h_heavy, 0.5, "mm", HH),
         le(
             "hybrid, 30% heavier plant: RMS e4 below paper-form computed torque's",
             1e3 * h_heavy,
             1e3 * ct_heavy,
             "mm",
+            HH,
+            ("heavy", "computed_torque"),
         ),
         le(
             "observer (hybrid run, nominal plant): RMS slider-velocity error after 0.5 s, "
@@ -265,6 +286,7 @@ def _targets(rep: Reproduction, preset: str) -> list[Target]:
             v("nominal", "hybrid", "observer_rms_v_pct"),
             1.0,
             "%",
+            HN,
         ),
     ]
 
