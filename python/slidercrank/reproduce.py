@@ -153,19 +153,27 @@ def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
             def tag(c: str, r: SimulationResult) -> str:
                 return labels[c] + ("" if r.completed else f" [{r.status}]")
 
-            # Fig. 4: tracking error.
-            fig, ax = plt.subplots(figsize=(9, 4.5))
+            # Fig. 4: tracking error, full scale and zoomed on the proposed controller.
+            fig, (ax, az) = plt.subplots(2, 1, sharex=True, figsize=(9, 6.5))
             for c, r in runs:
                 ax.plot(r.t, 1e3 * r.e4, label=tag(c, r), **styles[c])
-            ax.set_xlabel("time t [s]")
+                az.plot(r.t, 1e3 * r.e4, label=tag(c, r), **styles[c])
             ax.set_ylabel("tracking error e4 = a_d - a [mm]")
             ax.set_title(title("Fig. 4: slider tracking error"))
-            ax.grid(True, alpha=0.3)
+            az.set_xlabel("time t [s]")
+            az.set_ylabel("e4 [mm] (zoom)")
+            for a in (ax, az):
+                a.grid(True, alpha=0.3)
             ax.legend(fontsize=8)
             finite = [np.abs(1e3 * r.e4[r.t >= rep.window[0]]) for _, r in runs if r.completed]
             peak = max((float(np.max(f)) for f in finite if f.size), default=0.0)
             if 0 < peak < math.inf:
                 ax.set_ylim(-1.2 * peak, 1.2 * peak)
+            hyb = runs[0][1]
+            zoom = np.abs(1e3 * hyb.e4[hyb.t >= rep.window[0]])
+            zpeak = float(np.max(zoom)) if zoom.size and hyb.completed else 0.0
+            if 0 < zpeak < math.inf:
+                az.set_ylim(-3 * zpeak, 3 * zpeak)
             rep.figures.append(_save(fig, rep.out_dir / f"fig4_tracking_error_{suffix}.png", dpi))
 
             # Fig. 5: slider displacement and reference.
