@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import math
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -188,6 +189,14 @@ def test_save_load_round_trip_is_exact(tmp_path: Path) -> None:
     del d["weights"]
     with pytest.raises(ValueError, match="weights"):
         sc.SRWNN.from_dict(d)
+
+
+def test_pickle_round_trip() -> None:
+    net = sc.SRWNN(2, 3, seed=4)
+    net.run(signal(10, 2))
+    back = pickle.loads(pickle.dumps(net))
+    assert back.weights.tobytes() == net.weights.tobytes()
+    assert back.memory.tobytes() == net.memory.tobytes()
 
 
 def test_copy_is_independent() -> None:

@@ -210,6 +210,12 @@ class SRWNN:
     def __deepcopy__(self, memo: dict[int, Any]) -> SRWNN:
         return self.copy()
 
+    def __getstate__(self) -> dict[str, Any]:
+        return self.to_dict()
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self._net = SRWNN.from_dict(state)._net
+
     def __repr__(self) -> str:
         return (
             f"SRWNN(n_inputs={self.n_inputs}, n_wavelons={self.n_wavelons}, "
