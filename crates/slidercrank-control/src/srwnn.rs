@@ -461,9 +461,8 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// `W += scale * delta` (all groups), then the dilation guard. If the result would not be
     /// finite, nothing changes and an error is returned.
     pub fn apply_update(&mut self, delta: &Weights<T, NI, NW>, scale: T) -> Result<(), SrwnnError> {
-        let mut w = self.weights;
-        w.axpy(scale, delta);
-        self.set_weights(w)
+        self.weights = self.updated_grouped(delta, &PerGroup::uniform(T::one()), scale)?;
+        Ok(())
     }
 
     /// `W_g += scale * rates_g * delta_g` per group (eq. 26 with eq. 27 when `delta = e dy/dW`

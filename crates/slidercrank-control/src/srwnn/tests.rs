@@ -674,3 +674,28 @@ fn f32_exact_gradient_matches_fd_over_sequence() {
         );
     }
 }
+
+#[test]
+fn vector_ops_match_the_flat_vector() {
+    type W35 = Weights<f64, 3, 5>;
+    let a = W35::random(1, &InitRanges::default());
+    let b = W35::random(2, &InitRanges::default());
+    let (fa, fb) = (flat(&a), flat(&b));
+    let dot: f64 = fa.iter().zip(&fb).map(|(x, y)| x * y).sum();
+    assert!((a.dot(&b) - dot).abs() < 1e-14);
+    assert!((a.norm() - fa.iter().map(|x| x * x).sum::<f64>().sqrt()).abs() < 1e-14);
+    let mut c = a;
+    c.axpy(-0.5, &b);
+    for (i, v) in c.iter().enumerate() {
+        assert_eq!(v, fa[i] - 0.5 * fb[i]);
+    }
+    assert!(a.is_finite());
+    let mut d = a;
+    d.theta[4][2] = f64::NAN;
+    assert!(!d.is_finite());
+    assert_eq!(d.first_non_finite(), Some(3 + 30 + 14));
+    // Finite entries whose sum overflows are still finite.
+    let e = W35::splat(f64::MAX);
+    assert!(e.is_finite());
+    assert_eq!(e.first_non_finite(), None);
+}

@@ -16,6 +16,8 @@
 //! gradients `dy/dW` and optimizer state, so everything that sees "one vector" agrees on the
 //! order.
 
+#![allow(clippy::needless_range_loop)] // index loops over the named parts
+
 use nalgebra::RealField;
 
 use super::SrwnnError;
@@ -253,12 +255,28 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
 
     /// `true` if every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.iter().all(|v| v.is_finite())
+        // NaN and infinity propagate into a sum; only a sum that overflows from finite
+        // entries needs the entry-by-entry look.
+        let mut acc = T::zero();
+        for k in 0..NI {
+            acc += self.a[k];
+        }
+        for j in 0..NW {
+            for k in 0..NI {
+                acc += self.m[j][k] + self.d[j][k] + self.theta[j][k];
+            }
+            acc += self.w[j];
+        }
+        acc.is_finite() || self.iter().all(|v| v.is_finite())
     }
 
     /// Flat index of the first non-finite entry, if any.
     pub fn first_non_finite(&self) -> Option<usize> {
-        self.iter().position(|v| !v.is_finite())
+        if self.is_finite() {
+            None
+        } else {
+            self.iter().position(|v| !v.is_finite())
+        }
     }
 
     /// Applies `f` to every entry.
@@ -283,16 +301,34 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
 
     /// `self += s * other`, entrywise.
     pub fn axpy(&mut self, s: T, other: &Self) {
-        for (v, o) in self.iter_mut().zip(other.iter()) {
-            *v += s * o;
+        for k in 0..NI {
+            self.a[k] += s * other.a[k];
+        }
+        for j in 0..NW {
+            for k in 0..NI {
+                self.m[j][k] += s * other.m[j][k];
+                self.d[j][k] += s * other.d[j][k];
+                self.theta[j][k] += s * other.theta[j][k];
+            }
+            self.w[j] += s * other.w[j];
         }
     }
 
     /// Euclidean inner product of the flat vectors.
     pub fn dot(&self, other: &Self) -> T {
-        self.iter()
-            .zip(other.iter())
-            .fold(T::zero(), |acc, (x, y)| acc + x * y)
+        let mut acc = T::zero();
+        for k in 0..NI {
+            acc += self.a[k] * other.a[k];
+        }
+        for j in 0..NW {
+            for k in 0..NI {
+                acc += self.m[j][k] * other.m[j][k]
+                    + self.d[j][k] * other.d[j][k]
+                    + self.theta[j][k] * other.theta[j][k];
+            }
+            acc += self.w[j] * other.w[j];
+        }
+        acc
     }
 
     /// Euclidean norm of the flat vector.
