@@ -692,7 +692,8 @@ impl<T: RealField + Copy> Rk4<T> {
     }
 
     /// Integrates from `t0` to `t1` (`t1 >= t0`) in `ceil((t1 - t0) / h_max)` equal steps.
-    /// Fails if the interval is invalid or the state is or becomes non-finite.
+    /// Fails if the interval is invalid, needs more than `u32::MAX` steps, or the state is or
+    /// becomes non-finite.
     pub fn integrate<S: OdeSystem<T, N>, const N: usize>(
         &mut self,
         sys: &mut S,
@@ -719,7 +720,15 @@ impl<T: RealField + Copy> Rk4<T> {
         if n < T::one() {
             n = T::one();
         }
-        let n_steps = to_f64(n) as u64;
+        // At most u32::MAX steps per call (a guard against an absurd h_max / span ratio).
+        let n_f64 = to_f64(n);
+        if n_f64.is_nan() || n_f64 > f64::from(u32::MAX) {
+            return Err(IntegrateError::TooManySteps {
+                t: to_f64(t0),
+                max_steps: u32::MAX as usize,
+            });
+        }
+        let n_steps = n_f64 as u64;
         let h = span / n;
         for k in 0..n_steps {
             let t = t0 + h * c::<T>(k as f64);

@@ -123,6 +123,12 @@ fn rk4_driver_lands_on_end_and_rejects_bad_input() {
         rk4.integrate(&mut bad, 0.0, 1.0, &mut y),
         Err(IntegrateError::NonFiniteDerivative { .. })
     ));
+    // An absurd step count is refused instead of running for hours.
+    let mut tiny = Rk4::new(1e-300).unwrap();
+    assert!(matches!(
+        tiny.integrate(&mut sys, 0.0, 1.0, &mut [1.0]),
+        Err(IntegrateError::TooManySteps { .. })
+    ));
 }
 
 fn dp(rtol: f64, atol: f64) -> DormandPrince<f64> {
