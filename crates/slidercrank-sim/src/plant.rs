@@ -339,8 +339,9 @@ struct Fsal<T> {
 ///
 /// The state is the crank angle `theta` (= theta1, not wrapped) and speed `omega`, plus the
 /// two work integrals and `sin theta`, `cos theta` (carried as ODE states so that no stage
-/// evaluates a trigonometric function, and reset to `sin_cos(theta)` after every sample). [`Plant::step`] holds a force for `dt` and integrates the reduced
-/// equation with Dormand–Prince; the step-size proposal carries over between samples, and the
+/// evaluates a trigonometric function, and reset to `sin_cos(theta)` after every sample).
+/// [`Plant::step`] holds a force for `dt` and integrates the reduced equation with
+/// Dormand–Prince; the step-size proposal carries over between samples, and the
 /// derivative at the end of a sample is reused for the next one (the right-hand side is affine
 /// in the held force), so a sample costs six right-hand-side evaluations per integration step.
 pub struct Plant<T: RealField + Copy> {
