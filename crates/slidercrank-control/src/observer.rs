@@ -307,7 +307,7 @@ pub fn constrained_acceleration<T: Real>(
     ChainGeometry::new(model, q)?.acceleration(qd, force)
 }
 
-/// Everything of the constrained dynamics that depends on the position only (three
+/// Everything of the constrained dynamics that depends on the position only (two
 /// `sin_cos` evaluations), so that the two model evaluations per observer step at the same
 /// measured position share it. `D`, `C qd` and `g` follow `SliderCrank::mass_matrix`,
 /// `coriolis` and `gravity_vector` (checked against the KKT solution in the tests).
@@ -345,8 +345,10 @@ impl<T: Real> ChainGeometry<T> {
         let p = model.params();
         let (l1, l2) = (p.l1, p.l2);
         let (s1, c1) = q[0].sin_cos();
-        let (s12, c12) = (q[0] + q[1]).sin_cos();
         let (s2, c2) = q[1].sin_cos();
+        // Angle addition instead of a third sin_cos (q0 + q1 = eps stays in (-0.65, 0.65)).
+        let s12 = s1 * c2 + c1 * s2;
+        let c12 = c1 * c2 - s1 * s2;
         let a11 = l1 * c1 + l2 * c12;
         let a12 = l2 * c12;
         let a21 = -l1 * s1 - l2 * s12;

@@ -392,3 +392,47 @@ pub(crate) fn closed_loop<T: Real, C: crate::control::Controller<T>>(
         clean,
     }
 }
+
+#[test]
+fn tuned_observer_with_position_noise() {
+    // White position noise of std sigma = 1e-5 (m, rad) on every measured coordinate. From q to
+    // xhat2 the linear observer is k1 s / (s^2 + lp s + k1), whose white-noise gain gives a
+    // velocity noise std of sigma k1 sqrt(dt / (2 lp)) = 5.6e-5 per coordinate (before the
+    // tangent projection, which averages). Asserted: RMS slider velocity error after 0.5 s
+    // below 1e-4 m/s (0.013% of the peak slider speed).
+    let mech = SliderCrank::<f64>::paper();
+    let (th0, om0) = initial_state(&mech);
+    let dt = 1e-3;
+    let m = plant_motion(&mech, th0, om0, dt, 2000, force_profile);
+    let mut obs = Observer::new(ObserverConfig::tuned()).unwrap();
+    obs.reset(&m.q[0], &Vector4::zeros()).unwrap();
+    let mut s = 12345u64;
+    let mut noise = || {
+        // Sum of 4 uniforms in [-0.5, 0.5): std sqrt(4/12) = 0.577; scaled to std 1e-5.
+        let mut acc = 0.0;
+        for _ in 0..4 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            acc += (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        }
+        acc / 0.577 * 1e-5
+    };
+    let (mut se, mut n) = (0.0, 0);
+    let mut f_prev = 0.0;
+    for k in 0..m.q.len() {
+        let mut q = m.q[k];
+        for i in 0..4 {
+            q[i] += noise();
+        }
+        let out = obs.update(&q, f_prev, dt);
+        f_prev = m.force[k];
+        if k >= 500 {
+            se += (out.qd_hat[3] - m.qd[k][3]).powi(2);
+            n += 1;
+        }
+    }
+    let rms = (se / n as f64).sqrt();
+    std::eprintln!("noise 1e-5: RMS slider velocity error {rms:.3e} m/s");
+    assert!(rms < 1e-4, "{rms}");
+}
