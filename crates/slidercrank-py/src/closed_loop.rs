@@ -263,7 +263,8 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
             )
         })?;
         nonneg("window", t0)?;
-        if !(t1 > t0) {
+        finite("window", t1)?;
+        if t1 <= t0 {
             return Err(Error::value("window", "must have t_end > t_start"));
         }
         mcfg.t_start = t0;

@@ -416,7 +416,7 @@ impl Gaussian {
     }
 
     /// The next standard normal deviate.
-    pub fn next(&mut self) -> f64 {
+    pub fn sample(&mut self) -> f64 {
         if let Some(z) = self.spare.take() {
             return z;
         }
@@ -488,7 +488,7 @@ where
         if noisy {
             for i in 0..4 {
                 if cfg.noise_std[i] > 0.0 {
-                    q_meas[i] += cfg.noise_std[i] * noise.next();
+                    q_meas[i] += cfg.noise_std[i] * noise.sample();
                 }
             }
         }
@@ -551,7 +551,8 @@ where
         run.weight_norm.push(out.weight_norm);
         run.saturated.push(saturated);
         run.fault.push(fault_code(fault));
-        if !(e4.abs() <= cfg.divergence_bound) || !(qd[0].abs() <= cfg.divergence_speed) {
+        let within = e4.abs() <= cfg.divergence_bound && qd[0].abs() <= cfg.divergence_speed;
+        if !within {
             run.status = RunStatus::Diverged { t };
             break;
         }
@@ -575,7 +576,7 @@ mod tests {
         let n = 200_000;
         let (mut s1, mut s2, mut s4) = (0.0, 0.0, 0.0);
         for _ in 0..n {
-            let z = g.next();
+            let z = g.sample();
             s1 += z;
             s2 += z * z;
             s4 += z * z * z * z;
@@ -589,7 +590,7 @@ mod tests {
         // Same seed, same stream.
         let (mut a, mut b) = (Gaussian::new(7), Gaussian::new(7));
         for _ in 0..10 {
-            assert_eq!(a.next().to_bits(), b.next().to_bits());
+            assert_eq!(a.sample().to_bits(), b.sample().to_bits());
         }
     }
 
