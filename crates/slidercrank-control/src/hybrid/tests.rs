@@ -371,3 +371,54 @@ fn explore_trace() {
         }
     }
 }
+
+/// The fault policy in f32 for any controller with a 40 N limit: NaN/inf inputs hold the last
+/// force with `NonFiniteInput`; huge finite errors give a finite force within the limit; the
+/// next normal sample and `reset` recover.
+fn fault_policy_f32<C: Controller<f32>>(ctl: &mut C) {
+    let mech = SliderCrank::<f32>::paper();
+    let r = SineReference::<f32>::paper().sample(&mech, 0.2);
+    let (q, qd) = mech.state_from_reduced(r.theta1 + 0.01, r.omega1);
+    let m = Measurement { q, qd };
+    let _ = ctl.update(&m, &r, 1e-3);
+    let good = ctl.update(&m, &r, 1e-3);
+    assert_eq!(good.fault, Fault::None);
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        for i in 0..8 {
+            let mut mm = m;
+            if i < 4 {
+                mm.q[i] = bad;
+            } else {
+                mm.qd[i - 4] = bad;
+            }
+            let out = ctl.update(&mm, &r, 1e-3);
+            assert_eq!(out.fault, Fault::NonFiniteInput);
+            assert_eq!(out.force, good.force);
+        }
+        let rr = ReferenceSample { da: bad, ..r };
+        assert_eq!(ctl.update(&m, &rr, 1e-3).fault, Fault::NonFiniteInput);
+    }
+    for huge in [1e30f32, -1e30, 3e38, -3e38] {
+        let mut mm = m;
+        mm.q[3] = huge;
+        mm.qd[3] = -huge;
+        let out = ctl.update(&mm, &r, 1e-3);
+        assert!(out.force.is_finite() && out.force.abs() <= 40.0, "{out:?}");
+    }
+    let out = ctl.update(&m, &r, 1e-3);
+    assert!(out.force.is_finite() && out.force.abs() <= 40.0);
+    ctl.reset();
+    let out = ctl.update(&m, &r, 1e-3);
+    assert_eq!(out.fault, Fault::None);
+    assert!(out.force.is_finite() && out.force.abs() <= 40.0);
+}
+
+#[test]
+fn fault_policy_f32_smc_and_hybrid() {
+    fault_policy_f32(&mut crate::smc::Smc::new(SmcConfig::<f32>::tuned()).unwrap());
+    let mut cfg = HybridConfig::tuned(*Srwnn::<f32, 2, 2>::paper().weights(), InputSpec::paper());
+    fault_policy_f32(&mut Hybrid::new(cfg).unwrap());
+    cfg.adaptation = Adaptation::paper();
+    cfg.adaptation.rates = PerGroup::uniform(1e3);
+    fault_policy_f32(&mut Hybrid::new(cfg).unwrap());
+}
