@@ -278,6 +278,11 @@ def test_train_bad_arguments() -> None:
         sc.train(net, x, y, epochs=-1)
     with pytest.raises(TypeError, match="^net"):
         sc.train("net", x, y)  # type: ignore[arg-type]
+    # Divergence (too large a step) is reported against lr, weights from before the bad step.
+    big = np.random.default_rng(0).normal(size=(500, 2)) * 3
+    with pytest.raises(ValueError, match="^lr is too large"):
+        sc.train(net, big, np.sin(big[:, 0]) * 1e6, epochs=5, lr=1e3)
+    assert np.isfinite(net.weights).all()
     with pytest.raises(ValueError, match=r"^x\[1\] must have shape"):
         sc.train(net, [x, x[:, :1]], [y, y], epochs=1)
 

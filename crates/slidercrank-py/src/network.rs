@@ -73,10 +73,21 @@ fn train_err(e: TrainError) -> Error {
             sequence,
             sample,
             error,
-        } => Error::Runtime(format!(
-            "training stopped at epoch {epoch}, sequence {sequence}, sample {sample}: {error} \
-             (weights are those before that step; lower the learning rates)"
-        )),
+        } => match error {
+            // The data were checked before training, so non-finite weights come from steps
+            // that are too large.
+            SrwnnError::NonFiniteWeight { .. } | SrwnnError::NonFiniteResult => Error::value(
+                "lr",
+                format!(
+                    "is too large for these data: training diverged at epoch {epoch}, \
+                     sequence {sequence}, sample {sample} ({error}); the weights are those \
+                     before that step"
+                ),
+            ),
+            other => Error::Runtime(format!(
+                "training stopped at epoch {epoch}, sequence {sequence}, sample {sample}: {other}"
+            )),
+        },
         TrainError::Plant(p) => Error::from(p),
         TrainError::Model(m) => Error::from(m),
     }
