@@ -298,7 +298,8 @@ fn run_epochs<const NI: usize, const NW: usize>(
     let total = validate_data(data)?;
     let mut order: Vec<usize> = (0..data.len()).collect();
     let mut rng = SplitMix64::new(cfg.seed);
-    let mut loss = Vec::with_capacity(cfg.epochs);
+    // Capacity capped: `epochs` comes from the user and the history grows as needed anyway.
+    let mut loss = Vec::with_capacity(cfg.epochs.min(1 << 16));
     let mut stopped_early = false;
     let mut samples = 0;
     for epoch in 0..cfg.epochs {
@@ -537,8 +538,12 @@ impl TeacherRun {
     }
 }
 
+/// Largest data set [`generate_teacher_runs`] accepts, `runs * t_final / dt` samples.
+pub const MAX_TEACHER_SAMPLES: f64 = 5e7;
+
 /// Runs the plant under the teacher `cfg.runs` times (random model mismatch and initial
-/// offsets, seeded) and records every sample.
+/// offsets, seeded) and records every sample. More than [`MAX_TEACHER_SAMPLES`] samples in
+/// total is refused (`InvalidConfig("t_final")`).
 pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>, TrainError> {
     cfg.teacher.validate()?;
     if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
@@ -560,10 +565,15 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
     if !(cfg.omega0_offset.is_finite() && cfg.omega0_offset >= 0.0) {
         return Err(TrainError::InvalidConfig("omega0_offset"));
     }
-    let steps = (cfg.t_final / cfg.dt).round() as usize;
+    let steps_f = (cfg.t_final / cfg.dt).round();
+    // Each sample is ~100 bytes: refuse data sets above 5e7 samples (~5 GB).
+    if steps_f * cfg.runs as f64 > MAX_TEACHER_SAMPLES {
+        return Err(TrainError::InvalidConfig("t_final"));
+    }
+    let steps = steps_f as usize;
     let mut rng = SplitMix64::new(cfg.seed);
     let two_pi = 2.0 * core::f64::consts::PI;
-    let mut runs = Vec::with_capacity(cfg.runs);
+    let mut runs = Vec::with_capacity(cfg.runs.min(1024));
     for _ in 0..cfg.runs {
         let scale = rng.uniform(lo, hi);
         let dth = rng.uniform(-cfg.theta0_offset, cfg.theta0_offset);

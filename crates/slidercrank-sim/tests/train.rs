@@ -170,6 +170,37 @@ fn bad_data_and_config_are_errors() {
         ..cfg
     };
     assert!(train(&mut s, &good, &cfg_bad, |_, _| true).is_err());
+    // A huge epoch count is fine (no up-front allocation): stop it after one epoch.
+    let cfg_long = TrainConfig {
+        epochs: usize::MAX,
+        ..cfg
+    };
+    let rep = train(&mut s, &good, &cfg_long, |_, _| false).unwrap();
+    assert_eq!(rep.loss.len(), 1);
+    // Data generation refuses absurd sizes and bad settings instead of allocating.
+    for bad in [
+        TeacherDataConfig {
+            t_final: 1e9,
+            ..TeacherDataConfig::default()
+        },
+        TeacherDataConfig {
+            dt: 0.0,
+            ..TeacherDataConfig::default()
+        },
+        TeacherDataConfig {
+            runs: 0,
+            ..TeacherDataConfig::default()
+        },
+        TeacherDataConfig {
+            inertia_scale: (1.2, 0.8),
+            ..TeacherDataConfig::default()
+        },
+    ] {
+        assert!(matches!(
+            generate_teacher_runs(&bad),
+            Err(TrainError::InvalidConfig(_))
+        ));
+    }
 }
 
 fn plant_config() -> TeacherDataConfig {
