@@ -168,6 +168,11 @@ pub struct ObserverConfig<T> {
     pub model_term: ModelTerm,
     /// Velocity output projection.
     pub projection: VelocityProjection,
+    /// Integral (disturbance) injection gain, 1/s^3; `>= 0`, 0 in the paper and tuned presets.
+    /// Not in eq. (7): an extra state `dhat' = -ki e` is added to the acceleration
+    /// (`xhat2' = ... + dhat`), which estimates a slowly varying model error `delta` and
+    /// removes the velocity bias `(lp / k1) delta` that a mismatched model leaves otherwise.
+    pub ki: [T; 4],
 }
 
 impl<T: Real> ObserverConfig<T> {
@@ -187,6 +192,7 @@ impl<T: Real> ObserverConfig<T> {
             switching: Switching::Sign,
             model_term: ModelTerm::Constrained,
             projection: VelocityProjection::None,
+            ki: [T::zero(); 4],
         }
     }
 
@@ -219,7 +225,28 @@ impl<T: Real> ObserverConfig<T> {
             },
             model_term: ModelTerm::Constrained,
             projection: VelocityProjection::Tangent,
+            ki: [T::zero(); 4],
         }
+    }
+
+    /// [`ObserverConfig::tuned`] with the integral (disturbance) injection: the linear error
+    /// dynamics `e''' + lp e'' + k1 e' + ki e = 0` with a triple pole at `-wn`, `wn = 50 rad/s`
+    /// (`lp = 3 wn = 150 /s`, `k1 = 3 wn^2 = 7500 /s^2`, `ki = wn^3 = 125000 /s^3`). For a
+    /// model that is wrong by a slowly varying `delta` (a heavier plant) the velocity bias of
+    /// [`ObserverConfig::tuned`], about `0.04 s delta`, goes to zero; the price is a slower
+    /// start and more noise gain (see `docs/controllers.md`).
+    ///
+    /// ```
+    /// let cfg = slidercrank_control::observer::ObserverConfig::<f64>::tuned_integral();
+    /// assert_eq!(cfg.ki, [125000.0; 4]);
+    /// ```
+    pub fn tuned_integral() -> Self {
+        let wn = 50.0;
+        let mut cfg = Self::tuned();
+        cfg.lp = [c(3.0 * wn); 4];
+        cfg.k1 = [c(3.0 * wn * wn); 4];
+        cfg.ki = [c(wn * wn * wn); 4];
+        cfg
     }
 
     /// The same configuration with another nominal model.
@@ -234,6 +261,7 @@ impl<T: Real> ObserverConfig<T> {
             check_non_negative(self.k0[i], "k0")?;
             check_non_negative(self.k1[i], "k1")?;
             check_non_negative(self.lp[i], "lp")?;
+            check_non_negative(self.ki[i], "ki")?;
         }
         self.switching.validate("boundary_layer")?;
         self.model.params().validate()?;
@@ -241,9 +269,13 @@ impl<T: Real> ObserverConfig<T> {
     }
 
     /// Whether the discretized linear error dynamics are stable at sample time `dt` in every
-    /// coordinate: `0 < dt k1_eff < 2 lp` and `dt lp < 2`, with `k1_eff = k1 + k0 / phi`
-    /// for the boundary layer (`k1` alone for the sign function).
+    /// coordinate, with `k1_eff = k1 + k0 / phi` for the boundary layer (`k1` for the sign
+    /// function). Without integral injection: `0 < dt k1_eff < 2 lp` and `dt lp < 2`. With
+    /// `ki > 0`: Jury's test on the characteristic polynomial of the 3 x 3 error map (see
+    /// `docs/controllers.md`).
     pub fn stable_for(&self, dt: T) -> bool {
+        let two = c::<T>(2.0);
+        let half = c::<T>(0.5);
         (0..4).all(|i| {
             let k1 = match self.switching {
                 Switching::Sign => self.k1[i],
@@ -251,8 +283,24 @@ impl<T: Real> ObserverConfig<T> {
                     self.k1[i] + self.k0[i] / boundary_layer
                 }
             };
-            let two = c::<T>(2.0);
-            dt > T::zero() && k1 > T::zero() && dt * k1 < two * self.lp[i] && dt * self.lp[i] < two
+            let (lp, ki, h) = (self.lp[i], self.ki[i], dt);
+            if !(h > T::zero() && k1 > T::zero()) {
+                return false;
+            }
+            if ki == T::zero() {
+                return h * k1 < two * lp && h * lp < two;
+            }
+            let m11 = T::one() - h * lp - half * h * h * k1;
+            let h3ki = h * h * h * ki;
+            let a2 = -(m11 + two);
+            let a1 = two * m11 + h * h * k1 + half * h3ki + T::one();
+            let a0 = -(m11 + h * h * k1 - half * h3ki);
+            let p1 = T::one() + a2 + a1 + a0;
+            let pm1 = -T::one() + a2 - a1 + a0;
+            p1 > T::zero()
+                && pm1 < T::zero()
+                && a0.abs() < T::one()
+                && (a0 * a0 - T::one()).abs() > (a0 * a2 - a1).abs()
         })
     }
 }
@@ -280,6 +328,8 @@ pub struct Observer<T: Real> {
     cfg: ObserverConfig<T>,
     x1: Vector4<T>,
     x2: Vector4<T>,
+    /// Disturbance estimate of the integral injection (zero unless `ki > 0`).
+    dhat: Vector4<T>,
     q_prev: Vector4<T>,
     /// Position-only terms of the constrained model at `q_prev` (if that model term is used).
     geo_prev: Option<ChainGeometry<T>>,
@@ -440,6 +490,7 @@ impl<T: Real> Observer<T> {
             cfg,
             x1: z,
             x2: z,
+            dhat: z,
             q_prev: z,
             geo_prev: None,
             primed: false,
@@ -475,6 +526,7 @@ impl<T: Real> Observer<T> {
         }
         self.x1 = *q0;
         self.x2 = *qd0;
+        self.dhat = Vector4::zeros();
         self.q_prev = *q0;
         self.geo_prev = None;
         self.primed = false;
@@ -544,7 +596,7 @@ impl<T: Real> Observer<T> {
         } else {
             None
         };
-        let (x1, x2) = if self.primed {
+        let (x1, x2, dhat) = if self.primed {
             let e = self.x1 - self.q_prev;
             let fa = match self.model_term(self.geo_prev.as_ref(), &self.q_prev, &self.x2, force) {
                 Some(f) => f,
@@ -553,7 +605,8 @@ impl<T: Real> Observer<T> {
             let half = c::<T>(0.5);
             let mut inj = Vector4::zeros();
             for i in 0..4 {
-                inj[i] = self.cfg.k1[i] * e[i] + self.cfg.k0[i] * self.cfg.switching.apply(e[i]);
+                inj[i] = self.cfg.k1[i] * e[i] + self.cfg.k0[i] * self.cfg.switching.apply(e[i])
+                    - self.dhat[i];
             }
             // Predictor (explicit Euler), then the model term at the end of the interval,
             // at the measured q_k: trapezoid on f.
@@ -564,14 +617,16 @@ impl<T: Real> Observer<T> {
             };
             let mut x1 = self.x1;
             let mut x2 = self.x2;
+            let mut dhat = self.dhat;
             for i in 0..4 {
+                dhat[i] -= dt * self.cfg.ki[i] * e[i];
                 let v_new = self.x2[i] + dt * (half * (fa[i] + fb[i]) - inj[i]);
                 x1[i] = self.x1[i] + dt * (half * (self.x2[i] + v_new) - self.cfg.lp[i] * e[i]);
                 x2[i] = v_new;
             }
-            (x1, x2)
+            (x1, x2, dhat)
         } else {
-            (self.x1, self.x2)
+            (self.x1, self.x2, self.dhat)
         };
         let qd_hat = match self.cfg.projection {
             VelocityProjection::None => x2,
@@ -582,12 +637,14 @@ impl<T: Real> Observer<T> {
         };
         if !(x1.iter().all(|v| v.is_finite())
             && x2.iter().all(|v| v.is_finite())
+            && dhat.iter().all(|v| v.is_finite())
             && qd_hat.iter().all(|v| v.is_finite()))
         {
             return self.hold(Fault::NonFiniteOutput);
         }
         self.x1 = x1;
         self.x2 = x2;
+        self.dhat = dhat;
         self.q_prev = *q_measured;
         self.geo_prev = geo;
         self.primed = true;

@@ -422,3 +422,21 @@ fn fault_policy_f32_smc_and_hybrid() {
     cfg.adaptation.rates = PerGroup::uniform(1e3);
     fault_policy_f32(&mut Hybrid::new(cfg).unwrap());
 }
+
+#[test]
+#[ignore = "exploration: observer with integral injection in the closed loop"]
+fn explore_integral_observer() {
+    for heavy in [1.0, 1.3] {
+        let plant =
+            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
+        for (name, obs) in [
+            ("tuned", ObserverConfig::tuned()),
+            ("tuned_integral", ObserverConfig::tuned_integral()),
+        ] {
+            let cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
+            let mut ctl = H5::new(cfg).unwrap();
+            let m = closed_loop(&plant, obs, &mut ctl, 10.0);
+            std::eprintln!("heavy {heavy} observer {name}: {m:?}");
+        }
+    }
+}

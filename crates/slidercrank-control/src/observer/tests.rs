@@ -147,12 +147,19 @@ fn discrete_stability_condition_is_sharp() {
     let q = Vector4::new(0.3, 0.1, -0.4, 0.2);
     let dt = 1e-3;
     let cases = [
-        (1900.0, 1.0e5, true),
-        (2100.0, 1.0e5, false),
-        (100.0, 1.0e4, true),
-        (100.0, 2.1e5, false),
+        (1900.0, 1.0e5, 0.0, true),
+        (2100.0, 1.0e5, 0.0, false),
+        (100.0, 1.0e4, 0.0, true),
+        (100.0, 2.1e5, 0.0, false),
+        // With the integral injection (Jury's test on the cubic); in continuous time
+        // Routh-Hurwitz asks lp k1 > ki (1.125e6 and 7.2e7 here).
+        (150.0, 7500.0, 1.25e5, true),
+        (150.0, 7500.0, 8.0e5, true),
+        (150.0, 7500.0, 1.5e6, false),
+        (600.0, 1.2e5, 8.0e6, true),
+        (600.0, 1.2e5, 2.0e8, false),
     ];
-    for (lp, k1, stable) in cases {
+    for (lp, k1, ki, stable) in cases {
         let cfg = ObserverConfig {
             model: SliderCrank::<f64>::paper(),
             k0: [0.0; 4],
@@ -161,8 +168,9 @@ fn discrete_stability_condition_is_sharp() {
             switching: Switching::Sign,
             model_term: ModelTerm::None,
             projection: VelocityProjection::None,
+            ki: [ki; 4],
         };
-        assert_eq!(cfg.stable_for(dt), stable, "lp {lp} k1 {k1}");
+        assert_eq!(cfg.stable_for(dt), stable, "lp {lp} k1 {k1} ki {ki}");
         let mut obs = Observer::new(cfg).unwrap();
         obs.reset(&(q + Vector4::repeat(1e-3)), &Vector4::repeat(0.1))
             .unwrap();
@@ -172,11 +180,11 @@ fn discrete_stability_condition_is_sharp() {
         }
         let err = (out.q_hat - q).norm() + out.qd_hat.norm();
         if stable {
-            assert!(err < 1e-6, "lp {lp} k1 {k1}: {err}");
+            assert!(err < 1e-6, "lp {lp} k1 {k1} ki {ki}: {err}");
         } else {
             assert!(
                 err > 1.0 || out.fault != Fault::None,
-                "lp {lp} k1 {k1}: {err}"
+                "lp {lp} k1 {k1} ki {ki}: {err}"
             );
         }
     }
@@ -435,4 +443,27 @@ fn tuned_observer_with_position_noise() {
     let rms = (se / n as f64).sqrt();
     std::eprintln!("noise 1e-5: RMS slider velocity error {rms:.3e} m/s");
     assert!(rms < 1e-4, "{rms}");
+}
+
+#[test]
+fn integral_injection_removes_the_mismatch_bias() {
+    // True plant 30% heavier than the observer's model: the tuned observer keeps a velocity
+    // bias of about (lp / k1) delta; the integral injection estimates delta and removes it.
+    let nominal = SliderCrank::<f64>::paper();
+    let heavy = SliderCrank::new(nominal.params().scaled_inertia(1.3)).unwrap();
+    let (th0, om0) = initial_state(&heavy);
+    let dt = 1e-3;
+    let force = |t: f64| 8.0 * (3.0 * t).sin();
+    let m = plant_motion(&heavy, th0, om0, dt, 3000, force);
+    let rms_after = |cfg: ObserverConfig<f64>| {
+        let errs = run(cfg, &m, dt);
+        let tail = &errs[1000..];
+        (tail.iter().map(|e| e.0 * e.0).sum::<f64>() / tail.len() as f64).sqrt()
+    };
+    let plain = rms_after(ObserverConfig::tuned());
+    let integral = rms_after(ObserverConfig::tuned_integral());
+    std::eprintln!("30% heavier plant: RMS slider velocity error after 1 s: tuned {plain:.3e}, with integral {integral:.3e}");
+    assert!(ObserverConfig::<f64>::tuned_integral().stable_for(dt));
+    assert!(plain > 1e-4, "{plain}");
+    assert!(integral < 0.2 * plain, "{integral} vs {plain}");
 }
