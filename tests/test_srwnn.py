@@ -368,3 +368,5 @@ def test_teacher_data_from_the_plant_and_extended_inputs_learn() -> None:
         teacher_data("all")
     with pytest.raises(ValueError, match="^dt"):
         teacher_data(dt=-1.0)
+    with pytest.raises(ValueError, match="^t_final"):
+        teacher_data(t_final=1e9)
