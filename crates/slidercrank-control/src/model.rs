@@ -219,12 +219,49 @@ pub struct Reduced<T> {
     pub dj: T,
     /// V'(theta1) = dV/dtheta1, N m (zero without in-plane gravity).
     pub dv: T,
+    /// Potential energy V(theta1), J (zero without in-plane gravity).
+    pub v: T,
 }
 
 /// The slider-crank mechanism with validated parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SliderCrank<T> {
     p: Params<T>,
+    k: Derived<T>,
+}
+
+/// Parameter products the reduced terms use, computed once at construction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Derived<T> {
+    /// l1 / l2.
+    lam: T,
+    /// lc2 l1 / l2.
+    lc2_lam: T,
+    /// m1 lc1^2 + izz1.
+    j0: T,
+    /// 2 m2, 2 m3, 2 izz2.
+    m2x2: T,
+    m3x2: T,
+    izz2x2: T,
+    /// gravity m1 lc1 and gravity m2.
+    gm1: T,
+    gm2: T,
+}
+
+impl<T: Real> Derived<T> {
+    fn new(p: &Params<T>) -> Self {
+        let lam = p.l1 / p.l2;
+        Derived {
+            lam,
+            lc2_lam: p.lc2 * lam,
+            j0: p.m1 * p.lc1 * p.lc1 + p.izz1,
+            m2x2: p.m2 + p.m2,
+            m3x2: p.m3 + p.m3,
+            izz2x2: p.izz2 + p.izz2,
+            gm1: p.gravity * p.m1 * p.lc1,
+            gm2: p.gravity * p.m2,
+        }
+    }
 }
 
 /// The constrained accelerations and the constraint forces of the KKT system.
@@ -252,12 +289,19 @@ impl<T: Real> SliderCrank<T> {
     /// Builds the model after validating the parameters.
     pub fn new(params: Params<T>) -> Result<Self, ModelError> {
         params.validate()?;
-        Ok(SliderCrank { p: params })
+        Ok(SliderCrank {
+            p: params,
+            k: Derived::new(&params),
+        })
     }
 
     /// The model with the paper's parameters ([`Params::paper`]); cannot fail.
     pub fn paper() -> Self {
-        SliderCrank { p: Params::paper() }
+        let p = Params::paper();
+        SliderCrank {
+            p,
+            k: Derived::new(&p),
+        }
     }
 
     /// The parameters.
@@ -271,8 +315,12 @@ impl<T: Real> SliderCrank<T> {
     }
 
     fn rod_angle(&self, theta1: T) -> RodAngle<T> {
-        let lam = self.p.l1 / self.p.l2;
         let (s, c) = theta1.sin_cos();
+        self.rod_angle_sin_cos(s, c)
+    }
+
+    fn rod_angle_sin_cos(&self, s: T, c: T) -> RodAngle<T> {
+        let lam = self.k.lam;
         let se = -lam * s;
         // l2 > l1 keeps the radicand >= 1 - lam^2 > 0.
         let ce = (T::one() - se * se).sqrt();
@@ -296,19 +344,8 @@ impl<T: Real> SliderCrank<T> {
 
     /// The four coordinates and their derivatives with respect to the crank angle.
     pub fn kinematics(&self, theta1: T) -> Kinematics<T> {
-        let (l1, l2) = (self.p.l1, self.p.l2);
-        let r = self.rod_angle(theta1);
-        // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).
-        let eps = r.se.asin();
-        let a = l1 * r.c + l2 * r.ce - (l2 - l1);
-        let da = -l1 * r.s - l2 * r.se * r.de;
-        let dda = -l1 * r.c - l2 * r.ce * r.de * r.de - l2 * r.se * r.dde;
-        let one = T::one();
-        Kinematics {
-            q: Vector4::new(theta1, eps - theta1, -eps, a),
-            dq: Vector4::new(one, r.de - one, -r.de, da),
-            ddq: Vector4::new(T::zero(), r.dde, -r.dde, dda),
-        }
+        let (s, cth) = theta1.sin_cos();
+        self.kinematics_sin_cos(theta1, s, cth)
     }
 
     /// The paper-coordinate state (q, qd) for a crank angle and crank speed.
@@ -523,33 +560,69 @@ impl<T: Real> SliderCrank<T> {
     }
 
     /// Terms of the exact reduced dynamics at a crank angle.
+    #[inline]
     pub fn reduced(&self, theta1: T) -> Reduced<T> {
+        let (s, cth) = theta1.sin_cos();
+        self.reduced_sin_cos(s, cth)
+    }
+
+    /// [`SliderCrank::reduced`] from the sine and cosine of the crank angle, for callers that
+    /// carry them (the plant integrates them as states, so its stages need no trigonometry).
+    ///
+    /// With se = sin eps = -lam s (lam = l1/l2) the expressions simplify to
+    /// a' = -l1 s (1 - eps') and eps'' = lam s (1 - eps'^2) / cos eps.
+    #[inline]
+    pub fn reduced_sin_cos(&self, s: T, cth: T) -> Reduced<T> {
         let p = &self.p;
-        let r = self.rod_angle(theta1);
-        let (s, cth, se, ce, de, dde) = (r.s, r.c, r.se, r.ce, r.de, r.dde);
-        let a = p.l1 * cth + p.l2 * ce - (p.l2 - p.l1);
-        let da = -p.l1 * s - p.l2 * se * de;
-        let dda = -p.l1 * cth - p.l2 * ce * de * de - p.l2 * se * dde;
+        let k = &self.k;
+        let one = T::one();
+        let (l1, l2, lc2, lam) = (p.l1, p.l2, p.lc2, k.lam);
+        let se = -lam * s;
+        // l2 > l1 keeps the radicand >= 1 - lam^2 > 0; 1/ce = ce/x lets the square root and
+        // the division run in parallel.
+        let x = one - se * se;
+        let ce = x.sqrt();
+        let inv_ce = ce * (one / x);
+        let de = -lam * cth * inv_ce;
+        let de2 = de * de;
+        let dde = lam * s * (one - de2) * inv_ce;
+        let a = l1 * cth + l2 * ce - (l2 - l1);
+        let da = -l1 * s * (one - de);
+        let u = se * dde + ce * de2;
+        let dda = -l1 * cth - l2 * u;
         // Rod centre of mass p2 = l1 e(theta1) + lc2 e(eps): first and second derivatives.
-        let p2x1 = -p.l1 * s - p.lc2 * se * de;
-        let p2y1 = p.l1 * cth + p.lc2 * ce * de;
-        let p2x2 = -p.l1 * cth - p.lc2 * (se * dde + ce * de * de);
-        let p2y2 = -p.l1 * s + p.lc2 * (ce * dde - se * de * de);
-        let j = p.m1 * p.lc1 * p.lc1
-            + p.izz1
-            + p.m2 * (p2x1 * p2x1 + p2y1 * p2y1)
-            + p.izz2 * de * de
-            + p.m3 * da * da;
-        let two = c::<T>(2.0);
-        let dj = two * (p.m2 * (p2x1 * p2x2 + p2y1 * p2y2) + p.izz2 * de * dde + p.m3 * da * dda);
-        let dv = p.gravity * (p.m1 * p.lc1 * cth + p.m2 * p2y1);
+        let p2x1 = -s * (l1 - k.lc2_lam * de);
+        let p2y1 = l1 * cth + lc2 * ce * de;
+        let p2x2 = -l1 * cth - lc2 * u;
+        let p2y2 = -l1 * s + lc2 * (ce * dde - se * de2);
+        let j = k.j0 + p.m2 * (p2x1 * p2x1 + p2y1 * p2y1) + p.izz2 * de2 + p.m3 * da * da;
+        let dj = k.m2x2 * (p2x1 * p2x2 + p2y1 * p2y2) + k.izz2x2 * de * dde + k.m3x2 * da * dda;
         Reduced {
             a,
             da,
             dda,
             j,
             dj,
-            dv,
+            dv: k.gm1 * cth + k.gm2 * p2y1,
+            v: k.gm1 * s + k.gm2 * (l1 * s + lc2 * se),
+        }
+    }
+
+    /// [`SliderCrank::kinematics`] with the sine and cosine of `theta1` given (they must be
+    /// those of `theta1`; see [`SliderCrank::reduced_sin_cos`]).
+    pub fn kinematics_sin_cos(&self, theta1: T, s: T, cth: T) -> Kinematics<T> {
+        let (l1, l2) = (self.p.l1, self.p.l2);
+        let r = self.rod_angle_sin_cos(s, cth);
+        // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).
+        let eps = r.se.asin();
+        let a = l1 * r.c + l2 * r.ce - (l2 - l1);
+        let da = -l1 * r.s - l2 * r.se * r.de;
+        let dda = -l1 * r.c - l2 * r.ce * r.de * r.de - l2 * r.se * r.dde;
+        let one = T::one();
+        Kinematics {
+            q: Vector4::new(theta1, eps - theta1, -eps, a),
+            dq: Vector4::new(one, r.de - one, -r.de, da),
+            ddq: Vector4::new(T::zero(), r.dde, -r.dde, dda),
         }
     }
 
@@ -568,8 +641,8 @@ impl<T: Real> SliderCrank<T> {
 
     /// Total energy from the reduced state, `1/2 J omega^2 + V`, J.
     pub fn reduced_energy(&self, theta1: T, omega: T) -> T {
-        let k = self.kinematics(theta1);
-        c::<T>(0.5) * self.reduced(theta1).j * omega * omega + self.potential_energy(&k.q)
+        let r = self.reduced(theta1);
+        c::<T>(0.5) * r.j * omega * omega + r.v
     }
 }
 

@@ -171,127 +171,10 @@ impl<T: RealField + Copy> PlantConfig<T> {
 /// sin theta, cos theta (see [`Plant`]).
 const NS: usize = 6;
 
-/// The closed-form reduced terms of `SliderCrank::reduced` with the parameter products
-/// precomputed and the sine and cosine of the crank angle passed in (the plant carries them as
-/// ODE states, so no stage evaluates a trigonometric function). The test
-/// `fast_terms_match_the_model` pins these expressions to the model to round-off.
-#[derive(Debug, Clone, Copy)]
-struct Terms<T> {
-    l1: T,
-    l2: T,
-    lc2: T,
-    lam: T,
-    /// lc2 lam.
-    lc2_lam: T,
-    /// m1 lc1^2 + izz1.
-    j0: T,
-    m2: T,
-    m3: T,
-    izz2: T,
-    /// 2 m2, 2 m3, 2 izz2.
-    m2x2: T,
-    m3x2: T,
-    izz2x2: T,
-    /// gravity m1 lc1.
-    gm1: T,
-    /// gravity m2.
-    gm2: T,
-}
-
-/// Reduced terms at one crank angle (the subset the plant needs).
-#[derive(Debug, Clone, Copy)]
-struct Eval<T> {
-    /// sin(eps) of the rod's absolute angle.
-    se: T,
-    /// cos(eps).
-    ce: T,
-    /// 1 / cos(eps).
-    inv_ce: T,
-    /// eps'(theta).
-    de: T,
-    /// a'(theta).
-    da: T,
-    /// J(theta).
-    j: T,
-    /// J'(theta).
-    dj: T,
-    /// V'(theta).
-    dv: T,
-}
-
-impl<T: RealField + Copy> Terms<T> {
-    fn new(model: &SliderCrank<T>) -> Self {
-        let p = model.params();
-        Self {
-            l1: p.l1,
-            l2: p.l2,
-            lc2: p.lc2,
-            lam: p.l1 / p.l2,
-            lc2_lam: p.lc2 * (p.l1 / p.l2),
-            j0: p.m1 * p.lc1 * p.lc1 + p.izz1,
-            m2: p.m2,
-            m3: p.m3,
-            izz2: p.izz2,
-            m2x2: p.m2 + p.m2,
-            m3x2: p.m3 + p.m3,
-            izz2x2: p.izz2 + p.izz2,
-            gm1: p.gravity * p.m1 * p.lc1,
-            gm2: p.gravity * p.m2,
-        }
-    }
-
-    /// The reduced terms from sin and cos of the crank angle. Same quantities as the model,
-    /// rearranged with `se = -lam s` and `l2 lam = l1`: `a' = -l1 s (1 - eps')`,
-    /// `eps'' = lam s (1 - eps'^2) / ce`.
-    #[inline(always)]
-    fn eval(&self, s: T, cth: T) -> Eval<T> {
-        let one = T::one();
-        let (l1, l2, lc2, lam) = (self.l1, self.l2, self.lc2, self.lam);
-        let se = -lam * s;
-        // l2 > l1 keeps the radicand >= 1 - lam^2 > 0.
-        let x = one - se * se;
-        let ce = x.sqrt();
-        // 1/ce = ce/x: the square root and the division run in parallel.
-        let inv_ce = ce * (one / x);
-        let de = -lam * cth * inv_ce;
-        let de2 = de * de;
-        let dde = lam * s * (one - de2) * inv_ce;
-        let da = -l1 * s * (one - de);
-        let u = se * dde + ce * de2;
-        let dda = -l1 * cth - l2 * u;
-        // Rod centre of mass p2 = l1 e(theta) + lc2 e(eps): first and second derivatives.
-        let p2x1 = -s * (l1 - self.lc2_lam * de);
-        let p2y1 = l1 * cth + lc2 * ce * de;
-        let p2x2 = -l1 * cth - lc2 * u;
-        let p2y2 = -l1 * s + lc2 * (ce * dde - se * de2);
-        let j =
-            self.j0 + self.m2 * (p2x1 * p2x1 + p2y1 * p2y1) + self.izz2 * de2 + self.m3 * da * da;
-        let dj =
-            self.m2x2 * (p2x1 * p2x2 + p2y1 * p2y2) + self.izz2x2 * de * dde + self.m3x2 * da * dda;
-        let dv = self.gm1 * cth + self.gm2 * p2y1;
-        Eval {
-            se,
-            ce,
-            inv_ce,
-            de,
-            da,
-            j,
-            dj,
-            dv,
-        }
-    }
-
-    /// Potential energy V(theta) = g (m1 lc1 sin theta + m2 (l1 sin theta + lc2 sin eps)).
-    #[inline]
-    fn potential(&self, s: T, se: T) -> T {
-        self.gm1 * s + self.gm2 * (self.l1 * s + self.lc2 * se)
-    }
-}
-
 /// The reduced right-hand side with the held force; keeps a' and J of the last evaluation so
 /// that the derivative for the next sample's force can be formed without a new evaluation.
 struct ReducedRhs<'a, T: RealField + Copy> {
-    terms: &'a Terms<T>,
+    model: &'a SliderCrank<T>,
     force: T,
     friction: T,
     load: T,
@@ -305,7 +188,7 @@ impl<T: RealField + Copy> OdeSystem<T, NS> for ReducedRhs<'_, T> {
     #[inline]
     fn rhs(&mut self, t: T, y: &[T; NS], dy: &mut [T; NS]) {
         let (theta, omega, s, cth) = (y[0], y[1], y[4], y[5]);
-        let r = self.terms.eval(s, cth);
+        let r = self.model.reduced_sin_cos(s, cth);
         let d = match self.disturbance {
             Some(f) => f(t),
             None => T::zero(),
@@ -346,7 +229,6 @@ struct Fsal<T> {
 /// in the held force), so a sample costs six right-hand-side evaluations per integration step.
 pub struct Plant<T: RealField + Copy> {
     model: SliderCrank<T>,
-    terms: Terms<T>,
     config: PlantConfig<T>,
     solver: DormandPrince<T>,
     disturbance: Option<Disturbance<T>>,
@@ -379,7 +261,6 @@ impl<T: RealField + Copy> Plant<T> {
         let (theta0, omega0) = default_initial_state(&model);
         let mut plant = Self {
             model,
-            terms: Terms::new(&model),
             config,
             solver,
             disturbance: None,
@@ -445,7 +326,7 @@ impl<T: RealField + Copy> Plant<T> {
         let t0 = self.t;
         let t1 = t0 + dt;
         let mut sys = ReducedRhs {
-            terms: &self.terms,
+            model: &self.model,
             force,
             friction: self.config.friction_viscous,
             load: self.config.load_torque,
@@ -524,22 +405,12 @@ impl<T: RealField + Copy> Plant<T> {
 
     /// Positions, velocities and energy from one trigonometric evaluation.
     fn sample(&self) -> (Vector4<T>, Vector4<T>, T) {
-        let t = &self.terms;
         let (theta, omega) = (self.y[0], self.y[1]);
         let (s, cth) = (self.y[4], self.y[5]);
-        let r = t.eval(s, cth);
-        // cos(eps) > 0 on the assembly branch.
-        let eps = (r.se * r.inv_ce).atan();
-        let a = t.l1 * cth + t.l2 * r.ce - (t.l2 - t.l1);
-        let q = Vector4::new(theta, eps - theta, -eps, a);
-        let qd = Vector4::new(
-            omega,
-            (r.de - T::one()) * omega,
-            -r.de * omega,
-            r.da * omega,
-        );
-        let e = c::<T>(0.5) * r.j * omega * omega + t.potential(s, r.se);
-        (q, qd, e)
+        let k = self.model.kinematics_sin_cos(theta, s, cth);
+        let r = self.model.reduced_sin_cos(s, cth);
+        let e = c::<T>(0.5) * r.j * omega * omega + r.v;
+        (k.q, k.dq * omega, e)
     }
 
     /// Positions in the paper's coordinates q = (theta1, theta2, theta3, a).
@@ -578,7 +449,7 @@ impl<T: RealField + Copy> Plant<T> {
     /// (including friction, load and the disturbance at the current time).
     pub fn acceleration(&self, force: T) -> T {
         let omega = self.y[1];
-        let r = self.terms.eval(self.y[4], self.y[5]);
+        let r = self.model.reduced_sin_cos(self.y[4], self.y[5]);
         let d = self.disturbance.as_ref().map_or(T::zero(), |f| f(self.t));
         let tau = self.config.load_torque - self.config.friction_viscous * omega;
         ((force + d) * r.da + tau - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j
@@ -726,37 +597,6 @@ pub fn open_loop<T: RealField + Copy>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use slidercrank_control::model::Params;
-
-    /// The plant's closed-form reduced terms equal the model's, including gravity and
-    /// unequal masses, over several turns of the crank (both directions of theta).
-    #[test]
-    fn fast_terms_match_the_model() {
-        let mut p = Params::<f64>::paper();
-        p.m1 = 1.7;
-        p.m2 = 0.6;
-        p.m3 = 2.3;
-        p.izz2 = 0.05;
-        p.gravity = 9.81;
-        for model in [SliderCrank::paper(), SliderCrank::new(p).unwrap()] {
-            let terms = Terms::new(&model);
-            for k in -2000..=2000 {
-                let theta = k as f64 * 0.00731;
-                let (s, cth) = theta.sin_cos();
-                let r = terms.eval(s, cth);
-                let m = model.reduced(theta);
-                let kin = model.kinematics(theta);
-                let close = |a: f64, b: f64| (a - b).abs() <= 1e-14 * b.abs().max(1.0);
-                assert!(close(r.da, m.da), "da at {theta}");
-                assert!(close(r.j, m.j), "J at {theta}");
-                assert!(close(r.dj, m.dj), "J' at {theta}");
-                assert!(close(r.dv, m.dv), "V' at {theta}");
-                assert!(close(r.de, -kin.dq[2]), "eps' at {theta}");
-                let v = model.potential_energy(&kin.q);
-                assert!(close(terms.potential(s, r.se), v), "V at {theta}");
-            }
-        }
-    }
 
     /// The plant's positions, velocities and energy equal the model's kinematics and its
     /// four-coordinate energy.

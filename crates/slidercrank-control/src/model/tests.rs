@@ -236,6 +236,12 @@ fn reduced_terms<T: Real>(h: f64, tol: f64, tol_fd: f64) {
         let vp = mech.potential_energy(&mech.kinematics(th + hh).q);
         let vm = mech.potential_energy(&mech.kinematics(th - hh).q);
         assert!(((vp - vm) / (hh + hh) - r.dv).abs() <= c(tol_fd * 10.0));
+        let v = mech.potential_energy(&k.q);
+        assert!((r.v - v).abs() <= c::<T>(tol) * (T::one() + v.abs()));
+        // The sin/cos entry points agree with the angle ones.
+        let (s, co) = th.sin_cos();
+        assert_eq!(mech.reduced_sin_cos(s, co), r);
+        assert_eq!(mech.kinematics_sin_cos(th, s, co), k);
     }
 }
 
