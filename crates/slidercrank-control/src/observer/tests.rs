@@ -91,21 +91,29 @@ fn tuned_observer_converges_from_zero_velocity_f64() {
     let (th0, om0) = initial_state(&mech);
     let dt = 1e-3;
     let m = plant_motion(&mech, th0, om0, dt, 2000, force_profile);
-    for proj in [VelocityProjection::None, VelocityProjection::Tangent] {
-        let mut cfg = ObserverConfig::tuned();
+    for (proj, integral) in [
+        (VelocityProjection::None, false),
+        (VelocityProjection::Tangent, false),
+        (VelocityProjection::Tangent, true),
+    ] {
+        let mut cfg = if integral {
+            ObserverConfig::tuned_integral()
+        } else {
+            ObserverConfig::tuned()
+        };
         cfg.projection = proj;
         let errs = run(cfg, &m, dt);
         let initial = errs[0].1;
         assert!(initial > 1.0, "initial velocity error {initial}");
         let (slider, all) = max_after(&errs, 500);
         std::eprintln!(
-            "{proj:?}: initial {initial:.3e}, after 0.5 s max |ev| {all:.3e}, slider {slider:.3e}"
+            "{proj:?} integral {integral}: initial {initial:.3e}, after 0.5 s max |ev| {all:.3e}, slider {slider:.3e}"
         );
         // From 0.5 s on: the whole velocity error below 1e-4 of its initial value and the
         // slider velocity error below 1e-4 of the peak slider speed 0.754 m/s.
         assert!(
             all < 1e-4 * initial,
-            "{proj:?}: max |ev| after 0.5 s = {all}"
+            "{proj:?} integral {integral}: max |ev| after 0.5 s = {all}"
         );
         assert!(
             slider < 1e-4 * 0.754,
@@ -403,16 +411,26 @@ pub(crate) fn closed_loop<T: Real, C: crate::control::Controller<T>>(
 
 #[test]
 fn tuned_observer_with_position_noise() {
+    for (name, cfg) in [
+        ("tuned", ObserverConfig::tuned()),
+        ("tuned_integral", ObserverConfig::tuned_integral()),
+    ] {
+        noise_case(name, cfg);
+    }
+}
+
+fn noise_case(name: &str, cfg: ObserverConfig<f64>) {
     // White position noise of std sigma = 1e-5 (m, rad) on every measured coordinate. From q to
     // xhat2 the linear observer is k1 s / (s^2 + lp s + k1), whose white-noise gain gives a
     // velocity noise std of sigma k1 sqrt(dt / (2 lp)) = 5.6e-5 per coordinate (before the
     // tangent projection, which averages). Asserted: RMS slider velocity error after 0.5 s
-    // below 1e-4 m/s (0.013% of the peak slider speed).
+    // below 1e-4 m/s (0.013% of the peak slider speed). Measured: 1.1e-5 (tuned) and 2.2e-5
+    // (tuned_integral, whose higher k1 and extra integrator pass more noise).
     let mech = SliderCrank::<f64>::paper();
     let (th0, om0) = initial_state(&mech);
     let dt = 1e-3;
     let m = plant_motion(&mech, th0, om0, dt, 2000, force_profile);
-    let mut obs = Observer::new(ObserverConfig::tuned()).unwrap();
+    let mut obs = Observer::new(cfg).unwrap();
     obs.reset(&m.q[0], &Vector4::zeros()).unwrap();
     let mut s = 12345u64;
     let mut noise = || {
@@ -441,8 +459,8 @@ fn tuned_observer_with_position_noise() {
         }
     }
     let rms = (se / n as f64).sqrt();
-    std::eprintln!("noise 1e-5: RMS slider velocity error {rms:.3e} m/s");
-    assert!(rms < 1e-4, "{rms}");
+    std::eprintln!("{name}, noise 1e-5: RMS slider velocity error {rms:.3e} m/s");
+    assert!(rms < 1e-4, "{name}: {rms}");
 }
 
 #[test]
