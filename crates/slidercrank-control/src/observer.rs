@@ -19,7 +19,9 @@
 //! ```
 //!
 //! so with `lp = 0` (paper-literal) the linear part is undamped; the tuned preset uses
-//! `lp = 2 zeta wn`, `k1 = wn^2`.
+//! `lp = 2 zeta wn`, `k1 = wn^2`. An optional integral injection `ki` (not in eq. 7; preset
+//! [`ObserverConfig::tuned_integral`]) adds a disturbance estimate `dhat' = -ki e` to the
+//! acceleration and removes the velocity bias `(lp / k1) delta` of a mismatched model.
 //!
 //! # Discretization (at the controller rate)
 //!
