@@ -178,7 +178,8 @@ def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
 
             # Fig. 5: slider displacement and reference.
             fig, ax = plt.subplots(figsize=(9, 4.5))
-            r0 = runs[0][1]
+            # The reference from the longest run (a diverged run stops early).
+            r0 = max((r for _, r in runs), key=lambda r: len(r.t))
             ax.plot(r0.t, r0.a_d, "k--", lw=1.2, label="reference a_d")
             for c, r in runs:
                 ax.plot(r.t, r.q[:, 3], label=tag(c, r), **styles[c])
