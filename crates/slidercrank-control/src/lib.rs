@@ -12,9 +12,9 @@ pub mod control;
 pub mod hybrid;
 pub mod model;
 pub mod observer;
-pub mod smc;
 pub mod pid;
 pub mod reference;
+pub mod smc;
 pub mod srwnn;
 pub mod wnn;
 

@@ -1,10 +1,12 @@
 //! `slidercrank-sim`: the plant simulator for `slidercrank` (std).
 //!
 //! ODE integrators ([`integrate`]), the slider-crank plant driven by a zero-order-hold
-//! force ([`plant`]), and (in later modules) closed-loop runs and training loops.
+//! force ([`plant`]), closed-loop runs with sample-and-hold control and the controller
+//! presets ([`closed_loop`]), their metrics ([`metrics`]), and the offline training loops of
+//! the SRWNN with teacher data from the plant ([`train`]).
 
-pub mod integrate;
-pub mod plant;
 pub mod closed_loop;
+pub mod integrate;
 pub mod metrics;
+pub mod plant;
 pub mod train;
