@@ -144,13 +144,10 @@ impl<T: Real> SmcConfig<T> {
         dt: T,
     ) -> (SmcParts<T>, SmcState<T>) {
         let s4 = de4 + self.lambda * e4;
-        let (raw, primed) = if state.primed {
-            ((s4 - state.s4_prev) / dt, true)
-        } else {
-            (T::zero(), true)
-        };
-        let alpha = dt / (self.ds4_filter + dt);
+        // Backward difference, low-pass filtered; zero on the first sample after reset.
         let ds4 = if state.primed {
+            let raw = (s4 - state.s4_prev) / dt;
+            let alpha = dt / (self.ds4_filter + dt);
             state.ds4 + alpha * (raw - state.ds4)
         } else {
             T::zero()
@@ -171,7 +168,7 @@ impl<T: Real> SmcConfig<T> {
             SmcState {
                 s4_prev: s4,
                 ds4,
-                primed,
+                primed: true,
             },
         )
     }
