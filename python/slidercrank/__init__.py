@@ -15,13 +15,17 @@ time-first; coordinates are the paper's q = (theta1, theta2, theta3, a); units a
 
 from slidercrank._native import SliderCrank, __version__
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
-from .network import SRWNN, train
-from .simulate import simulate
+from slidercrank.network import SRWNN, train
+from slidercrank.simulate import SimulationResult, simulate
 
 __all__ = [
+    "SRWNN",
     "OpenLoopResult",
+    "SimulationResult",
     "SliderCrank",
     "__version__",
     "default_initial_state",
     "open_loop",
+    "simulate",
+    "train",
 ]
