@@ -263,11 +263,12 @@ impl<T: Real> Adaptation<T> {
     /// The project's law: normalized gradient (each step is bounded by `dt Gamma |s4| / 2`
     /// whatever the size of the inputs), fast on the linear weights `a` and the output
     /// weights `w` (`Gamma = 2e5`), slower on the wavelet shapes `m, d, theta` (`Gamma = 20`),
-    /// exact (RTRL) gradient, authority weighting, `s4` clipped at 0.05 m/s, leak
-    /// `sigma = 0.02 /s`, projection radius 30 around the offline weights, dead zone
-    /// `1e-4 m/s`, frozen while saturated. Unnormalized steps with these gains lose the
-    /// reference in some runs (the crank reverses at a dead centre), which is why the
-    /// normalization is on.
+    /// exact (RTRL) gradient, `s4` clipped at 0.05 m/s, leak `sigma = 0.02 /s`, projection
+    /// radius 30 around the offline weights, dead zone `1e-4 m/s`, frozen while saturated,
+    /// authority weighting off (measured: on, it slows the learning of the force near the dead
+    /// centres and multiplies the RMS error by 2 to 4). Unnormalized steps with these gains lose
+    /// the reference in some runs (the crank reverses at a dead centre after one start-up step
+    /// changes a linear weight by hundreds), which is why the normalization is on.
     pub fn tuned() -> Self {
         Adaptation {
             enabled: true,
@@ -285,7 +286,7 @@ impl<T: Real> Adaptation<T> {
             s4_limit: c(0.05),
             normalize: true,
             freeze_when_saturated: true,
-            authority_weighting: true,
+            authority_weighting: false,
         }
     }
 

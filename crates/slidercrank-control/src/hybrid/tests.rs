@@ -440,3 +440,26 @@ fn explore_integral_observer() {
         }
     }
 }
+
+#[test]
+#[ignore = "exploration: authority weighting on/off"]
+fn explore_authority_weighting() {
+    for heavy in [1.0, 1.3] {
+        let plant =
+            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
+        for aw in [true, false] {
+            for seed in [11, 12, 13] {
+                let mut cfg = HybridConfig::tuned(random_weights(seed), InputSpec::extended());
+                cfg.adaptation.authority_weighting = aw;
+                let mut ctl = H5::new(cfg).unwrap();
+                let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
+                std::eprintln!(
+                    "heavy {heavy} authority {aw} seed {seed}: rms {:.3e} max {:.3e} F {:.1}",
+                    m.rms_e4,
+                    m.max_e4,
+                    m.max_f
+                );
+            }
+        }
+    }
+}
