@@ -1,5 +1,5 @@
-//! Benchmarks of the mechanism model (mass matrix, KKT forward dynamics, reduced right-hand
-//! side) and of the open-loop plant: 10 s at 1 kHz zero-order hold.
+//! Benchmarks of the open-loop plant: 10 s at 1 kHz zero-order hold. (The model's own
+//! benchmarks, f64 and f32, are in `crates/slidercrank-control/benches/model.rs`.)
 //!
 //! Run with `cargo bench -p slidercrank-sim --bench plant`.
 //!
@@ -11,35 +11,9 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::Vector4;
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_sim::integrate::{rk4_step, DormandPrince, DormandPrinceConfig};
 use slidercrank_sim::plant::{default_initial_state, open_loop, Plant, PlantConfig};
-
-fn model_benches(c: &mut Criterion) {
-    let mech = SliderCrank::<f64>::new(Params::paper()).unwrap();
-    let (q, qd) = mech.state_from_reduced(1.1, -2.7);
-    let tau = Vector4::new(0.0, 0.0, 0.0, 3.0);
-    let mut g = c.benchmark_group("model");
-    g.bench_function("mass_matrix", |b| {
-        b.iter(|| mech.mass_matrix(black_box(&q)))
-    });
-    g.bench_function("forward_dynamics_kkt", |b| {
-        b.iter(|| mech.forward_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
-    });
-    g.bench_function("kinematics", |b| b.iter(|| mech.kinematics(black_box(1.1))));
-    g.bench_function("reduced_terms", |b| b.iter(|| mech.reduced(black_box(1.1))));
-    g.bench_function("reduced_rhs", |b| {
-        b.iter(|| mech.reduced_acceleration(black_box(1.1), black_box(-2.7), black_box(3.0), 0.0))
-    });
-    let mech32 = SliderCrank::<f32>::new(Params::paper()).unwrap();
-    g.bench_function("reduced_rhs_f32", |b| {
-        b.iter(|| {
-            mech32.reduced_acceleration(black_box(1.1f32), black_box(-2.7), black_box(3.0), 0.0)
-        })
-    });
-    g.finish();
-}
 
 /// On-CPU time of the current thread in nanoseconds, if the kernel reports it.
 fn on_cpu_ns() -> Option<u64> {
@@ -142,5 +116,5 @@ fn plant_benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, model_benches, plant_benches);
+criterion_group!(benches, plant_benches);
 criterion_main!(benches);
