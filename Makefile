@@ -1,6 +1,7 @@
 # slidercrank: the two commands of the README.
 #
-#   make demo   set everything up (.venv, release build of the extension) and run the demo
+#   make demo   set everything up (.venv, release build of the extension) and run the main job:
+#               the paper's reproduction (figures 4-7, metrics.csv/md, targets) into results/
 #   make test   set everything up and run every check (Rust and Python); .ci/run calls this
 #
 # Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.9) with pip and venv.
@@ -26,7 +27,7 @@ PIP := $(VPY) -m pip --disable-pip-version-check
 .PHONY: help setup demo test rust-test embedded-check python-check clean
 
 help:
-	@echo "make demo   set up .venv and run the demo (writes results/)"
+	@echo "make demo   set up .venv and reproduce the paper's example (writes results/)"
 	@echo "make test   set up .venv and run all checks (cargo fmt/clippy/test, no_std build, ruff, mypy, stubtest, pytest)"
 	@echo "make clean  remove .venv, build outputs and results/"
 
@@ -43,7 +44,7 @@ $(EXT): $(VPY) $(RUST_SOURCES)
 setup: $(EXT)
 
 demo: setup
-	$(VENV)/bin/slidercrank demo --out results
+	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
 test: rust-test embedded-check python-check
