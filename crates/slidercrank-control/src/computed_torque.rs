@@ -72,36 +72,6 @@ use crate::model::SliderCrank;
 use crate::reference::ReferenceSample;
 use crate::{c, Real};
 
-/// Returns the held output with the fault flag set (the fault policy of [`crate::control`]).
-pub(crate) fn held<T: Real>(last: &ControlOutput<T>, fault: Fault) -> ControlOutput<T> {
-    ControlOutput { fault, ..*last }
-}
-
-/// The initial (reset) output: force 0, no fault.
-pub(crate) fn zero_output<T: Real>() -> ControlOutput<T> {
-    let z = T::zero();
-    ControlOutput {
-        force: z,
-        u_smc: z,
-        u_nn: z,
-        e4: z,
-        s4: z,
-        weight_norm: z,
-        saturated: false,
-        fault: Fault::None,
-    }
-}
-
-/// Whether every field of an output is finite.
-pub(crate) fn output_finite<T: Real>(o: &ControlOutput<T>) -> bool {
-    o.force.is_finite()
-        && o.u_smc.is_finite()
-        && o.u_nn.is_finite()
-        && o.e4.is_finite()
-        && o.s4.is_finite()
-        && o.weight_norm.is_finite()
-}
-
 /// Angle wrapped to `(-pi, pi]`.
 fn wrap_angle<T: Real>(x: T) -> T {
     let (s, co) = x.sin_cos();
@@ -202,7 +172,7 @@ impl<T: Real> SlaveRowComputedTorque<T> {
         cfg.validate()?;
         Ok(SlaveRowComputedTorque {
             cfg,
-            last: zero_output(),
+            last: ControlOutput::zero(),
         })
     }
 
@@ -222,7 +192,7 @@ impl<T: Real> SlaveRowComputedTorque<T> {
 impl<T: Real> Controller<T> for SlaveRowComputedTorque<T> {
     fn update(&mut self, m: &Measurement<T>, r: &ReferenceSample<T>, dt: T) -> ControlOutput<T> {
         if !inputs_finite(m, r, dt) {
-            return held(&self.last, Fault::NonFiniteInput);
+            return self.last.held(Fault::NonFiniteInput);
         }
         let model = &self.cfg.model;
         let d44 = model.mass_matrix(&m.q)[(3, 3)];
@@ -244,15 +214,15 @@ impl<T: Real> Controller<T> for SlaveRowComputedTorque<T> {
             saturated,
             fault: Fault::None,
         };
-        if !output_finite(&out) {
-            return held(&self.last, Fault::NonFiniteOutput);
+        if !out.is_finite() {
+            return self.last.held(Fault::NonFiniteOutput);
         }
         self.last = out;
         out
     }
 
     fn reset(&mut self) {
-        self.last = zero_output();
+        self.last = ControlOutput::zero();
     }
 }
 
@@ -359,7 +329,7 @@ impl<T: Real> FullComputedTorque<T> {
         cfg.validate()?;
         Ok(FullComputedTorque {
             cfg,
-            last: zero_output(),
+            last: ControlOutput::zero(),
             sigma: T::one(),
         })
     }
@@ -417,7 +387,7 @@ impl<T: Real> FullComputedTorque<T> {
 impl<T: Real> Controller<T> for FullComputedTorque<T> {
     fn update(&mut self, m: &Measurement<T>, r: &ReferenceSample<T>, dt: T) -> ControlOutput<T> {
         if !inputs_finite(m, r, dt) {
-            return held(&self.last, Fault::NonFiniteInput);
+            return self.last.held(Fault::NonFiniteInput);
         }
         let (f, ff, sigma) = self.law(m, r);
         let (force, saturated) = self.cfg.force_limit.apply(f);
@@ -431,8 +401,8 @@ impl<T: Real> Controller<T> for FullComputedTorque<T> {
             saturated,
             fault: Fault::None,
         };
-        if !output_finite(&out) || !sigma.is_finite() {
-            return held(&self.last, Fault::NonFiniteOutput);
+        if !out.is_finite() || !sigma.is_finite() {
+            return self.last.held(Fault::NonFiniteOutput);
         }
         self.last = out;
         self.sigma = sigma;
@@ -440,7 +410,7 @@ impl<T: Real> Controller<T> for FullComputedTorque<T> {
     }
 
     fn reset(&mut self) {
-        self.last = zero_output();
+        self.last = ControlOutput::zero();
         self.sigma = T::one();
     }
 }
@@ -562,7 +532,7 @@ pub(crate) mod testsim {
     pub fn check_fault_policy<T: Real, C: Controller<T>>(make: impl Fn() -> C, limit: T) {
         let dt = c::<T>(1e-3);
         let mut ctrl = make();
-        let mut last = zero_output::<T>();
+        let mut last = ControlOutput::<T>::zero();
         for k in 0..50 {
             let (m, r) = on_reference::<T>(0.3 + 1e-3 * k as f64);
             last = ctrl.update(&m, &r, dt);

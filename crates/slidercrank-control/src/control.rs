@@ -59,6 +59,38 @@ pub struct ControlOutput<T> {
     pub fault: Fault,
 }
 
+impl<T: Real> ControlOutput<T> {
+    /// The initial (reset) output: force 0, all parts 0, no fault.
+    pub fn zero() -> Self {
+        let z = T::zero();
+        ControlOutput {
+            force: z,
+            u_smc: z,
+            u_nn: z,
+            e4: z,
+            s4: z,
+            weight_norm: z,
+            saturated: false,
+            fault: Fault::None,
+        }
+    }
+
+    /// This output held with the fault flag set (the fault policy above).
+    pub fn held(&self, fault: Fault) -> Self {
+        ControlOutput { fault, ..*self }
+    }
+
+    /// Whether every numeric field is finite.
+    pub fn is_finite(&self) -> bool {
+        self.force.is_finite()
+            && self.u_smc.is_finite()
+            && self.u_nn.is_finite()
+            && self.e4.is_finite()
+            && self.s4.is_finite()
+            && self.weight_norm.is_finite()
+    }
+}
+
 /// A fixed-step slider-force controller.
 pub trait Controller<T: Real> {
     /// One sample: returns the force to hold until the next sample.

@@ -53,7 +53,7 @@ use crate::control::{
 use crate::observer::gt;
 use crate::observer::{Observer, ObserverConfig, ObserverOutput};
 use crate::reference::ReferenceSample;
-use crate::smc::{slider_errors, zero_output, SmcConfig, SmcState};
+use crate::smc::{slider_errors, SmcConfig, SmcState};
 use crate::srwnn::{GradientMode, PerGroup, Srwnn, SrwnnConfig, SrwnnState, Weights};
 use crate::{c, Real};
 use nalgebra::Vector4;
@@ -452,7 +452,7 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             w0: *net.weights(),
             net,
             smc: SmcState::new(),
-            last: zero_output(),
+            last: ControlOutput::zero(),
             rejected: 0,
             inv_b_max: inverse_max_authority(&cfg.observer.model),
         })
@@ -481,12 +481,6 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
     /// The last safe output.
     pub fn last(&self) -> &ControlOutput<T> {
         &self.last
-    }
-
-    fn hold(&self, fault: Fault) -> ControlOutput<T> {
-        let mut out = self.last;
-        out.fault = fault;
-        out
     }
 
     /// The adapted weights after one step, or `None` if they would not be finite.
@@ -548,12 +542,12 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         dt: T,
     ) -> ControlOutput<T> {
         if !inputs_finite(measurement, reference, dt) {
-            return self.hold(Fault::NonFiniteInput);
+            return self.last.held(Fault::NonFiniteInput);
         }
         let (e4, de4) = slider_errors(measurement, reference);
         let (parts, smc_next) = self.cfg.smc.evaluate(&self.smc, e4, de4, dt);
         if !(parts.u.is_finite() && parts.s4.is_finite() && parts.ds4.is_finite()) {
-            return self.hold(Fault::NonFiniteOutput);
+            return self.last.held(Fault::NonFiniteOutput);
         }
         let x = self
             .cfg
@@ -570,14 +564,14 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         };
         // The network leaves its state untouched on an error (non-finite input or result).
         let Ok(y) = y else {
-            return self.hold(Fault::NonFiniteOutput);
+            return self.last.held(Fault::NonFiniteOutput);
         };
         let u_nn = self.cfg.output_scale * y;
         let u = parts.u + u_nn;
         if !(u_nn.is_finite() && u.is_finite()) {
             // Undo the memory step so the fault leaves no trace.
             let _ = self.net.set_state(memory);
-            return self.hold(Fault::NonFiniteOutput);
+            return self.last.held(Fault::NonFiniteOutput);
         }
         let (force, saturated) = self.cfg.smc.force_limit.apply(u);
         let ad = self.cfg.adaptation;
@@ -616,7 +610,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         let _ = self.net.set_weights(self.w0);
         self.net.reset();
         self.smc = SmcState::new();
-        self.last = zero_output();
+        self.last = ControlOutput::zero();
         self.rejected = 0;
     }
 }
@@ -642,7 +636,7 @@ impl<T: Real, C: Controller<T>> ObservedController<T, C> {
         Ok(ObservedController {
             observer: Observer::new(observer)?,
             controller,
-            last: zero_output(),
+            last: ControlOutput::zero(),
         })
     }
 
@@ -650,7 +644,7 @@ impl<T: Real, C: Controller<T>> ObservedController<T, C> {
     pub fn reset(&mut self, q0: &Vector4<T>, qd0: &Vector4<T>) -> Result<(), ConfigError> {
         self.observer.reset(q0, qd0)?;
         self.controller.reset();
-        self.last = zero_output();
+        self.last = ControlOutput::zero();
         Ok(())
     }
 

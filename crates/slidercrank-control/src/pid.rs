@@ -39,7 +39,6 @@
 //! assert!((pid.parts().i_next - 0.01).abs() < 1e-12);
 //! ```
 
-use crate::computed_torque::{held, output_finite, zero_output};
 use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
     Fault, ForceLimit, Measurement,
@@ -196,7 +195,7 @@ impl<T: Real> Pid<T> {
                 d: z,
                 i_next: z,
             },
-            last: zero_output(),
+            last: ControlOutput::zero(),
         })
     }
 
@@ -226,7 +225,7 @@ impl<T: Real> Pid<T> {
 impl<T: Real> Controller<T> for Pid<T> {
     fn update(&mut self, m: &Measurement<T>, r: &ReferenceSample<T>, dt: T) -> ControlOutput<T> {
         if !inputs_finite(m, r, dt) {
-            return held(&self.last, Fault::NonFiniteInput);
+            return self.last.held(Fault::NonFiniteInput);
         }
         let cfg = &self.cfg;
         let e4 = r.a - m.q[3];
@@ -269,8 +268,8 @@ impl<T: Real> Controller<T> for Pid<T> {
             saturated,
             fault: Fault::None,
         };
-        if !output_finite(&out) || !i_next.is_finite() || !d_filt.is_finite() {
-            return held(&self.last, Fault::NonFiniteOutput);
+        if !out.is_finite() || !i_next.is_finite() || !d_filt.is_finite() {
+            return self.last.held(Fault::NonFiniteOutput);
         }
         self.integral = i_next;
         self.prev_e4 = e4;
@@ -293,7 +292,7 @@ impl<T: Real> Controller<T> for Pid<T> {
             d: z,
             i_next: z,
         };
-        self.last = zero_output();
+        self.last = ControlOutput::zero();
     }
 }
 

@@ -208,20 +208,6 @@ impl<T: Real> Default for SmcState<T> {
     }
 }
 
-/// An all-zero, fault-free [`ControlOutput`] (the output before the first sample).
-pub fn zero_output<T: Real>() -> ControlOutput<T> {
-    ControlOutput {
-        force: T::zero(),
-        u_smc: T::zero(),
-        u_nn: T::zero(),
-        e4: T::zero(),
-        s4: T::zero(),
-        weight_norm: T::zero(),
-        saturated: false,
-        fault: Fault::None,
-    }
-}
-
 /// The parts of one evaluation of the law.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SmcParts<T> {
@@ -252,7 +238,7 @@ impl<T: Real> Smc<T> {
         Ok(Smc {
             cfg,
             state: SmcState::new(),
-            last: zero_output(),
+            last: ControlOutput::zero(),
         })
     }
 
@@ -321,7 +307,7 @@ impl<T: Real> Controller<T> for Smc<T> {
 
     fn reset(&mut self) {
         self.state = SmcState::new();
-        self.last = zero_output();
+        self.last = ControlOutput::zero();
     }
 }
 

@@ -53,7 +53,6 @@
 //! assert!(wnn.weights().w.iter().any(|w| *w != 0.0));
 //! ```
 
-use crate::computed_torque::{held, output_finite, zero_output};
 use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
     Fault, ForceLimit, Measurement,
@@ -303,7 +302,7 @@ impl<T: Real, const NW: usize> WaiWnn<T, NW> {
             cfg,
             weights: cfg.init,
             k_rb: cfg.k_rb,
-            last: zero_output(),
+            last: ControlOutput::zero(),
         })
     }
 
@@ -374,7 +373,7 @@ impl<T: Real, const NW: usize> WaiWnn<T, NW> {
 impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
     fn update(&mut self, m: &Measurement<T>, r: &ReferenceSample<T>, dt: T) -> ControlOutput<T> {
         if !inputs_finite(m, r, dt) {
-            return held(&self.last, Fault::NonFiniteInput);
+            return self.last.held(Fault::NonFiniteInput);
         }
         let cfg = &self.cfg;
         let e4 = r.a - m.q[3];
@@ -435,8 +434,8 @@ impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
             saturated,
             fault: Fault::None,
         };
-        if !output_finite(&out) || !wt.is_finite() || !k_rb.is_finite() {
-            return held(&self.last, Fault::NonFiniteOutput);
+        if !out.is_finite() || !wt.is_finite() || !k_rb.is_finite() {
+            return self.last.held(Fault::NonFiniteOutput);
         }
         self.weights = wt;
         self.k_rb = k_rb;
@@ -447,7 +446,7 @@ impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
     fn reset(&mut self) {
         self.weights = self.cfg.init;
         self.k_rb = self.cfg.k_rb;
-        self.last = zero_output();
+        self.last = ControlOutput::zero();
     }
 }
 

@@ -158,7 +158,7 @@ fn non_finite_inputs_hold_last_output_and_reset_recovers() {
         ctl.network().weights(),
         &H5::new(cfg).unwrap().network().weights().clone()
     );
-    assert_eq!(*ctl.last(), zero_output());
+    assert_eq!(*ctl.last(), ControlOutput::zero());
     let out = ctl.update(&m, &r, 1e-3);
     assert_eq!(out.fault, Fault::None);
 }
