@@ -556,7 +556,8 @@ where
             run.status = RunStatus::Diverged { t };
             break;
         }
-        if let Err(error) = plant.step(force, dt) {
+        // Step to the next sample time itself (not t + dt), so the plant's clock stays k dt.
+        if let Err(error) = plant.step_to(force, (k + 1) as f64 * dt) {
             run.status = RunStatus::PlantFailed { t, error };
             break;
         }

@@ -298,10 +298,11 @@ pub struct DormandPrince<T> {
     config: DormandPrinceConfig<T>,
     /// Step-size proposal for the next step (0 = not known yet).
     h: T,
-    /// `err_old^beta` of the previous accepted error norm (PI controller memory).
-    err_old_pow: T,
-    /// `(1e-4)^beta`: the memory term for errors at or below the floor 1e-4.
-    err_floor_pow: T,
+    /// `beta ln(err_old)` of the previous accepted error norm (PI controller memory, kept as
+    /// a logarithm so that a step costs one `ln` and one `exp` instead of two `powf`).
+    err_old_lnpow: T,
+    /// `beta ln(1e-4)`: the memory term for errors at or below the floor 1e-4.
+    err_floor_lnpow: T,
     /// Errors at or below this give the largest step ratio whatever the memory, so the
     /// powers need not be evaluated (common when a short sample period limits the step).
     err_tiny: T,
@@ -312,14 +313,16 @@ impl<T: RealField + Copy> DormandPrince<T> {
     /// A new integrator; fails if the configuration does not validate.
     pub fn new(config: DormandPrinceConfig<T>) -> Result<Self, IntegrateError> {
         config.validate()?;
-        let err_floor_pow = c::<T>(1e-4).powf(config.beta);
+        let err_floor_lnpow = config.beta * c::<T>(1e-4).ln();
         let expo1 = c::<T>(0.2) - config.beta * c(0.75);
-        let err_tiny = (err_floor_pow * config.safety / config.fac_max).powf(T::one() / expo1);
+        // err^expo1 / err_old^beta / safety <= 1 / fac_max for every memory once
+        // err <= err_tiny (the memory is at least the floor's).
+        let err_tiny = ((err_floor_lnpow + (config.safety / config.fac_max).ln()) / expo1).exp();
         Ok(Self {
             config,
             h: config.h_initial,
-            err_old_pow: err_floor_pow,
-            err_floor_pow,
+            err_old_lnpow: err_floor_lnpow,
+            err_floor_lnpow,
             err_tiny,
             stats: Stats::default(),
         })
@@ -349,7 +352,7 @@ impl<T: RealField + Copy> DormandPrince<T> {
     /// after a jump of the state.
     pub fn reset(&mut self) {
         self.h = self.config.h_initial;
-        self.err_old_pow = self.err_floor_pow;
+        self.err_old_lnpow = self.err_floor_lnpow;
     }
 
     /// Integrates `y` from `t0` to exactly `t1` (`t1 >= t0`).
@@ -445,45 +448,40 @@ impl<T: RealField + Copy> DormandPrince<T> {
             }
             steps += 1;
 
+            // Stage sums with the step folded into the coefficients, newest stage last: the
+            // stage that was just evaluated enters through one multiply-add, which keeps the
+            // dependency chain from one stage to the next short.
             let k1 = &*dy;
+            let hb = |a: f64| hs * c::<T>(a);
+            let b21 = hb(A21);
             for i in 0..N {
-                yt[i] = y[i] + hs * c::<T>(A21) * k1[i];
+                yt[i] = y[i] + b21 * k1[i];
             }
             sys.rhs(t + c::<T>(C2) * hs, &yt, &mut k2);
+            let (b31, b32) = (hb(A31), hb(A32));
             for i in 0..N {
-                yt[i] = y[i] + hs * (c::<T>(A31) * k1[i] + c::<T>(A32) * k2[i]);
+                yt[i] = y[i] + b31 * k1[i] + b32 * k2[i];
             }
             sys.rhs(t + c::<T>(C3) * hs, &yt, &mut k3);
+            let (b41, b42, b43) = (hb(A41), hb(A42), hb(A43));
             for i in 0..N {
-                yt[i] =
-                    y[i] + hs * (c::<T>(A41) * k1[i] + c::<T>(A42) * k2[i] + c::<T>(A43) * k3[i]);
+                yt[i] = y[i] + b41 * k1[i] + b42 * k2[i] + b43 * k3[i];
             }
             sys.rhs(t + c::<T>(C4) * hs, &yt, &mut k4);
+            let (b51, b52, b53, b54) = (hb(A51), hb(A52), hb(A53), hb(A54));
             for i in 0..N {
-                yt[i] = y[i]
-                    + hs * (c::<T>(A51) * k1[i]
-                        + c::<T>(A52) * k2[i]
-                        + c::<T>(A53) * k3[i]
-                        + c::<T>(A54) * k4[i]);
+                yt[i] = y[i] + b51 * k1[i] + b52 * k2[i] + b53 * k3[i] + b54 * k4[i];
             }
             sys.rhs(t + c::<T>(C5) * hs, &yt, &mut k5);
+            let (b61, b62, b63, b64, b65) = (hb(A61), hb(A62), hb(A63), hb(A64), hb(A65));
             for i in 0..N {
-                yt[i] = y[i]
-                    + hs * (c::<T>(A61) * k1[i]
-                        + c::<T>(A62) * k2[i]
-                        + c::<T>(A63) * k3[i]
-                        + c::<T>(A64) * k4[i]
-                        + c::<T>(A65) * k5[i]);
+                yt[i] = y[i] + b61 * k1[i] + b62 * k2[i] + b63 * k3[i] + b64 * k4[i] + b65 * k5[i];
             }
             let t_new = if last { t1 } else { t + hs };
             sys.rhs(t_new, &yt, &mut k6);
+            let (b71, b73, b74, b75, b76) = (hb(A71), hb(A73), hb(A74), hb(A75), hb(A76));
             for i in 0..N {
-                yn[i] = y[i]
-                    + hs * (c::<T>(A71) * k1[i]
-                        + c::<T>(A73) * k3[i]
-                        + c::<T>(A74) * k4[i]
-                        + c::<T>(A75) * k5[i]
-                        + c::<T>(A76) * k6[i]);
+                yn[i] = y[i] + b71 * k1[i] + b73 * k3[i] + b74 * k4[i] + b75 * k5[i] + b76 * k6[i];
             }
             sys.rhs(t_new, &yn, &mut k7);
             self.stats.rhs_evals += 6;
@@ -507,10 +505,17 @@ impl<T: RealField + Copy> DormandPrince<T> {
             let finite = err.is_finite() && all_finite(&k7);
 
             if finite && err <= one {
+                // ln(err) once: err^alpha / err_old^beta = exp(alpha ln err - beta ln err_old).
+                // (Needed for the ratio above err_tiny and for the memory above 1e-4.)
+                let ln_err = if err > self.err_tiny || err > c(1e-4) {
+                    err.ln()
+                } else {
+                    T::zero()
+                };
                 let fac = if err <= self.err_tiny {
                     inv_fac_max
                 } else {
-                    (err.powf(expo1) / self.err_old_pow / cfg.safety)
+                    ((expo1 * ln_err - self.err_old_lnpow).exp() / cfg.safety)
                         .min(inv_fac_min)
                         .max(inv_fac_max)
                 };
@@ -519,10 +524,10 @@ impl<T: RealField + Copy> DormandPrince<T> {
                     h_new = h_new.min(hs);
                 }
                 h_new = h_new.min(cfg.h_max);
-                self.err_old_pow = if err <= c(1e-4) {
-                    self.err_floor_pow
+                self.err_old_lnpow = if err <= c(1e-4) {
+                    self.err_floor_lnpow
                 } else {
-                    err.powf(cfg.beta)
+                    cfg.beta * ln_err
                 };
                 *y = yn;
                 *dy = k7;

@@ -10,11 +10,14 @@
 //! ```
 //!
 //! with `F1` the held input force on the slider, `d(t)` an optional additive disturbance force,
-//! `b` viscous friction on the crank and `tau_load` a constant load torque on the crank. Two
-//! quadratures ride along as extra ODE states, so the energy balance can be checked exactly:
-//! the work of `F1`, `w_F' = F1 a'(theta) theta'`, and the work of everything else that is not
-//! conservative, `w_o' = (d(t) a'(theta) - b theta' + tau_load) theta'`. Then
-//! `E(t) - E(t0) = w_F + w_o` up to the integration error.
+//! `b` viscous friction on the crank and `tau_load` a constant load torque on the crank. The
+//! plant keeps the work of `F1` and of everything else that is not conservative, so that the
+//! energy balance `E(t) - E(t0) = w_F + w_o` can be checked: with the force held over a sample,
+//! `w_F' = F1 a'(theta) theta' = d/dt (F1 a(theta))`, so a sample adds exactly
+//! `F1 (a(t + dt) - a(t))` (likewise `tau_load dtheta` for the load), and only the work of
+//! friction and disturbance, `w_o' = (d(t) a'(theta) - b theta') theta'`, is integrated as an
+//! extra ODE state when they are present. The balance then holds up to the integration error
+//! of the motion itself.
 //!
 //! The positions and velocities in the paper's four coordinates come from the closed-chain
 //! kinematics: `q = q(theta)`, `qd = dq/dtheta * theta'`, so the constraints hold to round-off
@@ -167,12 +170,12 @@ impl<T: RealField + Copy> PlantConfig<T> {
     }
 }
 
-/// Number of ODE states: theta, omega, work of F1, other non-conservative work, and
-/// sin theta, cos theta (see [`Plant`]).
-const NS: usize = 6;
-
-/// The reduced right-hand side with the held force; keeps a' and J of the last evaluation so
-/// that the derivative for the next sample's force can be formed without a new evaluation.
+/// The reduced right-hand side with the held force; keeps a' and 1/J of the last evaluation
+/// so that the derivative for the next sample's force can be formed without a new evaluation.
+///
+/// It serves two state layouts: `[theta, omega, sin theta, cos theta]` when every
+/// non-conservative term has a closed-form work (no friction, no disturbance), and the same
+/// plus the work of friction, load and disturbance as a fifth state otherwise.
 struct ReducedRhs<'a, T: RealField + Copy> {
     model: &'a SliderCrank<T>,
     force: T,
@@ -181,59 +184,81 @@ struct ReducedRhs<'a, T: RealField + Copy> {
     disturbance: Option<&'a (dyn Fn(T) -> T + Send + Sync)>,
     last_theta: T,
     last_da: T,
-    last_j: T,
+    last_inv_j: T,
 }
 
-impl<T: RealField + Copy> OdeSystem<T, NS> for ReducedRhs<'_, T> {
-    #[inline]
-    fn rhs(&mut self, t: T, y: &[T; NS], dy: &mut [T; NS]) {
-        let (theta, omega, s, cth) = (y[0], y[1], y[4], y[5]);
+impl<T: RealField + Copy> ReducedRhs<'_, T> {
+    /// The derivatives of theta, omega, sin theta, cos theta, and the power of the
+    /// non-conservative terms other than F1.
+    #[inline(always)]
+    fn eval(&mut self, t: T, y: &[T]) -> ([T; 4], T) {
+        let (theta, omega, s, cth) = (y[0], y[1], y[2], y[3]);
         let r = self.model.reduced_sin_cos(s, cth);
         let d = match self.disturbance {
             Some(f) => f(t),
             None => T::zero(),
         };
         let other = d * r.da - self.friction * omega + self.load;
-        let gen = self.force * r.da + other;
-        dy[0] = omega;
         // 1/J is ready before J' (multiplying keeps the division off the critical path).
         let inv_j = T::one() / r.j;
-        dy[1] = (gen - c::<T>(0.5) * r.dj * omega * omega - r.dv) * inv_j;
-        dy[2] = self.force * r.da * omega;
-        dy[3] = other * omega;
-        dy[4] = cth * omega;
-        dy[5] = -s * omega;
+        let acc = (self.force * r.da + other - c::<T>(0.5) * r.dj * omega * omega - r.dv) * inv_j;
         self.last_theta = theta;
         self.last_da = r.da;
-        self.last_j = r.j;
+        self.last_inv_j = inv_j;
+        ([omega, acc, cth * omega, -s * omega], other * omega)
+    }
+}
+
+impl<T: RealField + Copy> OdeSystem<T, 4> for ReducedRhs<'_, T> {
+    #[inline]
+    fn rhs(&mut self, t: T, y: &[T; 4], dy: &mut [T; 4]) {
+        (*dy, _) = self.eval(t, y);
+    }
+}
+
+impl<T: RealField + Copy> OdeSystem<T, 5> for ReducedRhs<'_, T> {
+    #[inline]
+    fn rhs(&mut self, t: T, y: &[T; 5], dy: &mut [T; 5]) {
+        let (d, p) = self.eval(t, y);
+        *dy = [d[0], d[1], d[2], d[3], p];
     }
 }
 
 /// The derivative at the end of the last step with the data needed to switch the held force.
 #[derive(Debug, Clone, Copy)]
 struct Fsal<T> {
-    dy: [T; NS],
+    /// theta', omega', (sin theta)', (cos theta)', power of the other non-conservative terms.
+    dy: [T; 5],
     force: T,
     da: T,
-    j: T,
+    inv_j: T,
 }
 
 /// The slider-crank plant with a zero-order-hold force input.
 ///
-/// The state is the crank angle `theta` (= theta1, not wrapped) and speed `omega`, plus the
-/// two work integrals and `sin theta`, `cos theta` (carried as ODE states so that no stage
-/// evaluates a trigonometric function, and reset to `sin_cos(theta)` after every sample).
-/// [`Plant::step`] holds a force for `dt` and integrates the reduced equation with
-/// Dormand–Prince; the step-size proposal carries over between samples, and the
-/// derivative at the end of a sample is reused for the next one (the right-hand side is affine
-/// in the held force), so a sample costs six right-hand-side evaluations per integration step.
+/// The state is the crank angle `theta` (= theta1, not wrapped) and speed `omega`, with
+/// `sin theta`, `cos theta` carried as ODE states so that no stage evaluates a trigonometric
+/// function (they are reset to `sin_cos(theta)` after every sample). [`Plant::step`] holds a
+/// force for `dt` and integrates the reduced equation with Dormand–Prince; the step-size
+/// proposal carries over between samples, and the derivative at the end of a sample is reused
+/// for the next one (the right-hand side is affine in the held force), so a sample costs six
+/// right-hand-side evaluations per integration step.
+///
+/// The work of F1 needs no quadrature: with the force held, `F1 a'(theta) theta' = d/dt (F1 a)`,
+/// so a sample adds exactly `F1 (a(t + dt) - a(t))`. So does a load torque (`tau dtheta`);
+/// only friction and a disturbance make the plant integrate their work as a fifth state.
 pub struct Plant<T: RealField + Copy> {
     model: SliderCrank<T>,
     config: PlantConfig<T>,
     solver: DormandPrince<T>,
     disturbance: Option<Disturbance<T>>,
     t: T,
-    y: [T; NS],
+    /// theta, omega, sin theta, cos theta.
+    y: [T; 4],
+    /// Slider displacement a(theta) at the current state, m.
+    a: T,
+    work: T,
+    work_other: T,
     fsal: Option<Fsal<T>>,
     /// Right-hand-side evaluations made by the plant itself (first derivative of a sample
     /// without a reusable one), added to the integrator's count in [`Plant::stats`].
@@ -265,7 +290,10 @@ impl<T: RealField + Copy> Plant<T> {
             solver,
             disturbance: None,
             t: T::zero(),
-            y: [T::zero(); NS],
+            y: [T::zero(); 4],
+            a: T::zero(),
+            work: T::zero(),
+            work_other: T::zero(),
             fsal: None,
             own_evals: 0,
         };
@@ -295,7 +323,10 @@ impl<T: RealField + Copy> Plant<T> {
             return Err(PlantError::NonFinite("omega"));
         }
         let (s, cth) = theta1.sin_cos();
-        self.y = [theta1, omega, T::zero(), T::zero(), s, cth];
+        self.y = [theta1, omega, s, cth];
+        self.a = self.model.reduced_sin_cos(s, cth).a;
+        self.work = T::zero();
+        self.work_other = T::zero();
         self.fsal = None;
         self.solver.reset();
         Ok(())
@@ -314,17 +345,30 @@ impl<T: RealField + Copy> Plant<T> {
     /// Holds `force` (N, on the slider) for `dt` seconds and integrates the plant over
     /// `[t, t + dt]`. On error the plant keeps the state and time from before the call.
     pub fn step(&mut self, force: T, dt: T) -> Result<(), PlantError> {
-        if !force.is_finite() {
-            return Err(PlantError::NonFinite("force"));
-        }
         if !dt.is_finite() {
             return Err(PlantError::NonFinite("dt"));
         }
         if dt <= T::zero() {
             return Err(PlantError::OutOfRange("dt"));
         }
+        self.step_to(force, self.t + dt)
+    }
+
+    /// Holds `force` (N, on the slider) from the current time to `t1` (s, later than now).
+    /// A runner that samples at `t_k = k dt` calls this with `t1 = (k + 1) dt`, so that the
+    /// time does not accumulate the rounding of `t + dt` over many samples. On error the plant
+    /// keeps the state and time from before the call.
+    pub fn step_to(&mut self, force: T, t1: T) -> Result<(), PlantError> {
+        if !force.is_finite() {
+            return Err(PlantError::NonFinite("force"));
+        }
+        if !t1.is_finite() {
+            return Err(PlantError::NonFinite("t1"));
+        }
         let t0 = self.t;
-        let t1 = t0 + dt;
+        if t1 <= t0 {
+            return Err(PlantError::OutOfRange("t1"));
+        }
         let mut sys = ReducedRhs {
             model: &self.model,
             force,
@@ -333,35 +377,52 @@ impl<T: RealField + Copy> Plant<T> {
             disturbance: self.disturbance.as_deref(),
             last_theta: c(f64::NAN),
             last_da: T::zero(),
-            last_j: T::one(),
+            last_inv_j: T::one(),
         };
-        let mut y = self.y;
+        let y0 = self.y;
         let mut dy = match self.fsal {
             // The right-hand side is affine in the held force: switch it without evaluating.
             Some(f) => {
-                let df = force - f.force;
                 let mut dy = f.dy;
-                dy[1] += df * f.da / f.j;
-                dy[2] = force * f.da * y[1];
+                dy[1] += (force - f.force) * f.da * f.inv_j;
                 // sin and cos were re-projected onto theta after the last sample.
-                dy[4] = y[5] * y[1];
-                dy[5] = -y[4] * y[1];
+                dy[2] = y0[3] * y0[1];
+                dy[3] = -y0[2] * y0[1];
                 dy
             }
             None => {
-                let mut dy = [T::zero(); NS];
-                sys.rhs(t0, &y, &mut dy);
                 self.own_evals += 1;
-                dy
+                let (d, p) = sys.eval(t0, &y0);
+                [d[0], d[1], d[2], d[3], p]
             }
         };
-        self.solver
-            .integrate_with_derivative(&mut sys, t0, t1, &mut y, &mut dy)?;
+        // Friction and disturbance: their work rides along as a fifth state.
+        let quadrature = self.disturbance.is_some() || self.config.friction_viscous != T::zero();
+        let (mut y, work_other) = if quadrature {
+            let mut y5 = [y0[0], y0[1], y0[2], y0[3], self.work_other];
+            self.solver
+                .integrate_with_derivative(&mut sys, t0, t1, &mut y5, &mut dy)?;
+            ([y5[0], y5[1], y5[2], y5[3]], y5[4])
+        } else {
+            let mut y4 = y0;
+            let mut d4 = [dy[0], dy[1], dy[2], dy[3]];
+            self.solver
+                .integrate_with_derivative(&mut sys, t0, t1, &mut y4, &mut d4)?;
+            dy[..4].copy_from_slice(&d4);
+            (
+                y4,
+                self.work_other + self.config.load_torque * (y4[0] - y0[0]),
+            )
+        };
         // Project sin and cos back onto the integrated angle (they agree with it to the
         // integration tolerance; this keeps them exact from sample to sample).
         let (s, cth) = y[0].sin_cos();
-        y[4] = s;
-        y[5] = cth;
+        y[2] = s;
+        y[3] = cth;
+        let a1 = self.model.reduced_sin_cos(s, cth).a;
+        self.work += force * (a1 - self.a);
+        self.work_other = work_other;
+        self.a = a1;
         self.y = y;
         self.t = t1;
         // The last evaluation of a successful call is the FSAL stage at the final state.
@@ -370,7 +431,7 @@ impl<T: RealField + Copy> Plant<T> {
                 dy,
                 force,
                 da: sys.last_da,
-                j: sys.last_j,
+                inv_j: sys.last_inv_j,
             })
         } else {
             None
@@ -406,7 +467,7 @@ impl<T: RealField + Copy> Plant<T> {
     /// Positions, velocities and energy from one trigonometric evaluation.
     fn sample(&self) -> (Vector4<T>, Vector4<T>, T) {
         let (theta, omega) = (self.y[0], self.y[1]);
-        let (s, cth) = (self.y[4], self.y[5]);
+        let (s, cth) = (self.y[2], self.y[3]);
         let k = self.model.kinematics_sin_cos(theta, s, cth);
         let r = self.model.reduced_sin_cos(s, cth);
         let e = c::<T>(0.5) * r.j * omega * omega + r.v;
@@ -436,20 +497,20 @@ impl<T: RealField + Copy> Plant<T> {
 
     /// Work done by the input force F1 since the last [`set_state`](Self::set_state), J.
     pub fn work(&self) -> T {
-        self.y[2]
+        self.work
     }
 
     /// Work done by the disturbance, the load torque and friction since the last
     /// [`set_state`](Self::set_state), J (negative when they dissipate).
     pub fn work_other(&self) -> T {
-        self.y[3]
+        self.work_other
     }
 
     /// Crank acceleration (rad/s^2) the plant's equation gives now for a held `force`
     /// (including friction, load and the disturbance at the current time).
     pub fn acceleration(&self, force: T) -> T {
         let omega = self.y[1];
-        let r = self.model.reduced_sin_cos(self.y[4], self.y[5]);
+        let r = self.model.reduced_sin_cos(self.y[2], self.y[3]);
         let d = self.disturbance.as_ref().map_or(T::zero(), |f| f(self.t));
         let tau = self.config.load_torque - self.config.friction_viscous * omega;
         ((force + d) * r.da + tau - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j
@@ -549,10 +610,17 @@ pub fn run_open_loop<T: RealField + Copy>(
         return Err(PlantError::NonFinite("force"));
     }
     let stats0 = plant.stats();
+    let t_start = plant.time();
     let mut run = OpenLoopRun::with_capacity(force.len());
     run.record(plant);
-    for &f in force {
-        plant.step(f, dt)?;
+    for (k, &f) in force.iter().enumerate() {
+        // Sample times t_start + k dt, without accumulating t += dt.
+        let t1 = t_start + c::<T>((k + 1) as f64) * dt;
+        if t1 <= plant.time() {
+            // dt below the resolution of the time at this t_start.
+            return Err(PlantError::OutOfRange("dt"));
+        }
+        plant.step_to(f, t1)?;
         run.force.push(f);
         run.record(plant);
     }

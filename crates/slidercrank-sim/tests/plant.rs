@@ -325,3 +325,39 @@ fn f32_plant_conserves_energy_and_agrees_with_kkt() {
         "{bal:e}"
     );
 }
+
+#[test]
+fn sample_times_do_not_accumulate_rounding() {
+    // 0.001 is not a binary fraction: summing it 10 000 times drifts by ~1e-13 s, while the
+    // runner steps to k dt itself.
+    let dt = 1e-3;
+    let run = open_loop(
+        model(),
+        PlantConfig::default(),
+        &vec![1.0; 10_000],
+        dt,
+        None,
+        None,
+    )
+    .unwrap();
+    for (k, &t) in run.t.iter().enumerate() {
+        assert_eq!(t, k as f64 * dt, "t[{k}]");
+    }
+    assert_eq!(run.t[10_000], 10.0);
+
+    // step_to: a target time that is not later than now is an error and keeps the state.
+    let mut plant = Plant::new(model(), PlantConfig::default()).unwrap();
+    plant.step_to(2.0, 0.25).unwrap();
+    let before = (plant.time(), plant.theta(), plant.omega(), plant.work());
+    assert_eq!(plant.step_to(1.0, 0.25), Err(PlantError::OutOfRange("t1")));
+    assert_eq!(plant.step_to(1.0, 0.1), Err(PlantError::OutOfRange("t1")));
+    assert_eq!(
+        plant.step_to(1.0, f64::NAN),
+        Err(PlantError::NonFinite("t1"))
+    );
+    assert_eq!(
+        before,
+        (plant.time(), plant.theta(), plant.omega(), plant.work())
+    );
+    assert_eq!(plant.time(), 0.25);
+}
