@@ -246,11 +246,23 @@ struct Derived<T> {
     /// gravity m1 lc1 and gravity m2.
     gm1: T,
     gm2: T,
+    /// lam^2, lam (1 - lam^2), lc2 lam^2.
+    lam2: T,
+    lam_1m: T,
+    lc2_lam2: T,
+    /// kappa = l1 - lc2 lam (the rod's centre of mass is at height kappa sin theta1), and
+    /// m2 kappa^2, izz2 lam^2.
+    kap: T,
+    m2_kap2: T,
+    izz2_lam2: T,
+    /// V' = gv cos theta1 with gv = gravity (m1 lc1 + m2 kappa).
+    gv: T,
 }
 
 impl<T: Real> Derived<T> {
     fn new(p: &Params<T>) -> Self {
         let lam = p.l1 / p.l2;
+        let kap = p.l1 - p.lc2 * lam;
         Derived {
             lam,
             lc2_lam: p.lc2 * lam,
@@ -260,6 +272,13 @@ impl<T: Real> Derived<T> {
             izz2x2: p.izz2 + p.izz2,
             gm1: p.gravity * p.m1 * p.lc1,
             gm2: p.gravity * p.m2,
+            lam2: lam * lam,
+            lam_1m: lam * (T::one() - lam * lam),
+            lc2_lam2: p.lc2 * lam * lam,
+            kap,
+            m2_kap2: p.m2 * kap * kap,
+            izz2_lam2: p.izz2 * lam * lam,
+            gv: p.gravity * (p.m1 * p.lc1 + p.m2 * kap),
         }
     }
 }
@@ -605,6 +624,87 @@ impl<T: Real> SliderCrank<T> {
             dj,
             dv: k.gm1 * cth + k.gm2 * p2y1,
             v: k.gm1 * s + k.gm2 * (l1 * s + lc2 * se),
+        }
+    }
+
+    /// `sec eps = 1 / cos eps = 1 / sqrt(1 - (l1/l2)^2 sin^2 theta1)` from `sin theta1`: the
+    /// third argument of [`SliderCrank::reduced_sin_cos_sec`].
+    #[inline]
+    pub fn rod_secant(&self, s: T) -> T {
+        let ls = self.k.lam * s;
+        T::one() / (T::one() - ls * ls).sqrt()
+    }
+
+    /// The time derivative of [`SliderCrank::rod_secant`] along a motion with crank speed
+    /// `omega`: `(sec eps)' = lam^2 sin theta1 cos theta1 sec^3 eps omega`.
+    #[inline]
+    pub fn rod_secant_rate(&self, s: T, cth: T, sec_eps: T, omega: T) -> T {
+        self.k.lam2 * s * cth * omega * (sec_eps * sec_eps * sec_eps)
+    }
+
+    /// [`SliderCrank::reduced`] from `sin theta1`, `cos theta1` and the secant of the rod
+    /// angle ([`SliderCrank::rod_secant`]): with the secant given, every term is a polynomial
+    /// in the three, so no square root and no division is needed except for `a` (which
+    /// callers that do not read it do not pay for once inlined). A plant that integrates the
+    /// three as states evaluates its right-hand side with one division (`1/J`) per stage.
+    ///
+    /// With w = cos theta1 sec eps: eps' = -lam w, eps'' = lam (1 - lam^2) sin theta1 sec^3 eps,
+    /// a' = -l1 sin theta1 (1 + lam w), and the rod's centre of mass at
+    /// (l1 cos theta1 + lc2 cos eps, kappa sin theta1) with kappa = l1 - lc2 lam.
+    #[inline]
+    pub fn reduced_sin_cos_sec(&self, s: T, cth: T, sec_eps: T) -> Reduced<T> {
+        let p = &self.p;
+        let k = &self.k;
+        let one = T::one();
+        let r = sec_eps;
+        let w = cth * r;
+        let de = -k.lam * w;
+        let dde = k.lam_1m * s * (r * r * r);
+        let g = one + k.lam * w;
+        let da = -p.l1 * s * g;
+        let dda = -p.l1 * cth * g + p.l1 * s * dde;
+        let qx = p.l1 + k.lc2_lam2 * w;
+        let p2x1 = -s * qx;
+        let p2x2 = -cth * qx + k.lc2_lam * s * dde;
+        let j = k.j0
+            + k.m2_kap2 * cth * cth
+            + p.m2 * p2x1 * p2x1
+            + k.izz2_lam2 * w * w
+            + p.m3 * da * da;
+        let half_dj =
+            p.m2 * p2x1 * p2x2 - k.m2_kap2 * s * cth + p.izz2 * de * dde + p.m3 * da * dda;
+        Reduced {
+            a: p.l1 * cth + p.l2 / r - (p.l2 - p.l1),
+            da,
+            dda,
+            j,
+            dj: half_dj + half_dj,
+            dv: k.gv * cth,
+            v: k.gv * s,
+        }
+    }
+
+    /// [`SliderCrank::kinematics`] from the crank angle, its sine and cosine and the rod's
+    /// secant ([`SliderCrank::rod_secant`]), as [`SliderCrank::reduced_sin_cos_sec`] does for
+    /// the reduced terms (one `asin` for the rod angle, one division for `cos eps`).
+    pub fn kinematics_sin_cos_sec(&self, theta1: T, s: T, cth: T, sec_eps: T) -> Kinematics<T> {
+        let p = &self.p;
+        let k = &self.k;
+        let one = T::one();
+        // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).
+        let eps = (-k.lam * s).asin();
+        let de = -k.lam * cth * sec_eps;
+        let dde = k.lam_1m * s * (sec_eps * sec_eps * sec_eps);
+        let g = one + k.lam * cth * sec_eps;
+        Kinematics {
+            q: Vector4::new(
+                theta1,
+                eps - theta1,
+                -eps,
+                p.l1 * cth + p.l2 / sec_eps - (p.l2 - p.l1),
+            ),
+            dq: Vector4::new(one, de - one, -de, -p.l1 * s * g),
+            ddq: Vector4::new(T::zero(), dde, -dde, -p.l1 * cth * g + p.l1 * s * dde),
         }
     }
 

@@ -298,11 +298,12 @@ pub struct DormandPrince<T> {
     config: DormandPrinceConfig<T>,
     /// Step-size proposal for the next step (0 = not known yet).
     h: T,
-    /// `beta ln(err_old)` of the previous accepted error norm (PI controller memory, kept as
-    /// a logarithm so that a step costs one `ln` and one `exp` instead of two `powf`).
-    err_old_lnpow: T,
-    /// `beta ln(1e-4)`: the memory term for errors at or below the floor 1e-4.
-    err_floor_lnpow: T,
+    /// The previous accepted error norm, at least 1e-4 (PI controller memory).
+    err_old: T,
+    /// Errors at or below this give a step ratio of at most 1 whatever the memory: a step
+    /// shortened to land on a sample time then keeps the longer proposal without the powers
+    /// being evaluated (the common case of a plant sampled faster than its dynamics).
+    err_ok: T,
     /// Errors at or below this give the largest step ratio whatever the memory, so the
     /// powers need not be evaluated (common when a short sample period limits the step).
     err_tiny: T,
@@ -315,14 +316,15 @@ impl<T: RealField + Copy> DormandPrince<T> {
         config.validate()?;
         let err_floor_lnpow = config.beta * c::<T>(1e-4).ln();
         let expo1 = c::<T>(0.2) - config.beta * c(0.75);
-        // err^expo1 / err_old^beta / safety <= 1 / fac_max for every memory once
-        // err <= err_tiny (the memory is at least the floor's).
+        // err^expo1 / err_old^beta / safety <= 1 / fac_max (resp. <= 1) for every memory once
+        // err <= err_tiny (resp. err_ok): the memory is at least the floor's.
         let err_tiny = ((err_floor_lnpow + (config.safety / config.fac_max).ln()) / expo1).exp();
+        let err_ok = ((err_floor_lnpow + config.safety.ln()) / expo1).exp();
         Ok(Self {
             config,
             h: config.h_initial,
-            err_old_lnpow: err_floor_lnpow,
-            err_floor_lnpow,
+            err_old: c(1e-4),
+            err_ok,
             err_tiny,
             stats: Stats::default(),
         })
@@ -352,7 +354,7 @@ impl<T: RealField + Copy> DormandPrince<T> {
     /// after a jump of the state.
     pub fn reset(&mut self) {
         self.h = self.config.h_initial;
-        self.err_old_lnpow = self.err_floor_lnpow;
+        self.err_old = c(1e-4);
     }
 
     /// Integrates `y` from `t0` to exactly `t1` (`t1 >= t0`).
@@ -505,17 +507,23 @@ impl<T: RealField + Copy> DormandPrince<T> {
             let finite = err.is_finite() && all_finite(&k7);
 
             if finite && err <= one {
-                // ln(err) once: err^alpha / err_old^beta = exp(alpha ln err - beta ln err_old).
-                // (Needed for the ratio above err_tiny and for the memory above 1e-4.)
-                let ln_err = if err > self.err_tiny || err > c(1e-4) {
-                    err.ln()
-                } else {
-                    T::zero()
-                };
+                let err_mem = err.max(c(1e-4));
+                // The sample-limited case: the step was shortened to land on t1, the proposal
+                // is at least fac_max times longer, and the error allows a ratio of at least 1,
+                // so the rule below would keep the proposal; no powers needed.
+                if last && hs * cfg.fac_max <= h && err <= self.err_ok {
+                    *y = yn;
+                    *dy = k7;
+                    self.stats.accepted += 1;
+                    self.err_old = err_mem;
+                    self.h = h;
+                    return Ok(());
+                }
                 let fac = if err <= self.err_tiny {
                     inv_fac_max
                 } else {
-                    ((expo1 * ln_err - self.err_old_lnpow).exp() / cfg.safety)
+                    // err^alpha / err_old^beta.
+                    ((expo1 * err.ln() - cfg.beta * self.err_old.ln()).exp() / cfg.safety)
                         .min(inv_fac_min)
                         .max(inv_fac_max)
                 };
@@ -524,11 +532,7 @@ impl<T: RealField + Copy> DormandPrince<T> {
                     h_new = h_new.min(hs);
                 }
                 h_new = h_new.min(cfg.h_max);
-                self.err_old_lnpow = if err <= c(1e-4) {
-                    self.err_floor_lnpow
-                } else {
-                    cfg.beta * ln_err
-                };
+                self.err_old = err_mem;
                 *y = yn;
                 *dy = k7;
                 t = t_new;

@@ -173,9 +173,11 @@ impl<T: RealField + Copy> PlantConfig<T> {
 /// The reduced right-hand side with the held force; keeps a' and 1/J of the last evaluation
 /// so that the derivative for the next sample's force can be formed without a new evaluation.
 ///
-/// It serves two state layouts: `[theta, omega, sin theta, cos theta]` when every
-/// non-conservative term has a closed-form work (no friction, no disturbance), and the same
-/// plus the work of friction, load and disturbance as a fifth state otherwise.
+/// It serves two state layouts: `[theta, omega, sin theta, cos theta, sec eps]` (eps the rod
+/// angle) when every non-conservative term has a closed-form work (no friction, no
+/// disturbance), and the same plus the work of friction, load and disturbance as a sixth
+/// state otherwise. With the sine, cosine and the rod's secant as states, a stage evaluates
+/// polynomials and one division (1/J): no trigonometry and no square root.
 struct ReducedRhs<'a, T: RealField + Copy> {
     model: &'a SliderCrank<T>,
     force: T,
@@ -188,12 +190,12 @@ struct ReducedRhs<'a, T: RealField + Copy> {
 }
 
 impl<T: RealField + Copy> ReducedRhs<'_, T> {
-    /// The derivatives of theta, omega, sin theta, cos theta, and the power of the
+    /// The derivatives of theta, omega, sin theta, cos theta, sec eps, and the power of the
     /// non-conservative terms other than F1.
     #[inline(always)]
-    fn eval(&mut self, t: T, y: &[T]) -> ([T; 4], T) {
-        let (theta, omega, s, cth) = (y[0], y[1], y[2], y[3]);
-        let r = self.model.reduced_sin_cos(s, cth);
+    fn eval(&mut self, t: T, y: &[T]) -> ([T; 5], T) {
+        let (theta, omega, s, cth, sec) = (y[0], y[1], y[2], y[3], y[4]);
+        let r = self.model.reduced_sin_cos_sec(s, cth, sec);
         let d = match self.disturbance {
             Some(f) => f(t),
             None => T::zero(),
@@ -205,30 +207,34 @@ impl<T: RealField + Copy> ReducedRhs<'_, T> {
         self.last_theta = theta;
         self.last_da = r.da;
         self.last_inv_j = inv_j;
-        ([omega, acc, cth * omega, -s * omega], other * omega)
-    }
-}
-
-impl<T: RealField + Copy> OdeSystem<T, 4> for ReducedRhs<'_, T> {
-    #[inline]
-    fn rhs(&mut self, t: T, y: &[T; 4], dy: &mut [T; 4]) {
-        (*dy, _) = self.eval(t, y);
+        let dsec = self.model.rod_secant_rate(s, cth, sec, omega);
+        ([omega, acc, cth * omega, -s * omega, dsec], other * omega)
     }
 }
 
 impl<T: RealField + Copy> OdeSystem<T, 5> for ReducedRhs<'_, T> {
-    #[inline]
+    // Inlined into the stages: a call per stage costs more than the polynomial itself.
+    #[inline(always)]
     fn rhs(&mut self, t: T, y: &[T; 5], dy: &mut [T; 5]) {
+        (*dy, _) = self.eval(t, y);
+    }
+}
+
+impl<T: RealField + Copy> OdeSystem<T, 6> for ReducedRhs<'_, T> {
+    // Inlined into the stages: a call per stage costs more than the polynomial itself.
+    #[inline(always)]
+    fn rhs(&mut self, t: T, y: &[T; 6], dy: &mut [T; 6]) {
         let (d, p) = self.eval(t, y);
-        *dy = [d[0], d[1], d[2], d[3], p];
+        *dy = [d[0], d[1], d[2], d[3], d[4], p];
     }
 }
 
 /// The derivative at the end of the last step with the data needed to switch the held force.
 #[derive(Debug, Clone, Copy)]
 struct Fsal<T> {
-    /// theta', omega', (sin theta)', (cos theta)', power of the other non-conservative terms.
-    dy: [T; 5],
+    /// theta', omega', (sin theta)', (cos theta)', (sec eps)', power of the other
+    /// non-conservative terms.
+    dy: [T; 6],
     force: T,
     da: T,
     inv_j: T,
@@ -237,8 +243,10 @@ struct Fsal<T> {
 /// The slider-crank plant with a zero-order-hold force input.
 ///
 /// The state is the crank angle `theta` (= theta1, not wrapped) and speed `omega`, with
-/// `sin theta`, `cos theta` carried as ODE states so that no stage evaluates a trigonometric
-/// function (they are reset to `sin_cos(theta)` after every sample). [`Plant::step`] holds a
+/// `sin theta`, `cos theta` and the secant of the rod angle carried as ODE states so that no
+/// stage evaluates a trigonometric function or a square root (they are reset to their values
+/// at the integrated `theta` after every sample; in between they agree with it to the
+/// integration tolerance, being the exact solutions of their own equations). [`Plant::step`] holds a
 /// force for `dt` and integrates the reduced equation with Dormand–Prince; the step-size
 /// proposal carries over between samples, and the derivative at the end of a sample is reused
 /// for the next one (the right-hand side is affine in the held force), so a sample costs six
@@ -246,15 +254,15 @@ struct Fsal<T> {
 ///
 /// The work of F1 needs no quadrature: with the force held, `F1 a'(theta) theta' = d/dt (F1 a)`,
 /// so a sample adds exactly `F1 (a(t + dt) - a(t))`. So does a load torque (`tau dtheta`);
-/// only friction and a disturbance make the plant integrate their work as a fifth state.
+/// only friction and a disturbance make the plant integrate their work as an extra state.
 pub struct Plant<T: RealField + Copy> {
     model: SliderCrank<T>,
     config: PlantConfig<T>,
     solver: DormandPrince<T>,
     disturbance: Option<Disturbance<T>>,
     t: T,
-    /// theta, omega, sin theta, cos theta.
-    y: [T; 4],
+    /// theta, omega, sin theta, cos theta, sec eps.
+    y: [T; 5],
     /// Slider displacement a(theta) at the current state, m.
     a: T,
     work: T,
@@ -290,7 +298,7 @@ impl<T: RealField + Copy> Plant<T> {
             solver,
             disturbance: None,
             t: T::zero(),
-            y: [T::zero(); 4],
+            y: [T::zero(); 5],
             a: T::zero(),
             work: T::zero(),
             work_other: T::zero(),
@@ -323,8 +331,8 @@ impl<T: RealField + Copy> Plant<T> {
             return Err(PlantError::NonFinite("omega"));
         }
         let (s, cth) = theta1.sin_cos();
-        self.y = [theta1, omega, s, cth];
-        self.a = self.model.reduced_sin_cos(s, cth).a;
+        self.y = [theta1, omega, s, cth, self.model.rod_secant(s)];
+        self.a = self.model.reduced_sin_cos_sec(s, cth, self.y[4]).a;
         self.work = T::zero();
         self.work_other = T::zero();
         self.fsal = None;
@@ -385,41 +393,41 @@ impl<T: RealField + Copy> Plant<T> {
             Some(f) => {
                 let mut dy = f.dy;
                 dy[1] += (force - f.force) * f.da * f.inv_j;
-                // sin and cos were re-projected onto theta after the last sample.
+                // sin, cos and sec were re-projected onto theta after the last sample.
                 dy[2] = y0[3] * y0[1];
                 dy[3] = -y0[2] * y0[1];
+                dy[4] = self.model.rod_secant_rate(y0[2], y0[3], y0[4], y0[1]);
                 dy
             }
             None => {
                 self.own_evals += 1;
                 let (d, p) = sys.eval(t0, &y0);
-                [d[0], d[1], d[2], d[3], p]
+                [d[0], d[1], d[2], d[3], d[4], p]
             }
         };
-        // Friction and disturbance: their work rides along as a fifth state.
+        // Friction and disturbance: their work rides along as an extra state.
         let quadrature = self.disturbance.is_some() || self.config.friction_viscous != T::zero();
         let (mut y, work_other) = if quadrature {
-            let mut y5 = [y0[0], y0[1], y0[2], y0[3], self.work_other];
+            let mut y6 = [y0[0], y0[1], y0[2], y0[3], y0[4], self.work_other];
             self.solver
-                .integrate_with_derivative(&mut sys, t0, t1, &mut y5, &mut dy)?;
-            ([y5[0], y5[1], y5[2], y5[3]], y5[4])
+                .integrate_with_derivative(&mut sys, t0, t1, &mut y6, &mut dy)?;
+            ([y6[0], y6[1], y6[2], y6[3], y6[4]], y6[5])
         } else {
-            let mut y4 = y0;
-            let mut d4 = [dy[0], dy[1], dy[2], dy[3]];
+            let mut y5 = y0;
+            let mut d5 = [dy[0], dy[1], dy[2], dy[3], dy[4]];
             self.solver
-                .integrate_with_derivative(&mut sys, t0, t1, &mut y4, &mut d4)?;
-            dy[..4].copy_from_slice(&d4);
-            (
-                y4,
-                self.work_other + self.config.load_torque * (y4[0] - y0[0]),
-            )
+                .integrate_with_derivative(&mut sys, t0, t1, &mut y5, &mut d5)?;
+            dy[..5].copy_from_slice(&d5);
+            let load_work = self.config.load_torque * (y5[0] - y0[0]);
+            (y5, self.work_other + load_work)
         };
-        // Project sin and cos back onto the integrated angle (they agree with it to the
+        // Project sin, cos and sec back onto the integrated angle (they agree with it to the
         // integration tolerance; this keeps them exact from sample to sample).
         let (s, cth) = y[0].sin_cos();
         y[2] = s;
         y[3] = cth;
-        let a1 = self.model.reduced_sin_cos(s, cth).a;
+        y[4] = self.model.rod_secant(s);
+        let a1 = self.model.reduced_sin_cos_sec(s, cth, y[4]).a;
         self.work += force * (a1 - self.a);
         self.work_other = work_other;
         self.a = a1;
@@ -467,9 +475,9 @@ impl<T: RealField + Copy> Plant<T> {
     /// Positions, velocities and energy from one trigonometric evaluation.
     fn sample(&self) -> (Vector4<T>, Vector4<T>, T) {
         let (theta, omega) = (self.y[0], self.y[1]);
-        let (s, cth) = (self.y[2], self.y[3]);
-        let k = self.model.kinematics_sin_cos(theta, s, cth);
-        let r = self.model.reduced_sin_cos(s, cth);
+        let (s, cth, sec) = (self.y[2], self.y[3], self.y[4]);
+        let k = self.model.kinematics_sin_cos_sec(theta, s, cth, sec);
+        let r = self.model.reduced_sin_cos_sec(s, cth, sec);
         let e = c::<T>(0.5) * r.j * omega * omega + r.v;
         (k.q, k.dq * omega, e)
     }

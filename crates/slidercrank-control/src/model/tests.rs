@@ -219,7 +219,7 @@ fn theta_from_slider_f32() {
 }
 
 /// J = Jc^T D Jc, J' = dJ/dtheta, V' = dV/dtheta, a' from the reduced terms.
-fn reduced_terms<T: Real>(h: f64, tol: f64, tol_fd: f64) {
+fn reduced_terms<T: Real>(h: f64, tol: f64, tol_fd: f64, tol_rt: f64) {
     let mech = heavy::<T>();
     let mut rng = Lcg(5);
     for _ in 0..200 {
@@ -242,16 +242,42 @@ fn reduced_terms<T: Real>(h: f64, tol: f64, tol_fd: f64) {
         let (s, co) = th.sin_cos();
         assert_eq!(mech.reduced_sin_cos(s, co), r);
         assert_eq!(mech.kinematics_sin_cos(th, s, co), k);
+        // The polynomial form with the rod's secant carried along agrees to round-off.
+        let sec = mech.rod_secant(s);
+        let rs = mech.reduced_sin_cos_sec(s, co, sec);
+        let close = |x: T, y: T, scale: T| (x - y).abs() <= c::<T>(tol_rt) * scale;
+        assert!(close(rs.a, r.a, T::one()), "a at {th}");
+        assert!(close(rs.da, r.da, T::one()), "da at {th}");
+        assert!(close(rs.dda, r.dda, T::one()), "dda at {th}");
+        assert!(close(rs.j, r.j, r.j), "j at {th}");
+        assert!(close(rs.dj, r.dj, r.j), "dj at {th}");
+        assert!(close(rs.dv, r.dv, T::one() + r.dv.abs()), "dv at {th}");
+        assert!(close(rs.v, r.v, T::one() + r.v.abs()), "v at {th}");
+        // sec eps = 1 / cos(rod angle), and its rate is the derivative along theta1.
+        let ks = mech.kinematics_sin_cos_sec(th, s, co, sec);
+        for i in 0..4 {
+            let scale = T::one() + k.q[i].abs();
+            assert!(close(ks.q[i], k.q[i], scale), "q[{i}] at {th}");
+            assert!(close(ks.dq[i], k.dq[i], T::one()), "dq[{i}] at {th}");
+            assert!(close(ks.ddq[i], k.ddq[i], T::one()), "ddq[{i}] at {th}");
+        }
+        let eps = k.q[0] + k.q[1];
+        assert!(close(sec * eps.cos(), T::one(), T::one()));
+        let omega: T = c(1.7);
+        let (sp, _) = (th + hh).sin_cos();
+        let (sm, _) = (th - hh).sin_cos();
+        let fd = (mech.rod_secant(sp) - mech.rod_secant(sm)) / (hh + hh) * omega;
+        assert!((fd - mech.rod_secant_rate(s, co, sec, omega)).abs() <= c(tol_fd));
     }
 }
 
 #[test]
 fn reduced_terms_f64() {
-    reduced_terms::<f64>(1e-5, 1e-13, 1e-8);
+    reduced_terms::<f64>(1e-5, 1e-13, 1e-8, 1e-14);
 }
 #[test]
 fn reduced_terms_f32() {
-    reduced_terms::<f32>(1e-2, 1e-5, 1e-2);
+    reduced_terms::<f32>(1e-2, 1e-5, 1e-2, 2e-6);
 }
 
 /// On the constraint manifold the KKT accelerations equal Jc thetadd + dJc/dtheta thetad^2, with
