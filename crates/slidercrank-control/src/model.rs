@@ -409,6 +409,26 @@ impl<T: Real> SliderCrank<T> {
         }
     }
 
+    /// [`SliderCrank::theta_from_slider_parts`] with the sine and cosine of the crank angle,
+    /// from the same half-angle construction (tan(theta1/2) = sqrt(1 - cos) / sqrt(1 + cos)
+    /// up to a common factor): `(theta1, sin theta1, cos theta1)` without further trigonometry.
+    pub fn theta_from_slider_parts_sin_cos(&self, a: T, to_top: T, upper: bool) -> (T, T, T) {
+        let (l1, l2) = (self.p.l1, self.p.l2);
+        let (zero, two) = (T::zero(), c::<T>(2.0));
+        let one_minus = to_top.max(zero) * (a + two * (l2 - l1));
+        let one_plus = a.max(zero) * (a + two * l2);
+        let (rm, rp) = (one_minus.sqrt(), one_plus.sqrt());
+        let theta = two * rm.atan2(rp);
+        // one_minus + one_plus = 4 l1 (a + l2 - l1) > 0 for l2 > l1.
+        let inv = T::one() / (one_minus + one_plus);
+        let (s, cth) = (two * rm * rp * inv, (one_plus - one_minus) * inv);
+        if upper {
+            (theta, s, cth)
+        } else {
+            (-theta, -s, cth)
+        }
+    }
+
     /// Inertia matrix D(q) of the four unconstrained bodies (symmetric positive definite).
     ///
     /// Only theta2 enters (through cos theta2); D4j = 0 for j != 4 and D44 = m3.

@@ -112,34 +112,48 @@ impl<T: Real> SineReference<T> {
     /// micro-radians of a dead centre in f64), the speed comes from the limit
     /// `omega1^2 = a_d'' / a''` and the acceleration is taken as its dead-centre value 0.
     pub fn sample(&self, mech: &SliderCrank<T>, t: T) -> ReferenceSample<T> {
-        let (a, da, dda) = self.slider(t);
         let zero = T::zero();
-        // Distance to the top dead centre from the phase, 1 - sin = 2 sin^2(pi/4 - phase/2), not
-        // as 2 l1 - a_d: near the dead centre that difference cancels and so would theta1_d.
-        let quarter = T::pi() * c::<T>(0.25) - self.omega * t * c::<T>(0.5);
-        let to_top_phase = c::<T>(2.0) * self.amplitude * quarter.sin() * quarter.sin();
-        let to_top = (mech.stroke() - self.offset - self.amplitude) + to_top_phase;
-        // Likewise the distance from the bottom dead centre, 1 + sin = 2 cos^2(pi/4 - phase/2).
-        let from_bottom = c::<T>(2.0) * self.amplitude * quarter.cos() * quarter.cos();
-        let a_in = (self.offset - self.amplitude + from_bottom)
+        let one = T::one();
+        let w = self.omega;
+        let (sp, cp) = (w * t).sin_cos();
+        let a = self.offset + self.amplitude * sp;
+        let da = self.amplitude * w * cp;
+        let dda = -self.amplitude * w * w * sp;
+        // Distances to the top and from the bottom dead centre from the phase, as
+        // A (1 - sin) and A (1 + sin), not as 2 l1 - a_d and a_d: near a dead centre those
+        // differences cancel and so would theta1_d. The smaller of 1 -/+ sin is cos^2 over the
+        // larger, which has no cancellation.
+        let cp2 = cp * cp;
+        let (one_minus, one_plus) = if sp >= zero {
+            let op = one + sp;
+            (cp2 / op, op)
+        } else {
+            let om = one - sp;
+            (om, cp2 / om)
+        };
+        let to_top = (mech.stroke() - self.offset - self.amplitude) + self.amplitude * one_minus;
+        let a_in = (self.offset - self.amplitude + self.amplitude * one_plus)
             .max(zero)
             .min(mech.stroke());
-        let up = mech.theta_from_slider_parts(a_in, to_top.max(zero).min(mech.stroke()), true);
+        let (up, s_up, c_up) =
+            mech.theta_from_slider_parts_sin_cos(a_in, to_top.max(zero).min(mech.stroke()), true);
         let pi = T::pi();
-        let theta1 = if self.is_full_stroke(mech) {
-            let phase = self.omega * t - pi * c::<T>(0.5);
+        // theta1 = up - (h + 1) pi or -up - h pi: sin and cos follow from those of `up`
+        // (h + 1 even in the first case, h even in the second), so no trigonometry is needed.
+        let (theta1, s1, c1) = if self.is_full_stroke(mech) {
+            let phase = w * t - pi * c::<T>(0.5);
             let h = (phase / pi).floor();
             let two = c::<T>(2.0);
             let odd = (h - two * (h / two).floor()) != zero;
             if odd {
-                up - (h + T::one()) * pi
+                (up - (h + one) * pi, s_up, c_up)
             } else {
-                -up - h * pi
+                (-up - h * pi, -s_up, c_up)
             }
         } else {
-            up
+            (up, s_up, c_up)
         };
-        let r = mech.reduced(theta1);
+        let r = mech.reduced_sin_cos(s1, c1);
         let eps = T::default_epsilon().sqrt() * mech.params().l1;
         let (omega1, alpha1) = if r.da.abs() > eps {
             let w = da / r.da;

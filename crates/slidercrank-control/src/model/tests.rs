@@ -212,6 +212,20 @@ fn theta_from_slider_f64() {
     let to_top = 0.3 * th * th * (1.0 + 0.3 / 0.5) / 2.0;
     let back = mech.theta_from_slider_parts(0.6 - to_top, to_top, true);
     assert!((back - th).abs() < 1e-20);
+    // The sine and cosine of the same construction, on both branches and at the dead centres.
+    let (b2, s, co) = mech.theta_from_slider_parts_sin_cos(0.6 - to_top, to_top, true);
+    assert_eq!(b2, back);
+    assert!((s - th.sin()).abs() < 1e-20 && (co - th.cos()).abs() < 1e-15);
+    for k in 0..=400 {
+        let theta = -std::f64::consts::PI + k as f64 * std::f64::consts::PI / 200.0;
+        let upper = theta >= 0.0;
+        let a = mech.slider_position(theta);
+        let to_top = mech.stroke() - a;
+        let (t1, s1, c1) = mech.theta_from_slider_parts_sin_cos(a, to_top, upper);
+        assert_eq!(t1, mech.theta_from_slider_parts(a, to_top, upper));
+        assert!((s1 - t1.sin()).abs() < 1e-15, "sin at {theta}");
+        assert!((c1 - t1.cos()).abs() < 1e-15, "cos at {theta}");
+    }
 }
 #[test]
 fn theta_from_slider_f32() {
