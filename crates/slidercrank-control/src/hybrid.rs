@@ -54,7 +54,7 @@ use crate::observer::gt;
 use crate::observer::{Observer, ObserverConfig, ObserverOutput};
 use crate::reference::ReferenceSample;
 use crate::smc::{slider_errors, SmcConfig, SmcState};
-use crate::srwnn::{GradientMode, PerGroup, Srwnn, SrwnnConfig, SrwnnState, Weights};
+use crate::srwnn::{GradientMode, PerGroup, Srwnn, SrwnnConfig, Weights};
 use crate::{c, Real};
 use nalgebra::Vector4;
 
@@ -402,31 +402,8 @@ pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
     last: ControlOutput<T>,
     rejected: u32,
     inv_b_max: T,
-}
-
-/// `sum_i (x_i - y_i)^2` over all weights, by plain loops over the named parts (the
-/// iterator chain of the flat view costs more than the rest of a step).
-fn sq_dist<T: Real, const NI: usize, const NW: usize>(
-    x: &Weights<T, NI, NW>,
-    y: Option<&Weights<T, NI, NW>>,
-) -> T {
-    let d = |i: T, j: Option<T>| {
-        let v = i - j.unwrap_or(T::zero());
-        v * v
-    };
-    let mut acc = T::zero();
-    for k in 0..NI {
-        acc += d(x.a[k], y.map(|y| y.a[k]));
-    }
-    for j in 0..NW {
-        for k in 0..NI {
-            acc += d(x.m[j][k], y.map(|y| y.m[j][k]))
-                + d(x.d[j][k], y.map(|y| y.d[j][k]))
-                + d(x.theta[j][k], y.map(|y| y.theta[j][k]));
-        }
-        acc += d(x.w[j], y.map(|y| y.w[j]));
-    }
-    acc
+    /// `|W|` of the current weights (updated with them, reported in every output).
+    weight_norm: T,
 }
 
 /// `1 / max_theta a'(theta)^2 / J(theta)` of a model, sampled at 512 crank angles.
@@ -455,6 +432,7 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             last: ControlOutput::zero(),
             rejected: 0,
             inv_b_max: inverse_max_authority(&cfg.observer.model),
+            weight_norm: net.weights().norm_squared().sqrt(),
         })
     }
 
@@ -483,54 +461,90 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
         &self.last
     }
 
-    /// The adapted weights after one step, or `None` if they would not be finite.
-    fn adapted(&self, g: &Weights<T, NI, NW>, s4: T, dt: T) -> Option<Weights<T, NI, NW>> {
+    /// Writes the adapted weights after one step into `w` (before the dilation guard) and
+    /// returns `|w|^2`, or `None` if they would not be finite. `g` is `dU_NN/dW`.
+    ///
+    /// One pass over the weight groups computes the update with the leak, the squared
+    /// distance to `W0` (for the projection) and `|w|^2`, with four partial sums so that it
+    /// vectorizes; the projection pass runs only when the ball is left.
+    fn adapted(
+        &self,
+        g: &Weights<T, NI, NW>,
+        s4: T,
+        dt: T,
+        w: &mut Weights<T, NI, NW>,
+    ) -> Option<T> {
         let ad = &self.cfg.adaptation;
         let norm = if ad.normalize {
-            T::one() + sq_dist(g, None)
+            T::one() + g.norm_squared()
         } else {
             T::one()
         };
         let k = dt * s4 / norm;
         let leak = dt * ad.sigma;
-        let w0 = &self.w0;
-        let mut w = *self.net.weights();
         let r = &ad.rates;
-        for i in 0..NI {
-            w.a[i] += k * r.a * g.a[i] - leak * (w.a[i] - w0.a[i]);
-        }
-        for j in 0..NW {
-            for i in 0..NI {
-                w.m[j][i] += k * r.m * g.m[j][i] - leak * (w.m[j][i] - w0.m[j][i]);
-                w.d[j][i] += k * r.d * g.d[j][i] - leak * (w.d[j][i] - w0.d[j][i]);
-                w.theta[j][i] +=
-                    k * r.theta * g.theta[j][i] - leak * (w.theta[j][i] - w0.theta[j][i]);
+        let rates = [r.a, r.m, r.d, r.theta, r.w];
+        let zero = T::zero();
+        let (mut d2, mut n2) = ([zero; 4], [zero; 4]);
+        let (mut d2r, mut n2r) = (zero, zero);
+        let cur = self.net.weights().parts();
+        let w0 = self.w0.parts();
+        for (((out, cur), (g, w0)), rate) in w
+            .parts_mut()
+            .into_iter()
+            .zip(cur)
+            .zip(g.parts().into_iter().zip(w0))
+            .zip(rates)
+        {
+            let kr = k * rate;
+            let step = |c: T, g: T, w0: T| {
+                let v = c + (kr * g - leak * (c - w0));
+                (v, v - w0)
+            };
+            // Chunks of four with four partial sums: fixed-size bodies, no bounds checks, so
+            // the compiler vectorizes them.
+            let mut oc = out.chunks_exact_mut(4);
+            let mut cc = cur.chunks_exact(4);
+            let mut gc = g.chunks_exact(4);
+            let mut wc = w0.chunks_exact(4);
+            for (((o, c), g), w0) in (&mut oc).zip(&mut cc).zip(&mut gc).zip(&mut wc) {
+                for l in 0..4 {
+                    let (v, dv) = step(c[l], g[l], w0[l]);
+                    o[l] = v;
+                    d2[l] += dv * dv;
+                    n2[l] += v * v;
+                }
             }
-            w.w[j] += k * r.w * g.w[j] - leak * (w.w[j] - w0.w[j]);
+            let rest = oc
+                .into_remainder()
+                .iter_mut()
+                .zip(cc.remainder())
+                .zip(gc.remainder().iter().zip(wc.remainder()));
+            for ((o, c), (g, w0)) in rest {
+                let (v, dv) = step(*c, *g, *w0);
+                *o = v;
+                d2r += dv * dv;
+                n2r += v * v;
+            }
         }
+        let mut n2 = (n2[0] + n2[1]) + (n2[2] + n2[3]) + n2r;
         if ad.radius.is_finite() {
-            let n = sq_dist(&w, Some(w0)).sqrt();
+            let n = ((d2[0] + d2[1]) + (d2[2] + d2[3]) + d2r).sqrt();
             if !n.is_finite() {
                 return None;
             }
             if n > ad.radius {
                 // w = w0 + (w - w0) radius / n
                 let s = ad.radius / n;
-                let p = |v: &mut T, v0: T| *v = v0 + (*v - v0) * s;
-                for k in 0..NI {
-                    p(&mut w.a[k], w0.a[k]);
-                }
-                for j in 0..NW {
-                    for k in 0..NI {
-                        p(&mut w.m[j][k], w0.m[j][k]);
-                        p(&mut w.d[j][k], w0.d[j][k]);
-                        p(&mut w.theta[j][k], w0.theta[j][k]);
+                for (p, p0) in w.parts_mut().into_iter().zip(self.w0.parts()) {
+                    for (v, v0) in p.iter_mut().zip(p0) {
+                        *v = *v0 + (*v - *v0) * s;
                     }
-                    p(&mut w.w[j], w0.w[j]);
                 }
+                n2 = w.norm_squared();
             }
         }
-        sq_dist(&w, None).is_finite().then_some(w)
+        n2.is_finite().then_some(n2)
     }
 }
 
@@ -553,42 +567,52 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
             .cfg
             .inputs
             .evaluate(measurement, reference, e4, de4, parts.s4);
-        let adapt = self.cfg.adaptation.enabled;
-        let memory: SrwnnState<T, NI, NW> = *self.net.state();
-        let mut g = Weights::zeros();
-        let y = if adapt {
-            self.net
-                .forward_gradient(&x, self.cfg.adaptation.gradient, &mut g)
-        } else {
-            self.net.forward(&x)
-        };
-        // The network leaves its state untouched on an error (non-finite input or result).
-        let Ok(y) = y else {
+        let ad = self.cfg.adaptation;
+        // The network step is computed but not committed, so a fault leaves no trace.
+        let Ok(pending) = self.net.compute(&x) else {
             return self.last.held(Fault::NonFiniteOutput);
         };
-        let u_nn = self.cfg.output_scale * y;
-        let u = parts.u + u_nn;
-        if !(u_nn.is_finite() && u.is_finite()) {
-            // Undo the memory step so the fault leaves no trace.
-            let _ = self.net.set_state(memory);
+        let mut g = Weights::zeros();
+        if ad.enabled
+            && self
+                .net
+                .gradient_into(&x, &pending, ad.gradient, &mut g)
+                .is_err()
+        {
             return self.last.held(Fault::NonFiniteOutput);
         }
+        let u_nn = self.cfg.output_scale * pending.y;
+        let u = parts.u + u_nn;
+        if !(u_nn.is_finite() && u.is_finite()) {
+            return self.last.held(Fault::NonFiniteOutput);
+        }
+        self.net.commit(&pending);
         let (force, saturated) = self.cfg.smc.force_limit.apply(u);
-        let ad = self.cfg.adaptation;
-        if adapt && parts.s4.abs() > ad.s4_dead_zone && !(saturated && ad.freeze_when_saturated) {
+        if ad.enabled
+            && parts.s4.abs() > ad.s4_dead_zone
+            && !(saturated && ad.freeze_when_saturated)
+        {
             // dU_NN/dW = c_y dy/dW.
-            let mut gu = g;
             if self.cfg.output_scale != T::one() {
-                gu = g.map(|v| v * self.cfg.output_scale);
+                g = g.map(|v| v * self.cfg.output_scale);
             }
             let mut s = parts.s4.max(-ad.s4_limit).min(ad.s4_limit);
             if ad.authority_weighting {
                 let r = self.cfg.observer.model.reduced(measurement.q[0]);
                 s *= r.da * r.da / r.j * self.inv_b_max;
             }
-            match self.adapted(&gu, s, dt) {
-                Some(w) if self.net.set_weights(w).is_ok() => {}
-                _ => self.rejected = self.rejected.saturating_add(1),
+            let mut w = Weights::zeros();
+            match self.adapted(&g, s, dt, &mut w) {
+                Some(n2) => {
+                    // The guard rarely changes anything; then the norm is already known.
+                    let n2 = if self.net.set_finite_weights(&w) {
+                        self.net.weights().norm_squared()
+                    } else {
+                        n2
+                    };
+                    self.weight_norm = n2.sqrt();
+                }
+                None => self.rejected = self.rejected.saturating_add(1),
             }
         }
         self.smc = smc_next;
@@ -598,7 +622,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
             u_nn,
             e4,
             s4: parts.s4,
-            weight_norm: sq_dist(self.net.weights(), None).sqrt(),
+            weight_norm: self.weight_norm,
             saturated,
             fault: Fault::None,
         };
@@ -608,6 +632,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
     fn reset(&mut self) {
         // The offline weights passed validation in `new`, so this cannot fail.
         let _ = self.net.set_weights(self.w0);
+        self.weight_norm = self.w0.norm_squared().sqrt();
         self.net.reset();
         self.smc = SmcState::new();
         self.last = ControlOutput::zero();

@@ -46,10 +46,12 @@
 //! assert!(y2.is_finite());
 //! ```
 
+mod exp;
 mod optim;
 mod rng;
 mod weights;
 
+pub use exp::exp_poly;
 pub use optim::{Adam, Momentum, Optimizer, Sgd};
 pub use rng::SplitMix64;
 pub use weights::{Group, Slot, Weights};
@@ -299,11 +301,14 @@ pub(crate) fn is_positive<T: RealField + Copy>(v: T) -> bool {
 }
 
 /// Mother wavelet `phi(z) = -z exp(-z^2/2)` and its derivative `(z^2 - 1) exp(-z^2/2)`.
+///
+/// `exp` is [`exp_poly`] (branch-free and inlinable, so loops over the wavelons vectorize;
+/// accuracy in its docs: within 2 ulp of `std`'s `exp` in f64 and f32).
 #[inline(always)]
 pub fn wavelet<T: RealField + Copy>(z: T) -> (T, T) {
     let half: T = nalgebra::convert(0.5);
     let z2 = z * z;
-    let g = (-half * z2).exp();
+    let g = exp_poly(-half * z2);
     (-z * g, (z2 - T::one()) * g)
 }
 
@@ -406,6 +411,20 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         Ok(())
     }
 
+    /// Replaces the weights with ones the caller has checked to be finite (dilation guard
+    /// applied); returns `true` if the guard changed a dilation.
+    pub(crate) fn set_finite_weights(&mut self, weights: &Weights<T, NI, NW>) -> bool {
+        self.weights = *weights;
+        let dmin = self.config.d_min;
+        let mut changed = false;
+        for d in self.weights.d.as_flattened_mut() {
+            let g = guard_dilation(*d, dmin);
+            changed |= g != *d;
+            *d = g;
+        }
+        changed
+    }
+
     /// The recurrent state (memory and sensitivities).
     pub fn state(&self) -> &SrwnnState<T, NI, NW> {
         &self.state
@@ -505,14 +524,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
             for k in 0..NI {
                 w.m[j][k] += sm * delta.m[j][k];
                 w.theta[j][k] += st * delta.theta[j][k];
-                let mut d = w.d[j][k] + sd * delta.d[j][k];
-                if d.abs() < dmin {
-                    d = if d.is_sign_negative() && d != T::zero() {
-                        -dmin
-                    } else {
-                        dmin
-                    };
-                }
+                let d = guard_dilation(w.d[j][k] + sd * delta.d[j][k], dmin);
                 w.d[j][k] = d;
                 chk += w.m[j][k] + w.theta[j][k] + d;
             }
@@ -577,13 +589,13 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// sensitivities). On a non-finite input or result, returns an error and leaves the state
     /// untouched.
     pub fn forward(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
-        let p = self.compute(x, None)?;
-        Ok(self.commit(p))
+        let p = self.compute(x)?;
+        Ok(self.commit(&p))
     }
 
     /// Output of one step without changing the state.
     pub fn peek(&self, x: &[T; NI]) -> Result<T, SrwnnError> {
-        self.compute(x, None).map(|p| p.y)
+        self.compute(x).map(|p| p.y)
     }
 
     /// One step like [`Self::forward`] that also writes `dy(n)/dW` into `grad` (in the mode
@@ -594,10 +606,11 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         mode: GradientMode,
         grad: &mut Weights<T, NI, NW>,
     ) -> Result<T, SrwnnError> {
+        let p = self.compute(x)?;
         let mut g = Weights::zeros();
-        let p = self.compute(x, Some((&mut g, mode)))?;
+        self.gradient_into(x, &p, mode, &mut g)?;
         *grad = g;
-        Ok(self.commit(p))
+        Ok(self.commit(&p))
     }
 
     /// One training sample (eqs. 25–28): forward with gradient, error `e = y_d - y`, then
@@ -614,11 +627,11 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
             return Err(SrwnnError::NonFiniteTarget);
         }
         lr.validate_rates()?;
-        let mut g = Weights::zeros();
-        let p = self.compute(x, Some((&mut g, mode)))?;
+        let p = self.compute(x)?;
         let e = y_target - p.y;
-        let w = self.updated_grouped(&g, lr, e)?;
-        self.commit(p);
+        // The gradient goes straight into the update (no gradient vector in between).
+        let w = self.trained(x, &p, mode, lr, e)?;
+        self.commit(&p);
         self.weights = w;
         Ok(e)
     }
@@ -636,8 +649,9 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if !y_target.is_finite() {
             return Err(SrwnnError::NonFiniteTarget);
         }
+        let p = self.compute(x)?;
         let mut g = Weights::zeros();
-        let p = self.compute(x, Some((&mut g, mode)))?;
+        self.gradient_into(x, &p, mode, &mut g)?;
         let e = y_target - p.y;
         let dj = g.map(|v| -e * v);
         // The optimizer updates a copy, so a refused update leaves everything as it was.
@@ -646,24 +660,131 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         o.step(&mut net, &dj)?;
         *self = net;
         *opt = o;
-        self.commit(p);
+        self.commit(&p);
         Ok(e)
     }
 
-    fn commit(&mut self, p: Pending<T, NI, NW>) -> T {
+    /// Makes a computed step the current state (memory, sensitivities, clip count); returns
+    /// its output.
+    #[inline]
+    pub(crate) fn commit(&mut self, p: &Pending<T, NI, NW>) -> T {
         self.state = p.state;
         self.sens_clips = self.sens_clips.saturating_add(p.clips);
         p.y
     }
 
-    /// The core step: computes the output, the next state and (optionally) the gradient into
-    /// temporaries; the caller commits them. Errors on any non-finite result.
-    #[allow(clippy::needless_range_loop)] // index loops mirror the j, k of the equations
-    fn compute(
+    /// `dphi_jk/d(m_jk, d_jk, theta_jk)` of flat wavelon `i` in the given mode.
+    #[inline(always)]
+    fn dphi(&self, p: &Pending<T, NI, NW>, mode: GradientMode, i: usize) -> [T; 3] {
+        match mode {
+            GradientMode::Exact => p.state.sens.as_flattened()[i],
+            GradientMode::Truncated => {
+                let df = p.df.as_flattened()[i];
+                let inv_d = p.inv_d.as_flattened()[i];
+                let z = p.z.as_flattened()[i];
+                let mem = self.state.memory.as_flattened()[i];
+                [-df * inv_d, -df * z * inv_d, df * mem * inv_d]
+            }
+        }
+    }
+
+    /// Writes `dy/dW` of a computed (not yet committed) step into `out`. On a non-finite
+    /// gradient returns `NonFiniteResult` (`out` then holds garbage: callers pass a scratch).
+    #[inline(always)]
+    pub(crate) fn gradient_into(
         &self,
         x: &[T; NI],
-        grad: Option<(&mut Weights<T, NI, NW>, GradientMode)>,
-    ) -> Result<Pending<T, NI, NW>, SrwnnError> {
+        p: &Pending<T, NI, NW>,
+        mode: GradientMode,
+        out: &mut Weights<T, NI, NW>,
+    ) -> Result<(), SrwnnError> {
+        out.a = *x;
+        out.w = p.big_phi;
+        let coef = p.coef.as_flattened();
+        let om = out.m.as_flattened_mut();
+        let od = out.d.as_flattened_mut();
+        let ot = out.theta.as_flattened_mut();
+        let mut ok = true;
+        for i in 0..NI * NW {
+            let c = coef[i];
+            let dp = self.dphi(p, mode, i);
+            let (gm, gd, gt) = (c * dp[0], c * dp[1], c * dp[2]);
+            om[i] = gm;
+            od[i] = gd;
+            ot[i] = gt;
+            ok &= finite(gm + gd + gt);
+        }
+        if ok {
+            Ok(())
+        } else {
+            Err(SrwnnError::NonFiniteResult)
+        }
+    }
+
+    /// The weights after one plain gradient step `W_g += e lr_g dy/dW_g` of a computed step,
+    /// the gradient formed on the fly; dilation guard applied. Errors: a non-finite gradient
+    /// (`NonFiniteResult`) or non-finite new weights (`NonFiniteWeight`).
+    #[inline(always)]
+    fn trained(
+        &self,
+        x: &[T; NI],
+        p: &Pending<T, NI, NW>,
+        mode: GradientMode,
+        lr: &LearningRates<T>,
+        e: T,
+    ) -> Result<Weights<T, NI, NW>, SrwnnError> {
+        let mut w = self.weights;
+        let (sa, sm, sd, st, sw) = (e * lr.a, e * lr.m, e * lr.d, e * lr.theta, e * lr.w);
+        let dmin = self.config.d_min;
+        let coef = p.coef.as_flattened();
+        let mut gok = true;
+        let mut wok = true;
+        {
+            let wm = w.m.as_flattened_mut();
+            let wd = w.d.as_flattened_mut();
+            let wt = w.theta.as_flattened_mut();
+            for i in 0..NI * NW {
+                let c = coef[i];
+                let dp = self.dphi(p, mode, i);
+                let (gm, gd, gt) = (c * dp[0], c * dp[1], c * dp[2]);
+                gok &= finite(gm + gd + gt);
+                wm[i] += sm * gm;
+                wt[i] += st * gt;
+                let d = guard_dilation(wd[i] + sd * gd, dmin);
+                wd[i] = d;
+                wok &= finite(wm[i] + wt[i] + d);
+            }
+        }
+        for (a, xk) in w.a.iter_mut().zip(x) {
+            *a += sa * *xk;
+            wok &= finite(*a);
+        }
+        for (wj, pj) in w.w.iter_mut().zip(&p.big_phi) {
+            *wj += sw * *pj;
+            wok &= finite(*wj);
+        }
+        if !gok {
+            return Err(SrwnnError::NonFiniteResult);
+        }
+        if wok {
+            Ok(w)
+        } else {
+            Err(match w.first_non_finite() {
+                Some(index) => SrwnnError::NonFiniteWeight { index },
+                None => SrwnnError::NonFiniteResult,
+            })
+        }
+    }
+
+    /// The core step: computes the output, the next state and what the gradient needs into
+    /// temporaries; the caller commits them. Errors on any non-finite result.
+    ///
+    /// The loop over the wavelons runs over flat arrays and contains no calls and no branches
+    /// (the wavelet's `exp` is [`exp_poly`], clipping and checks are selects), so the compiler
+    /// vectorizes it.
+    #[allow(clippy::needless_range_loop)] // index loops mirror the j, k of the equations
+    #[inline(always)]
+    pub(crate) fn compute(&self, x: &[T; NI]) -> Result<Pending<T, NI, NW>, SrwnnError> {
         let mut chk = T::zero();
         for v in x.iter() {
             chk += *v;
@@ -675,107 +796,171 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         }
         let wts = &self.weights;
         let lim = self.config.sensitivity_limit;
-        let truncated = matches!(grad, Some((_, GradientMode::Truncated)));
-        let mut phi = [[T::zero(); NI]; NW];
-        // dphi/d(m, d, theta) of this step: exact (through the memory; also the next state)
-        // and, when asked for, truncated (memory held fixed).
-        let mut p_new = [[[T::zero(); 3]; NI]; NW];
-        let mut p_trunc = [[[T::zero(); 3]; NI]; NW];
+        let one = T::one();
+        let zero = T::zero();
+        let mut p = Pending {
+            y: zero,
+            state: SrwnnState::zeros(),
+            clips: 0,
+            big_phi: [zero; NW],
+            coef: [[zero; NI]; NW],
+            z: [[zero; NI]; NW],
+            df: [[zero; NI]; NW],
+            inv_d: [[zero; NI]; NW],
+        };
+        let xr = [*x; NW];
         let mut clips = 0u32;
-        let mut y = T::zero();
+        let mut clipped = false;
+        let mut ok = true;
+        {
+            let xs = xr.as_flattened();
+            let th = wts.theta.as_flattened();
+            let mm = wts.m.as_flattened();
+            let dd = wts.d.as_flattened();
+            let mem = self.state.memory.as_flattened();
+            let sens = self.state.sens.as_flattened();
+            let phi = p.state.memory.as_flattened_mut();
+            let pn = p.state.sens.as_flattened_mut();
+            let zs = p.z.as_flattened_mut();
+            let dfs = p.df.as_flattened_mut();
+            let ids = p.inv_d.as_flattened_mut();
+            // Three short passes instead of one long loop body: each pass is a few
+            // independent operations per wavelon, so the out-of-order core overlaps many
+            // wavelons; a single body with the division and the exp in one dependency chain
+            // was latency-bound (measured about 1.6x slower).
+            let half: T = nalgebra::convert(0.5);
+            for i in 0..NI * NW {
+                let inv_d = one / dd[i];
+                ids[i] = inv_d;
+                zs[i] = (xs[i] + th[i] * mem[i] - mm[i]) * inv_d;
+            }
+            for i in 0..NI * NW {
+                let z = zs[i];
+                dfs[i] = exp_poly(-half * (z * z));
+            }
+            for i in 0..NI * NW {
+                let t = th[i];
+                let m = mem[i];
+                let s = sens[i];
+                let z = zs[i];
+                let g = dfs[i];
+                // phi(z) = -z exp(-z^2/2), phi'(z) = (z^2 - 1) exp(-z^2/2): as in `wavelet`.
+                let f = -z * g;
+                let df = (z * z - one) * g;
+                let dfi = df * ids[i];
+                let mut q = [
+                    dfi * (t * s[0] - one),
+                    dfi * (t * s[1] - z),
+                    dfi * (m + t * s[2]),
+                ];
+                for v in q.iter_mut() {
+                    // NaN fails both comparisons and stays NaN, caught by `ok` below.
+                    let hi = *v > lim;
+                    let lo = *v < -lim;
+                    clipped |= hi | lo;
+                    *v = if hi {
+                        lim
+                    } else if lo {
+                        -lim
+                    } else {
+                        *v
+                    };
+                }
+                ok &= finite(f + q[0] + q[1] + q[2]);
+                phi[i] = f;
+                pn[i] = q;
+                dfs[i] = df;
+            }
+            if clipped {
+                // Rare (never with sane weights): count the clipped entries.
+                for i in 0..NI * NW {
+                    let (t, s, z) = (th[i], sens[i], zs[i]);
+                    let dfi = dfs[i] * ids[i];
+                    for v in [
+                        dfi * (t * s[0] - one),
+                        dfi * (t * s[1] - z),
+                        dfi * (mem[i] + t * s[2]),
+                    ] {
+                        clips += u32::from(v > lim) + u32::from(v < -lim);
+                    }
+                }
+            }
+        }
+        let mut y = zero;
         for k in 0..NI {
             y += wts.a[k] * x[k];
         }
-        let mut big_phi = [T::zero(); NW];
-        let mut chk = T::zero();
         for j in 0..NW {
-            let mut prod = T::one();
+            let row = &p.state.memory[j];
+            // others[k] = prod_{i != k} phi_ji, by prefix and suffix products (no division,
+            // so exact zeros of phi are fine).
+            let mut others = [one; NI];
+            let mut acc = one;
             for k in 0..NI {
-                let p = self.state.memory[j][k];
-                let s = self.state.sens[j][k];
-                let th = wts.theta[j][k];
-                let inv_d = T::one() / wts.d[j][k];
-                let z = (x[k] + th * p - wts.m[j][k]) * inv_d;
-                let (f, df) = wavelet(z);
-                phi[j][k] = f;
-                prod *= f;
-                let mut pn = [
-                    df * (th * s[0] - T::one()) * inv_d,
-                    df * (th * s[1] - z) * inv_d,
-                    df * (p + th * s[2]) * inv_d,
-                ];
-                for v in pn.iter_mut() {
-                    // NaN fails the comparison and stays NaN, caught by `chk` below.
-                    if v.abs() > lim {
-                        *v = if *v > T::zero() { lim } else { -lim };
-                        clips = clips.saturating_add(1);
-                    }
-                }
-                chk += f + pn[0] + pn[1] + pn[2];
-                p_new[j][k] = pn;
-                if truncated {
-                    p_trunc[j][k] = [-df * inv_d, -df * z * inv_d, df * p * inv_d];
-                }
+                others[k] = acc;
+                acc *= row[k];
             }
-            big_phi[j] = prod;
+            let prod = acc;
+            acc = one;
+            for k in (0..NI).rev() {
+                others[k] *= acc;
+                acc *= row[k];
+            }
+            for k in 0..NI {
+                p.coef[j][k] = wts.w[j] * others[k];
+            }
+            p.big_phi[j] = prod;
             y += wts.w[j] * prod;
         }
-        // |phi| <= 0.61 and |P| <= lim, so the sum overflows only through NaN or infinity.
-        if !(y.is_finite() && chk.is_finite()) {
+        // |phi| <= 0.61 and |P| <= lim, so the sums overflow only through NaN or infinity.
+        if !(ok && y.is_finite()) {
             return Err(SrwnnError::NonFiniteResult);
         }
-        if let Some((g, mode)) = grad {
-            let mut out = Weights::zeros();
-            out.a = *x;
-            out.w = big_phi;
-            let dp = match mode {
-                GradientMode::Exact => &p_new,
-                GradientMode::Truncated => &p_trunc,
-            };
-            let mut gchk = T::zero();
-            for j in 0..NW {
-                // others[k] = prod_{i != k} phi_ji, by prefix and suffix products (no division,
-                // so exact zeros of phi are fine).
-                let mut others = [T::one(); NI];
-                let mut acc = T::one();
-                for k in 0..NI {
-                    others[k] = acc;
-                    acc *= phi[j][k];
-                }
-                acc = T::one();
-                for k in (0..NI).rev() {
-                    others[k] *= acc;
-                    acc *= phi[j][k];
-                }
-                for k in 0..NI {
-                    let c = wts.w[j] * others[k];
-                    out.m[j][k] = c * dp[j][k][0];
-                    out.d[j][k] = c * dp[j][k][1];
-                    out.theta[j][k] = c * dp[j][k][2];
-                    gchk += out.m[j][k] + out.d[j][k] + out.theta[j][k];
-                }
-            }
-            if !gchk.is_finite() {
-                return Err(SrwnnError::NonFiniteResult);
-            }
-            *g = out;
+        p.y = y;
+        p.clips = clips;
+        Ok(p)
+    }
+}
+
+/// `true` if `v` is finite (`v - v` is `0` for finite `v` and NaN for NaN and infinities);
+/// plain arithmetic, so it vectorizes.
+#[inline(always)]
+#[allow(clippy::eq_op)] // `v - v` is the point: 0 exactly for finite v, NaN otherwise
+pub(crate) fn finite<T: RealField + Copy>(v: T) -> bool {
+    v - v == T::zero()
+}
+
+/// The dilation guard on one value: `|d| < d_min` becomes `d_min` with the sign of `d` kept
+/// (`0` and `-0` go to `+d_min`); as comparisons and selects, so it vectorizes.
+#[inline(always)]
+pub(crate) fn guard_dilation<T: RealField + Copy>(d: T, dmin: T) -> T {
+    if d < dmin && d > -dmin {
+        if d < T::zero() {
+            -dmin
+        } else {
+            dmin
         }
-        Ok(Pending {
-            y,
-            state: SrwnnState {
-                memory: phi,
-                sens: p_new,
-            },
-            clips,
-        })
+    } else {
+        d
     }
 }
 
 /// A computed but not yet committed step.
-struct Pending<T, const NI: usize, const NW: usize> {
-    y: T,
+pub(crate) struct Pending<T, const NI: usize, const NW: usize> {
+    /// The output `y(n)`.
+    pub(crate) y: T,
+    /// The next state: `phi_jk(n)` and the (clipped) exact sensitivities `P_jk(n)`.
     state: SrwnnState<T, NI, NW>,
+    /// Sensitivity entries clipped in this step.
     clips: u32,
+    /// `Phi_j(n)`.
+    big_phi: [T; NW],
+    /// `w_j prod_{i != k} phi_ji(n)`.
+    coef: [[T; NI]; NW],
+    /// `z_jk(n)`, `phi'(z_jk)` and `1/d_jk` (for the truncated gradient).
+    z: [[T; NI]; NW],
+    df: [[T; NI]; NW],
+    inv_d: [[T; NI]; NW],
 }
 
 #[cfg(test)]

@@ -699,3 +699,78 @@ fn vector_ops_match_the_flat_vector() {
     assert!(e.is_finite());
     assert_eq!(e.first_non_finite(), None);
 }
+
+/// Max relative error of `f` against `reference` on `n + 1` evenly spaced points of `[lo, hi]`
+/// plus `n` pseudo-random points (SplitMix64).
+fn max_rel_err(
+    lo: f64,
+    hi: f64,
+    n: usize,
+    f: impl Fn(f64) -> f64,
+    reference: impl Fn(f64) -> f64,
+) -> f64 {
+    let mut rng = SplitMix64::new(11);
+    let mut worst: f64 = 0.0;
+    for i in 0..=n {
+        for x in [lo + (hi - lo) * i as f64 / n as f64, rng.uniform(lo, hi)] {
+            let want = reference(x);
+            let rel = ((f(x) - want) / want).abs();
+            assert!(rel.is_finite(), "x = {x}");
+            worst = worst.max(rel);
+        }
+    }
+    worst
+}
+
+#[test]
+fn exp_poly_accuracy_f64() {
+    // The whole range of normal results, and the range the wavelet mostly sees (|z| < 6).
+    let eps = f64::EPSILON; // 2.2e-16: 1 ulp at the bottom of a binade
+    let wide = max_rel_err(-708.0, 0.0, 1_000_000, exp::exp_f64, f64::exp);
+    let near = max_rel_err(-18.0, 0.0, 1_000_000, exp::exp_f64, f64::exp);
+    let pos = max_rel_err(0.0, 709.0, 100_000, exp::exp_f64, f64::exp);
+    std::println!("exp_f64 max rel err: [-708, 0] {wide:e}, [-18, 0] {near:e}, [0, 709] {pos:e}");
+    assert!(wide <= 2.0 * eps && near <= 2.0 * eps && pos <= 2.0 * eps);
+    // The generic entry point runs this kernel for f64.
+    for x in [-700.0f64, -3.3, -0.5, -1e-9, 0.0, 2.5] {
+        assert_eq!(exp_poly(x).to_bits(), exp::exp_f64(x).to_bits());
+    }
+    // Special values and the flushed ends.
+    assert_eq!(exp::exp_f64(0.0), 1.0);
+    assert!(exp::exp_f64(f64::NAN).is_nan());
+    assert_eq!(exp::exp_f64(f64::NEG_INFINITY), 0.0);
+    assert_eq!(exp::exp_f64(-1e300), 0.0);
+    assert_eq!(exp::exp_f64(f64::INFINITY), f64::INFINITY);
+    for i in 0..=1000 {
+        let x = -708.0 - 40.0 * i as f64 / 1000.0;
+        assert!((exp::exp_f64(x) - x.exp()).abs() <= 3.3e-308, "x = {x}");
+    }
+}
+
+#[test]
+fn exp_poly_accuracy_f32() {
+    let eps = f32::EPSILON as f64; // 1.2e-7
+    let f = |x: f64| exp::exp_f32(x as f32) as f64;
+    // Reference: the f64 exp of the same f32 argument.
+    let r = |x: f64| (x as f32 as f64).exp();
+    let wide = max_rel_err(-87.0, 0.0, 1_000_000, f, r);
+    let near = max_rel_err(-18.0, 0.0, 1_000_000, f, r);
+    let pos = max_rel_err(0.0, 88.0, 100_000, f, r);
+    std::println!("exp_f32 max rel err: [-87, 0] {wide:e}, [-18, 0] {near:e}, [0, 88] {pos:e}");
+    assert!(wide <= 2.0 * eps && near <= 2.0 * eps && pos <= 2.0 * eps);
+    for x in [-80.0f32, -3.3, -0.5, -1e-6, 0.0, 2.5] {
+        assert_eq!(exp_poly(x).to_bits(), exp::exp_f32(x).to_bits());
+    }
+    assert_eq!(exp::exp_f32(0.0), 1.0);
+    assert!(exp::exp_f32(f32::NAN).is_nan());
+    assert_eq!(exp::exp_f32(f32::NEG_INFINITY), 0.0);
+    assert_eq!(exp::exp_f32(-1e30), 0.0);
+    assert_eq!(exp::exp_f32(f32::INFINITY), f32::INFINITY);
+    for i in 0..=1000 {
+        let x = -87.0 - 20.0 * i as f64 / 1000.0;
+        assert!(
+            (exp::exp_f32(x as f32) as f64 - x.exp()).abs() <= 1.2e-38,
+            "x = {x}"
+        );
+    }
+}

@@ -196,6 +196,40 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
         }
     }
 
+    /// The five groups as contiguous slices, in flat order: `[a, m, d, theta, w]` (`m`, `d`,
+    /// `theta` j major). For loops that the compiler should vectorize.
+    pub fn parts(&self) -> [&[T]; 5] {
+        [
+            &self.a,
+            self.m.as_flattened(),
+            self.d.as_flattened(),
+            self.theta.as_flattened(),
+            &self.w,
+        ]
+    }
+
+    /// Mutable version of [`Self::parts`].
+    pub fn parts_mut(&mut self) -> [&mut [T]; 5] {
+        [
+            &mut self.a,
+            self.m.as_flattened_mut(),
+            self.d.as_flattened_mut(),
+            self.theta.as_flattened_mut(),
+            &mut self.w,
+        ]
+    }
+
+    /// Squared Euclidean norm of the flat vector, summed with four partial sums per group (so
+    /// it vectorizes; the rounding differs from [`Self::dot`]'s sequential sum in the last
+    /// bits). NaN or infinity in any entry, or an overflowing sum, gives a non-finite result.
+    pub fn norm_squared(&self) -> T {
+        let mut acc = T::zero();
+        for part in self.parts() {
+            acc += sum_sq(part);
+        }
+        acc
+    }
+
     /// Iterates over the entries in flat order `[a_k, m_jk, d_jk, theta_jk, w_j]`.
     pub fn iter(&self) -> impl Iterator<Item = T> + '_ {
         self.a
@@ -340,4 +374,21 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     pub fn max_abs(&self) -> T {
         self.iter().fold(T::zero(), |acc, v| acc.max(v.abs()))
     }
+}
+
+/// `sum v_i^2` with four partial sums (vectorizes; plain sequential FP sums do not).
+#[inline(always)]
+pub(crate) fn sum_sq<T: RealField + Copy>(v: &[T]) -> T {
+    let mut acc = [T::zero(); 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            acc[l] += c[l] * c[l];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for r in chunks.remainder() {
+        s += *r * *r;
+    }
+    s
 }
