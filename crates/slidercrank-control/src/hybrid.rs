@@ -404,6 +404,10 @@ pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
     inv_b_max: T,
     /// `|W|` of the current weights (updated with them, reported in every output).
     weight_norm: T,
+    /// Scratch: `dU_NN/dW` of the current step and the adapted weights (kept in the
+    /// controller so that a step neither zeroes nor copies them).
+    grad: Weights<T, NI, NW>,
+    next: Weights<T, NI, NW>,
 }
 
 /// `1 / max_theta a'(theta)^2 / J(theta)` of a model, sampled at 512 crank angles.
@@ -433,6 +437,8 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             rejected: 0,
             inv_b_max: inverse_max_authority(&cfg.observer.model),
             weight_norm: net.weights().norm_squared().sqrt(),
+            grad: Weights::zeros(),
+            next: Weights::zeros(),
         })
     }
 
@@ -460,92 +466,94 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
     pub fn last(&self) -> &ControlOutput<T> {
         &self.last
     }
+}
 
-    /// Writes the adapted weights after one step into `w` (before the dilation guard) and
-    /// returns `|w|^2`, or `None` if they would not be finite. `g` is `dU_NN/dW`.
-    ///
-    /// One pass over the weight groups computes the update with the leak, the squared
-    /// distance to `W0` (for the projection) and `|w|^2`, with four partial sums so that it
-    /// vectorizes; the projection pass runs only when the ball is left.
-    fn adapted(
-        &self,
-        g: &Weights<T, NI, NW>,
-        s4: T,
-        dt: T,
-        w: &mut Weights<T, NI, NW>,
-    ) -> Option<T> {
-        let ad = &self.cfg.adaptation;
-        let norm = if ad.normalize {
-            T::one() + g.norm_squared()
-        } else {
-            T::one()
+/// Writes the adapted weights after one step into `w` (before the dilation guard) and
+/// returns `|w|^2`, or `None` if they would not be finite. `g` is `dU_NN/dW`.
+///
+/// One pass over the weight groups computes the update with the leak, the squared
+/// distance to `W0` (for the projection) and `|w|^2`, with four partial sums so that it
+/// vectorizes; the projection pass runs only when the ball is left.
+#[allow(clippy::too_many_arguments)]
+fn adapted<T: Real, const NI: usize, const NW: usize>(
+    ad: &Adaptation<T>,
+    current: &Weights<T, NI, NW>,
+    w0: &Weights<T, NI, NW>,
+    g: &Weights<T, NI, NW>,
+    s4: T,
+    dt: T,
+    w: &mut Weights<T, NI, NW>,
+) -> Option<T> {
+    let norm = if ad.normalize {
+        T::one() + g.norm_squared()
+    } else {
+        T::one()
+    };
+    let k = dt * s4 / norm;
+    let leak = dt * ad.sigma;
+    let r = &ad.rates;
+    let rates = [r.a, r.m, r.d, r.theta, r.w];
+    let zero = T::zero();
+    let (mut d2, mut n2) = ([zero; 4], [zero; 4]);
+    let (mut d2r, mut n2r) = (zero, zero);
+    let cur = current.parts();
+    let w0p = w0.parts();
+    for (((out, cur), (g, w0)), rate) in w
+        .parts_mut()
+        .into_iter()
+        .zip(cur)
+        .zip(g.parts().into_iter().zip(w0p))
+        .zip(rates)
+    {
+        let kr = k * rate;
+        let step = |c: T, g: T, w0: T| {
+            let v = c + (kr * g - leak * (c - w0));
+            (v, v - w0)
         };
-        let k = dt * s4 / norm;
-        let leak = dt * ad.sigma;
-        let r = &ad.rates;
-        let rates = [r.a, r.m, r.d, r.theta, r.w];
-        let zero = T::zero();
-        let (mut d2, mut n2) = ([zero; 4], [zero; 4]);
-        let (mut d2r, mut n2r) = (zero, zero);
-        let cur = self.net.weights().parts();
-        let w0 = self.w0.parts();
-        for (((out, cur), (g, w0)), rate) in w
-            .parts_mut()
-            .into_iter()
-            .zip(cur)
-            .zip(g.parts().into_iter().zip(w0))
-            .zip(rates)
-        {
-            let kr = k * rate;
-            let step = |c: T, g: T, w0: T| {
-                let v = c + (kr * g - leak * (c - w0));
-                (v, v - w0)
-            };
-            // Chunks of four with four partial sums: fixed-size bodies, no bounds checks, so
-            // the compiler vectorizes them.
-            let mut oc = out.chunks_exact_mut(4);
-            let mut cc = cur.chunks_exact(4);
-            let mut gc = g.chunks_exact(4);
-            let mut wc = w0.chunks_exact(4);
-            for (((o, c), g), w0) in (&mut oc).zip(&mut cc).zip(&mut gc).zip(&mut wc) {
-                for l in 0..4 {
-                    let (v, dv) = step(c[l], g[l], w0[l]);
-                    o[l] = v;
-                    d2[l] += dv * dv;
-                    n2[l] += v * v;
-                }
-            }
-            let rest = oc
-                .into_remainder()
-                .iter_mut()
-                .zip(cc.remainder())
-                .zip(gc.remainder().iter().zip(wc.remainder()));
-            for ((o, c), (g, w0)) in rest {
-                let (v, dv) = step(*c, *g, *w0);
-                *o = v;
-                d2r += dv * dv;
-                n2r += v * v;
+        // Chunks of four with four partial sums: fixed-size bodies, no bounds checks, so
+        // the compiler vectorizes them.
+        let mut oc = out.chunks_exact_mut(4);
+        let mut cc = cur.chunks_exact(4);
+        let mut gc = g.chunks_exact(4);
+        let mut wc = w0.chunks_exact(4);
+        for (((o, c), g), w0) in (&mut oc).zip(&mut cc).zip(&mut gc).zip(&mut wc) {
+            for l in 0..4 {
+                let (v, dv) = step(c[l], g[l], w0[l]);
+                o[l] = v;
+                d2[l] += dv * dv;
+                n2[l] += v * v;
             }
         }
-        let mut n2 = (n2[0] + n2[1]) + (n2[2] + n2[3]) + n2r;
-        if ad.radius.is_finite() {
-            let n = ((d2[0] + d2[1]) + (d2[2] + d2[3]) + d2r).sqrt();
-            if !n.is_finite() {
-                return None;
-            }
-            if n > ad.radius {
-                // w = w0 + (w - w0) radius / n
-                let s = ad.radius / n;
-                for (p, p0) in w.parts_mut().into_iter().zip(self.w0.parts()) {
-                    for (v, v0) in p.iter_mut().zip(p0) {
-                        *v = *v0 + (*v - *v0) * s;
-                    }
-                }
-                n2 = w.norm_squared();
-            }
+        let rest = oc
+            .into_remainder()
+            .iter_mut()
+            .zip(cc.remainder())
+            .zip(gc.remainder().iter().zip(wc.remainder()));
+        for ((o, c), (g, w0)) in rest {
+            let (v, dv) = step(*c, *g, *w0);
+            *o = v;
+            d2r += dv * dv;
+            n2r += v * v;
         }
-        n2.is_finite().then_some(n2)
     }
+    let mut n2 = (n2[0] + n2[1]) + (n2[2] + n2[3]) + n2r;
+    if ad.radius.is_finite() {
+        let n = ((d2[0] + d2[1]) + (d2[2] + d2[3]) + d2r).sqrt();
+        if !n.is_finite() {
+            return None;
+        }
+        if n > ad.radius {
+            // w = w0 + (w - w0) radius / n
+            let s = ad.radius / n;
+            for (p, p0) in w.parts_mut().into_iter().zip(w0.parts()) {
+                for (v, v0) in p.iter_mut().zip(p0) {
+                    *v = *v0 + (*v - *v0) * s;
+                }
+            }
+            n2 = w.norm_squared();
+        }
+    }
+    n2.is_finite().then_some(n2)
 }
 
 impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, NW> {
@@ -569,24 +577,23 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
             .evaluate(measurement, reference, e4, de4, parts.s4);
         let ad = self.cfg.adaptation;
         // The network step is computed but not committed, so a fault leaves no trace.
-        let Ok(pending) = self.net.compute(&x) else {
+        let Ok(y) = self.net.compute(&x) else {
             return self.last.held(Fault::NonFiniteOutput);
         };
-        let mut g = Weights::zeros();
         if ad.enabled
             && self
                 .net
-                .gradient_into(&x, &pending, ad.gradient, &mut g)
+                .gradient_into(&x, ad.gradient, &mut self.grad)
                 .is_err()
         {
             return self.last.held(Fault::NonFiniteOutput);
         }
-        let u_nn = self.cfg.output_scale * pending.y;
+        let u_nn = self.cfg.output_scale * y;
         let u = parts.u + u_nn;
         if !(u_nn.is_finite() && u.is_finite()) {
             return self.last.held(Fault::NonFiniteOutput);
         }
-        self.net.commit(&pending);
+        self.net.commit();
         let (force, saturated) = self.cfg.smc.force_limit.apply(u);
         if ad.enabled
             && parts.s4.abs() > ad.s4_dead_zone
@@ -594,18 +601,26 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         {
             // dU_NN/dW = c_y dy/dW.
             if self.cfg.output_scale != T::one() {
-                g = g.map(|v| v * self.cfg.output_scale);
+                self.grad = self.grad.map(|v| v * self.cfg.output_scale);
             }
             let mut s = parts.s4.max(-ad.s4_limit).min(ad.s4_limit);
             if ad.authority_weighting {
                 let r = self.cfg.observer.model.reduced(measurement.q[0]);
                 s *= r.da * r.da / r.j * self.inv_b_max;
             }
-            let mut w = Weights::zeros();
-            match self.adapted(&g, s, dt, &mut w) {
+            let next = adapted(
+                &ad,
+                self.net.weights(),
+                &self.w0,
+                &self.grad,
+                s,
+                dt,
+                &mut self.next,
+            );
+            match next {
                 Some(n2) => {
                     // The guard rarely changes anything; then the norm is already known.
-                    let n2 = if self.net.set_finite_weights(&w) {
+                    let n2 = if self.net.set_finite_weights(&self.next) {
                         self.net.weights().norm_squared()
                     } else {
                         n2

@@ -314,12 +314,42 @@ pub fn wavelet<T: RealField + Copy>(z: T) -> (T, T) {
 
 /// The self-recurrent wavelet neural network with `NI` inputs and `NW` product nodes
 /// (`NI * NW` wavelons).
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Equality and `Debug` cover the network's value (weights, configuration, recurrent state,
+/// clip count), not the scratch buffers a step is computed in.
+#[derive(Clone, Copy)]
 pub struct Srwnn<T, const NI: usize, const NW: usize> {
     weights: Weights<T, NI, NW>,
     config: SrwnnConfig<T>,
-    state: SrwnnState<T, NI, NW>,
+    /// `states[cur]` is the recurrent state; a step is computed into the other one and
+    /// committed by flipping `cur` (no copy, and nothing changes if the step fails).
+    states: [SrwnnState<T, NI, NW>; 2],
+    cur: usize,
     sens_clips: u32,
+    /// Per-step scratch (not part of the network's value).
+    tmp: Scratch<T, NI, NW>,
+    /// The weights of a training step in progress (not part of the network's value).
+    wnext: Weights<T, NI, NW>,
+}
+
+impl<T: RealField + Copy, const NI: usize, const NW: usize> PartialEq for Srwnn<T, NI, NW> {
+    fn eq(&self, other: &Self) -> bool {
+        self.weights == other.weights
+            && self.config == other.config
+            && self.state() == other.state()
+            && self.sens_clips == other.sens_clips
+    }
+}
+
+impl<T: RealField + Copy, const NI: usize, const NW: usize> core::fmt::Debug for Srwnn<T, NI, NW> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Srwnn")
+            .field("weights", &self.weights)
+            .field("config", &self.config)
+            .field("state", self.state())
+            .field("sens_clips", &self.sens_clips)
+            .finish()
+    }
 }
 
 impl<T: RealField + Copy> Srwnn<T, 2, 2> {
@@ -339,18 +369,26 @@ impl<T: RealField + Copy> Srwnn<T, 2, 2> {
             theta: [[c(12.7), c(10.4)], [c(5.5), c(0.9)]],
             w: [c(2.3), c(1.2)],
         };
-        Self {
-            weights: w,
-            config: SrwnnConfig::default(),
-            state: SrwnnState::zeros(),
-            sens_clips: 0,
-        }
+        Self::from_parts(w, SrwnnConfig::default())
     }
 }
 
 impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// Number of weights, `NI + 3 NI NW + NW`.
     pub const N_WEIGHTS: usize = Weights::<T, NI, NW>::LEN;
+
+    /// The network from its parts (no checks, no guard), memory reset.
+    fn from_parts(weights: Weights<T, NI, NW>, config: SrwnnConfig<T>) -> Self {
+        Self {
+            weights,
+            config,
+            states: [SrwnnState::zeros(); 2],
+            cur: 0,
+            sens_clips: 0,
+            tmp: Scratch::zeros(),
+            wnext: Weights::zeros(),
+        }
+    }
 
     /// A network with the given weights and configuration, memory reset. Dilations smaller
     /// than `d_min` in magnitude are raised to it (sign kept).
@@ -359,24 +397,17 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if let Some(index) = weights.first_non_finite() {
             return Err(SrwnnError::NonFiniteWeight { index });
         }
-        let mut net = Self {
-            weights,
-            config,
-            state: SrwnnState::zeros(),
-            sens_clips: 0,
-        };
+        let mut net = Self::from_parts(weights, config);
         net.guard_dilations();
         Ok(net)
     }
 
     /// Random weights ([`Weights::random`] with [`InitRanges::default`]), default config.
     pub fn random(seed: u64) -> Self {
-        let mut net = Self {
-            weights: Weights::random(seed, &InitRanges::default()),
-            config: SrwnnConfig::default(),
-            state: SrwnnState::zeros(),
-            sens_clips: 0,
-        };
+        let mut net = Self::from_parts(
+            Weights::random(seed, &InitRanges::default()),
+            SrwnnConfig::default(),
+        );
         net.guard_dilations();
         net
     }
@@ -427,7 +458,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
 
     /// The recurrent state (memory and sensitivities).
     pub fn state(&self) -> &SrwnnState<T, NI, NW> {
-        &self.state
+        &self.states[self.cur]
     }
 
     /// Restores a recurrent state; non-finite state is rejected, and memory beyond the range
@@ -441,13 +472,13 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if state.memory.iter().flatten().any(|v| v.abs() > bound + tol) {
             return Err(SrwnnError::InvalidConfig("state.memory"));
         }
-        self.state = state;
+        self.states[self.cur] = state;
         Ok(())
     }
 
     /// Zeroes the memory `phi_jk(n-1)`, the recurrent sensitivities and the clip counter.
     pub fn reset(&mut self) {
-        self.state = SrwnnState::zeros();
+        self.states[self.cur] = SrwnnState::zeros();
         self.sens_clips = 0;
     }
 
@@ -589,13 +620,23 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// sensitivities). On a non-finite input or result, returns an error and leaves the state
     /// untouched.
     pub fn forward(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
-        let p = self.compute(x)?;
-        Ok(self.commit(&p))
+        self.compute(x)?;
+        Ok(self.commit())
     }
 
     /// Output of one step without changing the state.
     pub fn peek(&self, x: &[T; NI]) -> Result<T, SrwnnError> {
-        self.compute(x).map(|p| p.y)
+        let mut next = SrwnnState::zeros();
+        let mut tmp = Scratch::zeros();
+        compute_step(
+            &self.weights,
+            &self.config,
+            self.state(),
+            x,
+            &mut next,
+            &mut tmp,
+        )?;
+        Ok(tmp.y)
     }
 
     /// One step like [`Self::forward`] that also writes `dy(n)/dW` into `grad` (in the mode
@@ -606,11 +647,11 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         mode: GradientMode,
         grad: &mut Weights<T, NI, NW>,
     ) -> Result<T, SrwnnError> {
-        let p = self.compute(x)?;
+        self.compute(x)?;
         let mut g = Weights::zeros();
-        self.gradient_into(x, &p, mode, &mut g)?;
+        self.gradient_into(x, mode, &mut g)?;
         *grad = g;
-        Ok(self.commit(&p))
+        Ok(self.commit())
     }
 
     /// One training sample (eqs. 25–28): forward with gradient, error `e = y_d - y`, then
@@ -627,12 +668,13 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
             return Err(SrwnnError::NonFiniteTarget);
         }
         lr.validate_rates()?;
-        let p = self.compute(x)?;
-        let e = y_target - p.y;
-        // The gradient goes straight into the update (no gradient vector in between).
-        let w = self.trained(x, &p, mode, lr, e)?;
-        self.commit(&p);
-        self.weights = w;
+        self.compute(x)?;
+        let e = y_target - self.tmp.y;
+        // The gradient goes straight into the update (no gradient vector in between), and
+        // the new weights into the spare buffer, swapped in on success.
+        self.trained(x, mode, lr, e)?;
+        core::mem::swap(&mut self.weights, &mut self.wnext);
+        self.commit();
         Ok(e)
     }
 
@@ -649,10 +691,10 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if !y_target.is_finite() {
             return Err(SrwnnError::NonFiniteTarget);
         }
-        let p = self.compute(x)?;
+        self.compute(x)?;
         let mut g = Weights::zeros();
-        self.gradient_into(x, &p, mode, &mut g)?;
-        let e = y_target - p.y;
+        self.gradient_into(x, mode, &mut g)?;
+        let e = y_target - self.tmp.y;
         let dj = g.map(|v| -e * v);
         // The optimizer updates a copy, so a refused update leaves everything as it was.
         let mut net = *self;
@@ -660,266 +702,341 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         o.step(&mut net, &dj)?;
         *self = net;
         *opt = o;
-        self.commit(&p);
+        self.commit();
         Ok(e)
     }
 
-    /// Makes a computed step the current state (memory, sensitivities, clip count); returns
-    /// its output.
-    #[inline]
-    pub(crate) fn commit(&mut self, p: &Pending<T, NI, NW>) -> T {
-        self.state = p.state;
-        self.sens_clips = self.sens_clips.saturating_add(p.clips);
-        p.y
-    }
-
-    /// `dphi_jk/d(m_jk, d_jk, theta_jk)` of flat wavelon `i` in the given mode.
+    /// Computes one step into the spare state and the scratch without committing it; returns
+    /// `y(n)`. Errors on a non-finite input or result (the state is untouched either way).
     #[inline(always)]
-    fn dphi(&self, p: &Pending<T, NI, NW>, mode: GradientMode, i: usize) -> [T; 3] {
-        match mode {
-            GradientMode::Exact => p.state.sens.as_flattened()[i],
-            GradientMode::Truncated => {
-                let df = p.df.as_flattened()[i];
-                let inv_d = p.inv_d.as_flattened()[i];
-                let z = p.z.as_flattened()[i];
-                let mem = self.state.memory.as_flattened()[i];
-                [-df * inv_d, -df * z * inv_d, df * mem * inv_d]
-            }
-        }
+    pub(crate) fn compute(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
+        let [s0, s1] = &mut self.states;
+        let (old, next) = if self.cur == 0 {
+            (&*s0, s1)
+        } else {
+            (&*s1, s0)
+        };
+        compute_step(&self.weights, &self.config, old, x, next, &mut self.tmp)?;
+        Ok(self.tmp.y)
     }
 
-    /// Writes `dy/dW` of a computed (not yet committed) step into `out`. On a non-finite
+    /// Makes the step computed by [`Self::compute`] the current state (memory, sensitivities,
+    /// clip count); returns its output.
+    #[inline]
+    pub(crate) fn commit(&mut self) -> T {
+        self.cur ^= 1;
+        self.sens_clips = self.sens_clips.saturating_add(self.tmp.clips);
+        self.tmp.y
+    }
+
+    /// The state a computed step is written into.
+    #[inline(always)]
+    fn next_state(&self) -> &SrwnnState<T, NI, NW> {
+        &self.states[self.cur ^ 1]
+    }
+
+    /// Writes `dy/dW` of the computed (not yet committed) step into `out`. On a non-finite
     /// gradient returns `NonFiniteResult` (`out` then holds garbage: callers pass a scratch).
     #[inline(always)]
     pub(crate) fn gradient_into(
         &self,
         x: &[T; NI],
-        p: &Pending<T, NI, NW>,
         mode: GradientMode,
         out: &mut Weights<T, NI, NW>,
     ) -> Result<(), SrwnnError> {
-        out.a = *x;
-        out.w = p.big_phi;
-        let coef = p.coef.as_flattened();
-        let om = out.m.as_flattened_mut();
-        let od = out.d.as_flattened_mut();
-        let ot = out.theta.as_flattened_mut();
-        let mut ok = true;
-        for i in 0..NI * NW {
-            let c = coef[i];
-            let dp = self.dphi(p, mode, i);
-            let (gm, gd, gt) = (c * dp[0], c * dp[1], c * dp[2]);
-            om[i] = gm;
-            od[i] = gd;
-            ot[i] = gt;
-            ok &= finite(gm + gd + gt);
-        }
-        if ok {
-            Ok(())
-        } else {
-            Err(SrwnnError::NonFiniteResult)
-        }
+        gradient_step(self.state(), self.next_state(), &self.tmp, x, mode, out)
     }
 
-    /// The weights after one plain gradient step `W_g += e lr_g dy/dW_g` of a computed step,
-    /// the gradient formed on the fly; dilation guard applied. Errors: a non-finite gradient
-    /// (`NonFiniteResult`) or non-finite new weights (`NonFiniteWeight`).
+    /// Writes into `wnext` the weights after one plain gradient step `W_g += e lr_g dy/dW_g`
+    /// of the computed step, the gradient formed on the fly; dilation guard applied. Errors:
+    /// a non-finite gradient (`NonFiniteResult`) or non-finite new weights
+    /// (`NonFiniteWeight`); the current weights are untouched either way.
     #[inline(always)]
     fn trained(
-        &self,
+        &mut self,
         x: &[T; NI],
-        p: &Pending<T, NI, NW>,
         mode: GradientMode,
         lr: &LearningRates<T>,
         e: T,
-    ) -> Result<Weights<T, NI, NW>, SrwnnError> {
-        let mut w = self.weights;
-        let (sa, sm, sd, st, sw) = (e * lr.a, e * lr.m, e * lr.d, e * lr.theta, e * lr.w);
-        let dmin = self.config.d_min;
-        let coef = p.coef.as_flattened();
-        let mut gok = true;
-        let mut wok = true;
-        {
-            let wm = w.m.as_flattened_mut();
-            let wd = w.d.as_flattened_mut();
-            let wt = w.theta.as_flattened_mut();
-            for i in 0..NI * NW {
-                let c = coef[i];
-                let dp = self.dphi(p, mode, i);
-                let (gm, gd, gt) = (c * dp[0], c * dp[1], c * dp[2]);
-                gok &= finite(gm + gd + gt);
-                wm[i] += sm * gm;
-                wt[i] += st * gt;
-                let d = guard_dilation(wd[i] + sd * gd, dmin);
-                wd[i] = d;
-                wok &= finite(wm[i] + wt[i] + d);
-            }
-        }
-        for (a, xk) in w.a.iter_mut().zip(x) {
-            *a += sa * *xk;
-            wok &= finite(*a);
-        }
-        for (wj, pj) in w.w.iter_mut().zip(&p.big_phi) {
-            *wj += sw * *pj;
-            wok &= finite(*wj);
-        }
-        if !gok {
-            return Err(SrwnnError::NonFiniteResult);
-        }
-        if wok {
-            Ok(w)
-        } else {
-            Err(match w.first_non_finite() {
-                Some(index) => SrwnnError::NonFiniteWeight { index },
-                None => SrwnnError::NonFiniteResult,
-            })
+    ) -> Result<(), SrwnnError> {
+        let Self {
+            weights,
+            config,
+            states,
+            cur,
+            tmp,
+            wnext,
+            ..
+        } = self;
+        let (old, next) = (&states[*cur], &states[*cur ^ 1]);
+        train_update(weights, config.d_min, old, next, tmp, x, mode, lr, e, wnext)
+    }
+}
+
+/// `dy/dW` of a computed step (`old`: the state before it, `next`: the state it computed)
+/// into `out`; `NonFiniteResult` on a non-finite gradient. Not inlined, like
+/// [`compute_step`], so that the arguments are known not to alias.
+#[inline(never)]
+fn gradient_step<T: RealField + Copy, const NI: usize, const NW: usize>(
+    old: &SrwnnState<T, NI, NW>,
+    next: &SrwnnState<T, NI, NW>,
+    tmp: &Scratch<T, NI, NW>,
+    x: &[T; NI],
+    mode: GradientMode,
+    out: &mut Weights<T, NI, NW>,
+) -> Result<(), SrwnnError> {
+    out.a = *x;
+    out.w = tmp.big_phi;
+    let coef = tmp.coef.as_flattened();
+    let om = out.m.as_flattened_mut();
+    let od = out.d.as_flattened_mut();
+    let ot = out.theta.as_flattened_mut();
+    let mut ok = true;
+    for i in 0..NI * NW {
+        let c = coef[i];
+        let dp = dphi_of(old, next, tmp, mode, i);
+        let (gm, gd, gt) = (c * dp[0], c * dp[1], c * dp[2]);
+        om[i] = gm;
+        od[i] = gd;
+        ot[i] = gt;
+        ok &= finite(gm + gd + gt);
+    }
+    if ok {
+        Ok(())
+    } else {
+        Err(SrwnnError::NonFiniteResult)
+    }
+}
+
+/// Writes into `out` the weights `weights + e lr_g dy/dW_g` of a computed step, the gradient
+/// formed on the fly, dilation guard applied (see [`Srwnn::train_step`]). Not inlined, like
+/// [`compute_step`], so that the arguments are known not to alias.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn train_update<T: RealField + Copy, const NI: usize, const NW: usize>(
+    weights: &Weights<T, NI, NW>,
+    dmin: T,
+    old: &SrwnnState<T, NI, NW>,
+    next: &SrwnnState<T, NI, NW>,
+    tmp: &Scratch<T, NI, NW>,
+    x: &[T; NI],
+    mode: GradientMode,
+    lr: &LearningRates<T>,
+    e: T,
+    out: &mut Weights<T, NI, NW>,
+) -> Result<(), SrwnnError> {
+    let (sa, sm, sd, st, sw) = (e * lr.a, e * lr.m, e * lr.d, e * lr.theta, e * lr.w);
+    let coef = tmp.coef.as_flattened();
+    let mut gok = true;
+    let mut wok = true;
+    {
+        let (cm, cd, ct) = (
+            weights.m.as_flattened(),
+            weights.d.as_flattened(),
+            weights.theta.as_flattened(),
+        );
+        let wm = out.m.as_flattened_mut();
+        let wd = out.d.as_flattened_mut();
+        let wt = out.theta.as_flattened_mut();
+        for i in 0..NI * NW {
+            let c = coef[i];
+            let dp = dphi_of(old, next, tmp, mode, i);
+            let (gm, gd, gt) = (c * dp[0], c * dp[1], c * dp[2]);
+            gok &= finite(gm + gd + gt);
+            let (m, t) = (cm[i] + sm * gm, ct[i] + st * gt);
+            let d = guard_dilation(cd[i] + sd * gd, dmin);
+            wm[i] = m;
+            wt[i] = t;
+            wd[i] = d;
+            wok &= finite(m + t + d);
         }
     }
+    for ((a, a0), xk) in out.a.iter_mut().zip(&weights.a).zip(x) {
+        *a = *a0 + sa * *xk;
+        wok &= finite(*a);
+    }
+    for ((wj, w0), pj) in out.w.iter_mut().zip(&weights.w).zip(&tmp.big_phi) {
+        *wj = *w0 + sw * *pj;
+        wok &= finite(*wj);
+    }
+    if !gok {
+        return Err(SrwnnError::NonFiniteResult);
+    }
+    if wok {
+        Ok(())
+    } else {
+        Err(match out.first_non_finite() {
+            Some(index) => SrwnnError::NonFiniteWeight { index },
+            None => SrwnnError::NonFiniteResult,
+        })
+    }
+}
 
-    /// The core step: computes the output, the next state and what the gradient needs into
-    /// temporaries; the caller commits them. Errors on any non-finite result.
-    ///
-    /// The loop over the wavelons runs over flat arrays and contains no calls and no branches
-    /// (the wavelet's `exp` is [`exp_poly`], clipping and checks are selects), so the compiler
-    /// vectorizes it.
-    #[allow(clippy::needless_range_loop)] // index loops mirror the j, k of the equations
-    #[inline(always)]
-    pub(crate) fn compute(&self, x: &[T; NI]) -> Result<Pending<T, NI, NW>, SrwnnError> {
-        let mut chk = T::zero();
-        for v in x.iter() {
-            chk += *v;
+/// `dphi_jk/d(m_jk, d_jk, theta_jk)` of flat wavelon `i` of a computed step (`old`: the
+/// state before it, `next`: the state it computed).
+#[inline(always)]
+fn dphi_of<T: RealField + Copy, const NI: usize, const NW: usize>(
+    old: &SrwnnState<T, NI, NW>,
+    next: &SrwnnState<T, NI, NW>,
+    p: &Scratch<T, NI, NW>,
+    mode: GradientMode,
+    i: usize,
+) -> [T; 3] {
+    match mode {
+        GradientMode::Exact => next.sens.as_flattened()[i],
+        GradientMode::Truncated => {
+            let df = p.df.as_flattened()[i];
+            let inv_d = p.inv_d.as_flattened()[i];
+            let z = p.z.as_flattened()[i];
+            let mem = old.memory.as_flattened()[i];
+            [-df * inv_d, -df * z * inv_d, df * mem * inv_d]
         }
-        if !chk.is_finite() {
-            if let Some(index) = x.iter().position(|v| !v.is_finite()) {
-                return Err(SrwnnError::NonFiniteInput { index });
-            }
+    }
+}
+
+/// The core step: computes the output and the next state from `old` into `next` and `p`
+/// (what the gradient needs); the caller commits them. Errors on any non-finite result.
+///
+/// Not inlined on purpose: as a function of its own, its `&`/`&mut` arguments are known not
+/// to alias, which the vectorizer needs (inlined, `old` and `next` are two elements of one
+/// array selected at run time, and f32 lost its vectorization).
+///
+/// The loop over the wavelons runs over flat arrays and contains no calls and no branches
+/// (the wavelet's `exp` is [`exp_poly`], clipping and checks are selects), so the compiler
+/// vectorizes it.
+#[allow(clippy::needless_range_loop)] // index loops mirror the j, k of the equations
+#[inline(never)] // a function of its own, so its reference arguments are known not to alias
+fn compute_step<T: RealField + Copy, const NI: usize, const NW: usize>(
+    wts: &Weights<T, NI, NW>,
+    config: &SrwnnConfig<T>,
+    old: &SrwnnState<T, NI, NW>,
+    x: &[T; NI],
+    next: &mut SrwnnState<T, NI, NW>,
+    p: &mut Scratch<T, NI, NW>,
+) -> Result<(), SrwnnError> {
+    let mut chk = T::zero();
+    for v in x.iter() {
+        chk += *v;
+    }
+    if !chk.is_finite() {
+        if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+            return Err(SrwnnError::NonFiniteInput { index });
         }
-        let wts = &self.weights;
-        let lim = self.config.sensitivity_limit;
-        let one = T::one();
-        let zero = T::zero();
-        let mut p = Pending {
-            y: zero,
-            state: SrwnnState::zeros(),
-            clips: 0,
-            big_phi: [zero; NW],
-            coef: [[zero; NI]; NW],
-            z: [[zero; NI]; NW],
-            df: [[zero; NI]; NW],
-            inv_d: [[zero; NI]; NW],
-        };
-        let xr = [*x; NW];
-        let mut clips = 0u32;
-        let mut clipped = false;
-        let mut ok = true;
-        {
-            let xs = xr.as_flattened();
-            let th = wts.theta.as_flattened();
-            let mm = wts.m.as_flattened();
-            let dd = wts.d.as_flattened();
-            let mem = self.state.memory.as_flattened();
-            let sens = self.state.sens.as_flattened();
-            let phi = p.state.memory.as_flattened_mut();
-            let pn = p.state.sens.as_flattened_mut();
-            let zs = p.z.as_flattened_mut();
-            let dfs = p.df.as_flattened_mut();
-            let ids = p.inv_d.as_flattened_mut();
-            // Three short passes instead of one long loop body: each pass is a few
-            // independent operations per wavelon, so the out-of-order core overlaps many
-            // wavelons; a single body with the division and the exp in one dependency chain
-            // was latency-bound (measured about 1.6x slower).
-            let half: T = nalgebra::convert(0.5);
-            for i in 0..NI * NW {
-                let inv_d = one / dd[i];
-                ids[i] = inv_d;
-                zs[i] = (xs[i] + th[i] * mem[i] - mm[i]) * inv_d;
+    }
+    let lim = config.sensitivity_limit;
+    let one = T::one();
+    let zero = T::zero();
+    let xr = [*x; NW];
+    let mut clips = 0u32;
+    let mut clipped = false;
+    let mut ok = true;
+    {
+        let xs = xr.as_flattened();
+        let th = wts.theta.as_flattened();
+        let mm = wts.m.as_flattened();
+        let dd = wts.d.as_flattened();
+        let mem = old.memory.as_flattened();
+        let sens = old.sens.as_flattened();
+        let phi = next.memory.as_flattened_mut();
+        let pn = next.sens.as_flattened_mut();
+        let zs = p.z.as_flattened_mut();
+        let dfs = p.df.as_flattened_mut();
+        let ids = p.inv_d.as_flattened_mut();
+        // Three short passes instead of one long loop body: each pass is a few
+        // independent operations per wavelon, so the out-of-order core overlaps many
+        // wavelons; a single body with the division and the exp in one dependency chain
+        // was latency-bound (measured about 1.6x slower).
+        let half: T = nalgebra::convert(0.5);
+        for i in 0..NI * NW {
+            let inv_d = one / dd[i];
+            ids[i] = inv_d;
+            zs[i] = (xs[i] + th[i] * mem[i] - mm[i]) * inv_d;
+        }
+        for i in 0..NI * NW {
+            let z = zs[i];
+            dfs[i] = exp_poly(-half * (z * z));
+        }
+        for i in 0..NI * NW {
+            let t = th[i];
+            let m = mem[i];
+            let s = sens[i];
+            let z = zs[i];
+            let g = dfs[i];
+            // phi(z) = -z exp(-z^2/2), phi'(z) = (z^2 - 1) exp(-z^2/2): as in `wavelet`.
+            let f = -z * g;
+            let df = (z * z - one) * g;
+            let dfi = df * ids[i];
+            let mut q = [
+                dfi * (t * s[0] - one),
+                dfi * (t * s[1] - z),
+                dfi * (m + t * s[2]),
+            ];
+            for v in q.iter_mut() {
+                // NaN fails both comparisons and stays NaN, caught by `ok` below.
+                let hi = *v > lim;
+                let lo = *v < -lim;
+                clipped |= hi | lo;
+                *v = if hi {
+                    lim
+                } else if lo {
+                    -lim
+                } else {
+                    *v
+                };
             }
+            ok &= finite(f + q[0] + q[1] + q[2]);
+            phi[i] = f;
+            pn[i] = q;
+            dfs[i] = df;
+        }
+        if clipped {
+            // Rare (never with sane weights): count the clipped entries.
             for i in 0..NI * NW {
-                let z = zs[i];
-                dfs[i] = exp_poly(-half * (z * z));
-            }
-            for i in 0..NI * NW {
-                let t = th[i];
-                let m = mem[i];
-                let s = sens[i];
-                let z = zs[i];
-                let g = dfs[i];
-                // phi(z) = -z exp(-z^2/2), phi'(z) = (z^2 - 1) exp(-z^2/2): as in `wavelet`.
-                let f = -z * g;
-                let df = (z * z - one) * g;
-                let dfi = df * ids[i];
-                let mut q = [
+                let (t, s, z) = (th[i], sens[i], zs[i]);
+                let dfi = dfs[i] * ids[i];
+                for v in [
                     dfi * (t * s[0] - one),
                     dfi * (t * s[1] - z),
-                    dfi * (m + t * s[2]),
-                ];
-                for v in q.iter_mut() {
-                    // NaN fails both comparisons and stays NaN, caught by `ok` below.
-                    let hi = *v > lim;
-                    let lo = *v < -lim;
-                    clipped |= hi | lo;
-                    *v = if hi {
-                        lim
-                    } else if lo {
-                        -lim
-                    } else {
-                        *v
-                    };
-                }
-                ok &= finite(f + q[0] + q[1] + q[2]);
-                phi[i] = f;
-                pn[i] = q;
-                dfs[i] = df;
-            }
-            if clipped {
-                // Rare (never with sane weights): count the clipped entries.
-                for i in 0..NI * NW {
-                    let (t, s, z) = (th[i], sens[i], zs[i]);
-                    let dfi = dfs[i] * ids[i];
-                    for v in [
-                        dfi * (t * s[0] - one),
-                        dfi * (t * s[1] - z),
-                        dfi * (mem[i] + t * s[2]),
-                    ] {
-                        clips += u32::from(v > lim) + u32::from(v < -lim);
-                    }
+                    dfi * (mem[i] + t * s[2]),
+                ] {
+                    clips += u32::from(v > lim) + u32::from(v < -lim);
                 }
             }
         }
-        let mut y = zero;
-        for k in 0..NI {
-            y += wts.a[k] * x[k];
-        }
-        for j in 0..NW {
-            let row = &p.state.memory[j];
-            // others[k] = prod_{i != k} phi_ji, by prefix and suffix products (no division,
-            // so exact zeros of phi are fine).
-            let mut others = [one; NI];
-            let mut acc = one;
-            for k in 0..NI {
-                others[k] = acc;
-                acc *= row[k];
-            }
-            let prod = acc;
-            acc = one;
-            for k in (0..NI).rev() {
-                others[k] *= acc;
-                acc *= row[k];
-            }
-            for k in 0..NI {
-                p.coef[j][k] = wts.w[j] * others[k];
-            }
-            p.big_phi[j] = prod;
-            y += wts.w[j] * prod;
-        }
-        // |phi| <= 0.61 and |P| <= lim, so the sums overflow only through NaN or infinity.
-        if !(ok && y.is_finite()) {
-            return Err(SrwnnError::NonFiniteResult);
-        }
-        p.y = y;
-        p.clips = clips;
-        Ok(p)
     }
+    let mut y = zero;
+    for k in 0..NI {
+        y += wts.a[k] * x[k];
+    }
+    for j in 0..NW {
+        let row = &next.memory[j];
+        // others[k] = prod_{i != k} phi_ji, by prefix and suffix products (no division,
+        // so exact zeros of phi are fine).
+        let mut others = [one; NI];
+        let mut acc = one;
+        for k in 0..NI {
+            others[k] = acc;
+            acc *= row[k];
+        }
+        let prod = acc;
+        acc = one;
+        for k in (0..NI).rev() {
+            others[k] *= acc;
+            acc *= row[k];
+        }
+        for k in 0..NI {
+            p.coef[j][k] = wts.w[j] * others[k];
+        }
+        p.big_phi[j] = prod;
+        y += wts.w[j] * prod;
+    }
+    // |phi| <= 0.61 and |P| <= lim, so the sums overflow only through NaN or infinity.
+    if !(ok && y.is_finite()) {
+        return Err(SrwnnError::NonFiniteResult);
+    }
+    p.y = y;
+    p.clips = clips;
+    Ok(())
 }
 
 /// `true` if `v` is finite (`v - v` is `0` for finite `v` and NaN for NaN and infinities);
@@ -945,12 +1062,11 @@ pub(crate) fn guard_dilation<T: RealField + Copy>(d: T, dmin: T) -> T {
     }
 }
 
-/// A computed but not yet committed step.
-pub(crate) struct Pending<T, const NI: usize, const NW: usize> {
+/// The scratch of a computed step (what the gradient needs besides the next state).
+#[derive(Clone, Copy)]
+struct Scratch<T, const NI: usize, const NW: usize> {
     /// The output `y(n)`.
-    pub(crate) y: T,
-    /// The next state: `phi_jk(n)` and the (clipped) exact sensitivities `P_jk(n)`.
-    state: SrwnnState<T, NI, NW>,
+    y: T,
     /// Sensitivity entries clipped in this step.
     clips: u32,
     /// `Phi_j(n)`.
@@ -961,6 +1077,21 @@ pub(crate) struct Pending<T, const NI: usize, const NW: usize> {
     z: [[T; NI]; NW],
     df: [[T; NI]; NW],
     inv_d: [[T; NI]; NW],
+}
+
+impl<T: RealField + Copy, const NI: usize, const NW: usize> Scratch<T, NI, NW> {
+    fn zeros() -> Self {
+        let z = T::zero();
+        Self {
+            y: z,
+            clips: 0,
+            big_phi: [z; NW],
+            coef: [[z; NI]; NW],
+            z: [[z; NI]; NW],
+            df: [[z; NI]; NW],
+            inv_d: [[z; NI]; NW],
+        }
+    }
 }
 
 #[cfg(test)]
