@@ -29,6 +29,16 @@ fn bench_model<T: Real>(cr: &mut Criterion, name: &str) {
             mech.reduced_acceleration(black_box(th), black_box(om), black_box(c(5.0)), T::zero())
         })
     });
+    // The plant's stage: the polynomial form from (sin, cos, sec) and one division.
+    let (s, co) = th.sin_cos();
+    let sec = mech.rod_secant(s);
+    g.bench_function("reduced_rhs_sin_cos_sec", |b| {
+        b.iter(|| {
+            let r = mech.reduced_sin_cos_sec(black_box(s), black_box(co), black_box(sec));
+            let f: T = c(5.0);
+            (f * r.da - c::<T>(0.5) * r.dj * om * om - r.dv) / r.j
+        })
+    });
     g.bench_function("kinematics", |b| b.iter(|| mech.kinematics(black_box(th))));
     g.finish();
 }
