@@ -5,8 +5,13 @@ the exact (RTRL) gradient, one learning rate per group, memory reset per sequenc
 shuffling. The NumPy version is vectorized over the wavelons (the recursion over samples
 cannot be vectorized). It is checked to reach the same weights as Rust before timing.
 
-Run:  python benches/numpy_srwnn.py [--sizes 2x2 5x8] [--samples 4000] [--epochs 3]
+Run:  python benches/numpy_srwnn.py [--sizes 2x2 5x8] [--samples 4000] [--epochs 3] [--repeats 3]
 Prints samples per second of each and the speed ratio (single-threaded on both sides).
+
+The machine this runs on is shared, and either side can be slowed by whatever else runs
+during its measurement (repeated single runs gave ratios from 79x to 110x). So the two sides
+are measured alternately ``--repeats`` times and each side's best (highest) rate is used for
+the ratio, the usual way to time on a noisy machine; the spread is printed too.
 """
 
 from __future__ import annotations
@@ -111,6 +116,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=4000)
     ap.add_argument("--epochs", type=int, default=3)
     ap.add_argument("--rust-epochs", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     print(time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), "|", machine())
     print(f"numpy {np.__version__}, slidercrank {sc.__version__}")
@@ -130,20 +136,25 @@ def main() -> None:
         assert err < 1e-9 * max(1.0, np.abs(w_np).max()), f"NumPy and Rust disagree: {err}"
         assert abs(h_np[0] - h_rs[0]) <= 1e-9 * abs(h_np[0]) + 1e-15
 
-        t0 = time.perf_counter()
-        numpy_train(w0, xs, ys, ni, nw, lr, args.epochs)
-        t_np = time.perf_counter() - t0
-        np_rate = args.epochs * n_samples / t_np
+        np_rates, rs_rates = [], []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            numpy_train(w0, xs, ys, ni, nw, lr, args.epochs)
+            np_rates.append(args.epochs * n_samples / (time.perf_counter() - t0))
 
-        rs = sc.SRWNN(ni, nw, weights=w0)
-        t0 = time.perf_counter()
-        sc.train(rs, xs, ys, epochs=args.rust_epochs, lr=lr, shuffle=False)
-        t_rs = time.perf_counter() - t0
-        rs_rate = args.rust_epochs * n_samples / t_rs
+            rs = sc.SRWNN(ni, nw, weights=w0)
+            t0 = time.perf_counter()
+            sc.train(rs, xs, ys, epochs=args.rust_epochs, lr=lr, shuffle=False)
+            rs_rates.append(args.rust_epochs * n_samples / (time.perf_counter() - t0))
+        np_rate, rs_rate = max(np_rates), max(rs_rates)
         print(
-            f"({ni}, {nw}) exact-gradient SGD, {n_samples} samples/epoch: "
+            f"({ni}, {nw}) exact-gradient SGD, {n_samples} samples/epoch, best of {args.repeats}: "
             f"NumPy {np_rate:,.0f} samples/s, Rust {rs_rate:,.0f} samples/s, "
             f"ratio {rs_rate / np_rate:,.0f}x (max |dW| NumPy vs Rust after 1 epoch {err:.1e})"
+        )
+        print(
+            f"    all runs: NumPy {', '.join(f'{r:,.0f}' for r in np_rates)}; "
+            f"Rust {', '.join(f'{r:,.0f}' for r in rs_rates)}"
         )
 
 

@@ -671,9 +671,9 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         self.compute(x)?;
         let e = y_target - self.tmp.y;
         // The gradient goes straight into the update (no gradient vector in between), and
-        // the new weights into the spare buffer, swapped in on success.
+        // the new weights into the spare buffer, copied in on success.
         self.trained(x, mode, lr, e)?;
-        core::mem::swap(&mut self.weights, &mut self.wnext);
+        self.weights = self.wnext;
         self.commit();
         Ok(e)
     }
@@ -972,17 +972,14 @@ fn compute_step<T: RealField + Copy, const NI: usize, const NW: usize>(
                 dfi * (m + t * s[2]),
             ];
             for v in q.iter_mut() {
-                // NaN fails both comparisons and stays NaN, caught by `ok` below.
-                let hi = *v > lim;
-                let lo = *v < -lim;
-                clipped |= hi | lo;
-                *v = if hi {
-                    lim
-                } else if lo {
-                    -lim
-                } else {
-                    *v
-                };
+                // Clamp to [-lim, lim]. Written as `if bound < v { bound } else { v }` the two
+                // selects are exactly maxpd/minpd (and NaN fails the comparisons and stays
+                // NaN, caught by `ok` below). `c != v` flags a clip (and a NaN, harmless:
+                // the recount below finds no clip then, and the step fails anyway).
+                let lo = if -lim > *v { -lim } else { *v };
+                let c = if lim < lo { lim } else { lo };
+                clipped |= c != *v;
+                *v = c;
             }
             ok &= finite(f + q[0] + q[1] + q[2]);
             phi[i] = f;
