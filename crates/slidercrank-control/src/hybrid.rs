@@ -54,7 +54,7 @@ use crate::observer::gt;
 use crate::observer::{Observer, ObserverConfig, ObserverOutput};
 use crate::reference::ReferenceSample;
 use crate::smc::{slider_errors, SmcConfig, SmcState};
-use crate::srwnn::{GradientMode, PerGroup, Srwnn, SrwnnConfig, Weights};
+use crate::srwnn::{sum_sq, sum_sq_diff, GradientMode, PerGroup, Srwnn, SrwnnConfig, Weights};
 use crate::{c, Real};
 use nalgebra::Vector4;
 
@@ -493,11 +493,10 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
     let leak = dt * ad.sigma;
     let r = &ad.rates;
     let rates = [r.a, r.m, r.d, r.theta, r.w];
-    let zero = T::zero();
-    let (mut d2, mut n2) = ([zero; 4], [zero; 4]);
-    let (mut d2r, mut n2r) = (zero, zero);
     let cur = current.parts();
     let w0p = w0.parts();
+    let mut d2 = T::zero();
+    let mut n2 = T::zero();
     for (((out, cur), (g, w0)), rate) in w
         .parts_mut()
         .into_iter()
@@ -506,39 +505,16 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
         .zip(rates)
     {
         let kr = k * rate;
-        let step = |c: T, g: T, w0: T| {
-            let v = c + (kr * g - leak * (c - w0));
-            (v, v - w0)
-        };
-        // Chunks of four with four partial sums: fixed-size bodies, no bounds checks, so
-        // the compiler vectorizes them.
-        let mut oc = out.chunks_exact_mut(4);
-        let mut cc = cur.chunks_exact(4);
-        let mut gc = g.chunks_exact(4);
-        let mut wc = w0.chunks_exact(4);
-        for (((o, c), g), w0) in (&mut oc).zip(&mut cc).zip(&mut gc).zip(&mut wc) {
-            for l in 0..4 {
-                let (v, dv) = step(c[l], g[l], w0[l]);
-                o[l] = v;
-                d2[l] += dv * dv;
-                n2[l] += v * v;
-            }
+        // A pure elementwise pass, then the two sums of squares with partial sums: each
+        // vectorizes (a single loop doing both did not).
+        for (((o, c), g), w0) in out.iter_mut().zip(cur).zip(g).zip(w0) {
+            *o = *c + (kr * *g - leak * (*c - *w0));
         }
-        let rest = oc
-            .into_remainder()
-            .iter_mut()
-            .zip(cc.remainder())
-            .zip(gc.remainder().iter().zip(wc.remainder()));
-        for ((o, c), (g, w0)) in rest {
-            let (v, dv) = step(*c, *g, *w0);
-            *o = v;
-            d2r += dv * dv;
-            n2r += v * v;
-        }
+        d2 += sum_sq_diff(out, w0);
+        n2 += sum_sq(out);
     }
-    let mut n2 = (n2[0] + n2[1]) + (n2[2] + n2[3]) + n2r;
     if ad.radius.is_finite() {
-        let n = ((d2[0] + d2[1]) + (d2[2] + d2[3]) + d2r).sqrt();
+        let n = d2.sqrt();
         if !n.is_finite() {
             return None;
         }

@@ -54,6 +54,7 @@ mod weights;
 pub use exp::exp_poly;
 pub use optim::{Adam, Momentum, Optimizer, Sgd};
 pub use rng::SplitMix64;
+pub(crate) use weights::{sum_sq, sum_sq_diff};
 pub use weights::{Group, Slot, Weights};
 
 use nalgebra::RealField;
