@@ -577,7 +577,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         {
             // dU_NN/dW = c_y dy/dW.
             if self.cfg.output_scale != T::one() {
-                self.grad = self.grad.map(|v| v * self.cfg.output_scale);
+                self.grad.scale(self.cfg.output_scale);
             }
             let mut s = parts.s4.max(-ad.s4_limit).min(ad.s4_limit);
             if ad.authority_weighting {

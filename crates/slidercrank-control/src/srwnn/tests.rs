@@ -100,6 +100,15 @@ fn flat_layout_is_j_major_and_round_trips() {
     }
     assert_eq!(W35::slot(3 + 4), Some(Slot::M(1, 1)));
     assert_eq!(W35::slot(3 + 15 + 14), Some(Slot::D(4, 2)));
+    // In-place scaling touches every entry once, like map.
+    let mut w35 = W35::zeros();
+    for i in 0..W35::LEN {
+        w35.set(i, 1.0 + i as f64).unwrap();
+    }
+    let mapped = w35.map(|v| -0.75 * v);
+    w35.scale(-0.75);
+    assert_eq!(w35, mapped);
+    assert_eq!(w35.get(W35::LEN - 1), Some(-0.75 * W35::LEN as f64));
 }
 
 #[test]

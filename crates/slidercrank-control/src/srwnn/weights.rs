@@ -333,6 +333,16 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
         out
     }
 
+    /// `self *= s`, entrywise, in place (flat loops over the five parts, which vectorize; the
+    /// chained iterator of [`Weights::map`] does not, and a hybrid step scales its gradient).
+    pub fn scale(&mut self, s: T) {
+        for part in self.parts_mut() {
+            for v in part.iter_mut() {
+                *v *= s;
+            }
+        }
+    }
+
     /// `self += s * other`, entrywise.
     pub fn axpy(&mut self, s: T, other: &Self) {
         for k in 0..NI {
