@@ -39,6 +39,17 @@ use nalgebra::RealField;
 pub trait OdeSystem<T, const N: usize> {
     /// Writes `f(t, y)` into `dy` (every component must be written).
     fn rhs(&mut self, t: T, y: &[T; N], dy: &mut [T; N]);
+
+    /// Whether component `i` enters the error norm (all do by default). A system may leave
+    /// out components that are functions of the others and are reset to those functions after
+    /// every call (the plant's sine, cosine and secant of its angle): their local errors do not
+    /// propagate, and what they do to the others within a step shows in the others' estimates.
+    /// At least one component must be in the norm.
+    #[inline(always)]
+    fn in_error_norm(&self, i: usize) -> bool {
+        let _ = i;
+        true
+    }
 }
 
 impl<T, F, const N: usize> OdeSystem<T, N> for F
@@ -488,9 +499,15 @@ impl<T: RealField + Copy> DormandPrince<T> {
             sys.rhs(t_new, &yn, &mut k7);
             self.stats.rhs_evals += 6;
 
-            // Mixed RMS error norm with scale atol + rtol max(|y_old|, |y_new|).
+            // Mixed RMS error norm with scale atol + rtol max(|y_old|, |y_new|), over the
+            // components the system puts in the norm.
             let mut sum = T::zero();
+            let mut count = 0usize;
             for i in 0..N {
+                if !sys.in_error_norm(i) {
+                    continue;
+                }
+                count += 1;
                 let e = hs
                     * (c::<T>(E1) * k1[i]
                         + c::<T>(E3) * k3[i]
@@ -502,7 +519,7 @@ impl<T: RealField + Copy> DormandPrince<T> {
                 let r = e / sk;
                 sum += r * r;
             }
-            let err = (sum / c::<T>(N as f64)).sqrt();
+            let err = (sum / c::<T>(count.max(1) as f64)).sqrt();
             // Non-finite stages (or a zero scale) make err NaN or infinite: reject.
             let finite = err.is_finite() && all_finite(&k7);
 

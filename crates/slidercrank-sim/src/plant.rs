@@ -218,6 +218,12 @@ impl<T: RealField + Copy> OdeSystem<T, 5> for ReducedRhs<'_, T> {
     fn rhs(&mut self, t: T, y: &[T; 5], dy: &mut [T; 5]) {
         (*dy, _) = self.eval(t, y);
     }
+
+    // theta, omega (and the work state): sin, cos and sec are projected after every sample.
+    #[inline(always)]
+    fn in_error_norm(&self, i: usize) -> bool {
+        i < 2
+    }
 }
 
 impl<T: RealField + Copy> OdeSystem<T, 6> for ReducedRhs<'_, T> {
@@ -226,6 +232,12 @@ impl<T: RealField + Copy> OdeSystem<T, 6> for ReducedRhs<'_, T> {
     fn rhs(&mut self, t: T, y: &[T; 6], dy: &mut [T; 6]) {
         let (d, p) = self.eval(t, y);
         *dy = [d[0], d[1], d[2], d[3], d[4], p];
+    }
+
+    // theta, omega (and the work state): sin, cos and sec are projected after every sample.
+    #[inline(always)]
+    fn in_error_norm(&self, i: usize) -> bool {
+        i < 2 || i == 5
     }
 }
 
@@ -271,6 +283,41 @@ pub struct Plant<T: RealField + Copy> {
     /// Right-hand-side evaluations made by the plant itself (first derivative of a sample
     /// without a reusable one), added to the integrator's count in [`Plant::stats`].
     own_evals: u64,
+    /// Samples since sine and cosine were last taken from `sin_cos` itself.
+    since_anchor: u32,
+}
+
+/// Samples between exact `sin_cos` evaluations of the projection (see [`Plant::step_to`]):
+/// the rounding of the rotations in between stays below 256 ulp.
+const ANCHOR_EVERY: u32 = 256;
+
+/// `(sin d, cos d)` for `|d| <= 0.1` from their Taylor series to `d^11` and `d^12` (truncation
+/// below `2e-23`, under the rounding of the result), in Horner form in `d^2`.
+#[inline(always)]
+fn sin_cos_small<T: RealField + Copy>(d: T) -> (T, T) {
+    let d2 = d * d;
+    let s = d
+        * (T::one()
+            - d2 * c::<T>(1.0 / 6.0)
+                * (T::one()
+                    - d2 * c::<T>(1.0 / 20.0)
+                        * (T::one()
+                            - d2 * c::<T>(1.0 / 42.0)
+                                * (T::one()
+                                    - d2 * c::<T>(1.0 / 72.0)
+                                        * (T::one() - d2 * c::<T>(1.0 / 110.0))))));
+    let co = T::one()
+        - d2 * c::<T>(0.5)
+            * (T::one()
+                - d2 * c::<T>(1.0 / 12.0)
+                    * (T::one()
+                        - d2 * c::<T>(1.0 / 30.0)
+                            * (T::one()
+                                - d2 * c::<T>(1.0 / 56.0)
+                                    * (T::one()
+                                        - d2 * c::<T>(1.0 / 90.0)
+                                            * (T::one() - d2 * c::<T>(1.0 / 132.0))))));
+    (s, co)
 }
 
 impl<T: RealField + Copy> fmt::Debug for Plant<T> {
@@ -304,6 +351,7 @@ impl<T: RealField + Copy> Plant<T> {
             work_other: T::zero(),
             fsal: None,
             own_evals: 0,
+            since_anchor: 0,
         };
         plant.set_state(theta0, omega0)?;
         Ok(plant)
@@ -332,6 +380,7 @@ impl<T: RealField + Copy> Plant<T> {
         }
         let (s, cth) = theta1.sin_cos();
         self.y = [theta1, omega, s, cth, self.model.rod_secant(s)];
+        self.since_anchor = 0;
         self.a = self.model.reduced_sin_cos_sec(s, cth, self.y[4]).a;
         self.work = T::zero();
         self.work_other = T::zero();
@@ -422,8 +471,19 @@ impl<T: RealField + Copy> Plant<T> {
             (y5, self.work_other + load_work)
         };
         // Project sin, cos and sec back onto the integrated angle (they agree with it to the
-        // integration tolerance; this keeps them exact from sample to sample).
-        let (s, cth) = y[0].sin_cos();
+        // integration tolerance; this keeps them consistent with it from sample to sample).
+        // The sine and cosine come from those of the last sample turned by the increment
+        // (short Taylor series, exact to round-off for |dtheta| <= 0.1), with an exact
+        // `sin_cos` every ANCHOR_EVERY samples so that the rounding cannot accumulate.
+        let d = y[0] - y0[0];
+        let (s, cth) = if self.since_anchor < ANCHOR_EVERY && d.abs() <= c(0.1) {
+            self.since_anchor += 1;
+            let (sd, cd) = sin_cos_small(d);
+            (y0[2] * cd + y0[3] * sd, y0[3] * cd - y0[2] * sd)
+        } else {
+            self.since_anchor = 0;
+            y[0].sin_cos()
+        };
         y[2] = s;
         y[3] = cth;
         y[4] = self.model.rod_secant(s);
@@ -673,6 +733,27 @@ pub fn open_loop<T: RealField + Copy>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The projected sine, cosine and secant stay those of the integrated angle (to 1e-14)
+    /// over many samples, at crank speeds on both sides of the rotation's range limit.
+    #[test]
+    fn projection_tracks_the_angle() {
+        let model = SliderCrank::<f64>::paper();
+        for (omega, dt) in [(-2.5, 1e-3), (40.0, 1e-3), (-150.0, 1e-3), (3.0, 0.05)] {
+            let mut plant = Plant::new(model, PlantConfig::default()).unwrap();
+            plant.set_state(0.4, omega).unwrap();
+            let mut worst: f64 = 0.0;
+            for k in 0..3000 {
+                plant.step(5.0 * (k as f64 * 0.01).sin(), dt).unwrap();
+                let (s, co) = plant.theta().sin_cos();
+                worst = worst
+                    .max((plant.y[2] - s).abs())
+                    .max((plant.y[3] - co).abs())
+                    .max((plant.y[4] - model.rod_secant(s)).abs());
+            }
+            assert!(worst < 1e-14, "omega {omega}, dt {dt}: {worst:e}");
+        }
+    }
 
     /// The plant's positions, velocities and energy equal the model's kinematics and its
     /// four-coordinate energy.
