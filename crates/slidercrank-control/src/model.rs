@@ -395,13 +395,8 @@ impl<T: Real> SliderCrank<T> {
     /// caller who knows the distance to the top dead centre more accurately than `2 l1 - a`
     /// (for instance from a phase) keeps that accuracy. Both must be in `[0, 2 l1]`.
     pub fn theta_from_slider_parts(&self, a: T, to_top: T, upper: bool) -> T {
-        let (l1, l2) = (self.p.l1, self.p.l2);
-        let (zero, two) = (T::zero(), c::<T>(2.0));
-        // With the wrist pin at x = a + l2 - l1 > 0, the law of cosines gives
-        // 2 l1 x (1 - cos theta1) and 2 l1 x (1 + cos theta1) as products without cancellation.
-        let one_minus = to_top.max(zero) * (a + two * (l2 - l1));
-        let one_plus = a.max(zero) * (a + two * l2);
-        let theta = two * one_minus.sqrt().atan2(one_plus.sqrt());
+        let (one_minus, one_plus) = self.half_angle_parts(a, to_top);
+        let theta = c::<T>(2.0) * one_minus.sqrt().atan2(one_plus.sqrt());
         if upper {
             theta
         } else {
@@ -413,10 +408,8 @@ impl<T: Real> SliderCrank<T> {
     /// from the same half-angle construction (tan(theta1/2) = sqrt(1 - cos) / sqrt(1 + cos)
     /// up to a common factor): `(theta1, sin theta1, cos theta1)` without further trigonometry.
     pub fn theta_from_slider_parts_sin_cos(&self, a: T, to_top: T, upper: bool) -> (T, T, T) {
-        let (l1, l2) = (self.p.l1, self.p.l2);
-        let (zero, two) = (T::zero(), c::<T>(2.0));
-        let one_minus = to_top.max(zero) * (a + two * (l2 - l1));
-        let one_plus = a.max(zero) * (a + two * l2);
+        let two = c::<T>(2.0);
+        let (one_minus, one_plus) = self.half_angle_parts(a, to_top);
         let (rm, rp) = (one_minus.sqrt(), one_plus.sqrt());
         let theta = two * rm.atan2(rp);
         // one_minus + one_plus = 4 l1 (a + l2 - l1) > 0 for l2 > l1.
@@ -427,6 +420,16 @@ impl<T: Real> SliderCrank<T> {
         } else {
             (-theta, -s, cth)
         }
+    }
+
+    /// With the wrist pin at x = a + l2 - l1 > 0, the law of cosines gives
+    /// 2 l1 x (1 - cos theta1) and 2 l1 x (1 + cos theta1) as products without cancellation.
+    fn half_angle_parts(&self, a: T, to_top: T) -> (T, T) {
+        let (l1, l2) = (self.p.l1, self.p.l2);
+        let (zero, two) = (T::zero(), c::<T>(2.0));
+        let one_minus = to_top.max(zero) * (a + two * (l2 - l1));
+        let one_plus = a.max(zero) * (a + two * l2);
+        (one_minus, one_plus)
     }
 
     /// Inertia matrix D(q) of the four unconstrained bodies (symmetric positive definite).
@@ -678,8 +681,7 @@ impl<T: Real> SliderCrank<T> {
         let one = T::one();
         let r = sec_eps;
         let w = cth * r;
-        let de = -k.lam * w;
-        let dde = k.lam_1m * s * (r * r * r);
+        let (de, dde) = self.rod_rates_sec(s, cth, r);
         let g = one + k.lam * w;
         let da = -p.l1 * s * g;
         let dda = -p.l1 * cth * g + p.l1 * s * dde;
@@ -708,24 +710,26 @@ impl<T: Real> SliderCrank<T> {
     /// secant ([`SliderCrank::rod_secant`]), as [`SliderCrank::reduced_sin_cos_sec`] does for
     /// the reduced terms (one `asin` for the rod angle, one division for `cos eps`).
     pub fn kinematics_sin_cos_sec(&self, theta1: T, s: T, cth: T, sec_eps: T) -> Kinematics<T> {
-        let p = &self.p;
-        let k = &self.k;
         let one = T::one();
         // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).
-        let eps = (-k.lam * s).asin();
-        let de = -k.lam * cth * sec_eps;
-        let dde = k.lam_1m * s * (sec_eps * sec_eps * sec_eps);
-        let g = one + k.lam * cth * sec_eps;
+        let eps = (-self.k.lam * s).asin();
+        let (de, dde) = self.rod_rates_sec(s, cth, sec_eps);
+        let r = self.reduced_sin_cos_sec(s, cth, sec_eps);
         Kinematics {
-            q: Vector4::new(
-                theta1,
-                eps - theta1,
-                -eps,
-                p.l1 * cth + p.l2 / sec_eps - (p.l2 - p.l1),
-            ),
-            dq: Vector4::new(one, de - one, -de, -p.l1 * s * g),
-            ddq: Vector4::new(T::zero(), dde, -dde, -p.l1 * cth * g + p.l1 * s * dde),
+            q: Vector4::new(theta1, eps - theta1, -eps, r.a),
+            dq: Vector4::new(one, de - one, -de, r.da),
+            ddq: Vector4::new(T::zero(), dde, -dde, r.dda),
         }
+    }
+
+    /// eps' = -lam cos theta1 sec eps and eps'' = lam (1 - lam^2) sin theta1 sec^3 eps.
+    #[inline(always)]
+    fn rod_rates_sec(&self, s: T, cth: T, sec_eps: T) -> (T, T) {
+        let k = &self.k;
+        (
+            -k.lam * (cth * sec_eps),
+            k.lam_1m * s * (sec_eps * sec_eps * sec_eps),
+        )
     }
 
     /// [`SliderCrank::kinematics`] with the sine and cosine of `theta1` given (they must be

@@ -90,6 +90,11 @@ impl<T: Real> SineReference<T> {
     /// Slider position, velocity and acceleration at time `t`.
     pub fn slider(&self, t: T) -> (T, T, T) {
         let (s, co) = (self.omega * t).sin_cos();
+        self.slider_from_phase(s, co)
+    }
+
+    /// [`SineReference::slider`] from the sine and cosine of the phase `omega t`.
+    fn slider_from_phase(&self, s: T, co: T) -> (T, T, T) {
         let w = self.omega;
         (
             self.offset + self.amplitude * s,
@@ -116,9 +121,7 @@ impl<T: Real> SineReference<T> {
         let one = T::one();
         let w = self.omega;
         let (sp, cp) = (w * t).sin_cos();
-        let a = self.offset + self.amplitude * sp;
-        let da = self.amplitude * w * cp;
-        let dda = -self.amplitude * w * w * sp;
+        let (a, da, dda) = self.slider_from_phase(sp, cp);
         // Distances to the top and from the bottom dead centre from the phase, as
         // A (1 - sin) and A (1 + sin), not as 2 l1 - a_d and a_d: near a dead centre those
         // differences cancel and so would theta1_d. The smaller of 1 -/+ sin is cos^2 over the

@@ -189,7 +189,27 @@ struct ReducedRhs<'a, T: RealField + Copy> {
     last_inv_j: T,
 }
 
-impl<T: RealField + Copy> ReducedRhs<'_, T> {
+impl<'a, T: RealField + Copy> ReducedRhs<'a, T> {
+    /// The right-hand side of a plant with `force` held (for the integrator and for
+    /// [`Plant::acceleration`]).
+    fn new(
+        model: &'a SliderCrank<T>,
+        config: &PlantConfig<T>,
+        disturbance: Option<&'a (dyn Fn(T) -> T + Send + Sync)>,
+        force: T,
+    ) -> Self {
+        ReducedRhs {
+            model,
+            force,
+            friction: config.friction_viscous,
+            load: config.load_torque,
+            disturbance,
+            last_theta: c(f64::NAN),
+            last_da: T::zero(),
+            last_inv_j: T::one(),
+        }
+    }
+
     /// The derivatives of theta, omega, sin theta, cos theta, sec eps, and the power of the
     /// non-conservative terms other than F1.
     #[inline(always)]
@@ -426,16 +446,12 @@ impl<T: RealField + Copy> Plant<T> {
         if t1 <= t0 {
             return Err(PlantError::OutOfRange("t1"));
         }
-        let mut sys = ReducedRhs {
-            model: &self.model,
+        let mut sys = ReducedRhs::new(
+            &self.model,
+            &self.config,
+            self.disturbance.as_deref(),
             force,
-            friction: self.config.friction_viscous,
-            load: self.config.load_torque,
-            disturbance: self.disturbance.as_deref(),
-            last_theta: c(f64::NAN),
-            last_da: T::zero(),
-            last_inv_j: T::one(),
-        };
+        );
         let y0 = self.y;
         let mut dy = match self.fsal {
             // The right-hand side is affine in the held force: switch it without evaluating.
@@ -577,11 +593,14 @@ impl<T: RealField + Copy> Plant<T> {
     /// Crank acceleration (rad/s^2) the plant's equation gives now for a held `force`
     /// (including friction, load and the disturbance at the current time).
     pub fn acceleration(&self, force: T) -> T {
-        let omega = self.y[1];
-        let r = self.model.reduced_sin_cos(self.y[2], self.y[3]);
-        let d = self.disturbance.as_ref().map_or(T::zero(), |f| f(self.t));
-        let tau = self.config.load_torque - self.config.friction_viscous * omega;
-        ((force + d) * r.da + tau - c::<T>(0.5) * r.dj * omega * omega - r.dv) / r.j
+        // The same right-hand side the integration stages evaluate.
+        let mut sys = ReducedRhs::new(
+            &self.model,
+            &self.config,
+            self.disturbance.as_deref(),
+            force,
+        );
+        sys.eval(self.t, &self.y).0[1]
     }
 
     /// Accelerations in the paper's coordinates for a held `force`:
