@@ -13,7 +13,9 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, Criterion};
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_sim::integrate::{rk4_step, DormandPrince, DormandPrinceConfig};
-use slidercrank_sim::plant::{default_initial_state, open_loop, Plant, PlantConfig};
+use slidercrank_sim::plant::{
+    default_initial_state, open_loop, run_open_loop_into, OpenLoopRun, Plant, PlantConfig,
+};
 
 /// On-CPU time of the current thread in nanoseconds, if the kernel reports it.
 fn on_cpu_ns() -> Option<u64> {
@@ -54,6 +56,17 @@ fn plant_benches(c: &mut Criterion) {
                 cpu_time(iters, || {
                     open_loop(mech, cfg, black_box(&force), dt, None, None).unwrap()
                 })
+            })
+        });
+        // The same run into the arrays of the previous one (no allocation, no page faults).
+        let mut out = OpenLoopRun::default();
+        let (th0, om0) = default_initial_state(&mech);
+        g.bench_function(format!("open_loop_{name}_reused_arrays"), |b| {
+            b.iter(|| {
+                let mut p = Plant::new(mech, cfg).unwrap();
+                p.set_state(th0, om0).unwrap();
+                run_open_loop_into(&mut p, black_box(&force), dt, &mut out).unwrap();
+                out.t.len()
             })
         });
         // Stepping only (what a closed-loop runner pays for the plant).

@@ -651,20 +651,58 @@ pub struct OpenLoopRun<T> {
     pub stats: Stats,
 }
 
-impl<T: RealField + Copy> OpenLoopRun<T> {
-    fn with_capacity(n: usize) -> Self {
+// By hand: the derive would ask for `T: Default`, which empty arrays do not need.
+impl<T> Default for OpenLoopRun<T> {
+    /// A run with no samples and no capacity (to be filled by [`run_open_loop_into`]).
+    fn default() -> Self {
         Self {
-            t: Vec::with_capacity(n + 1),
-            q: Vec::with_capacity(n + 1),
-            qd: Vec::with_capacity(n + 1),
-            theta: Vec::with_capacity(n + 1),
-            omega: Vec::with_capacity(n + 1),
-            force: Vec::with_capacity(n),
-            energy: Vec::with_capacity(n + 1),
-            work: Vec::with_capacity(n + 1),
-            work_other: Vec::with_capacity(n + 1),
+            t: Vec::new(),
+            q: Vec::new(),
+            qd: Vec::new(),
+            theta: Vec::new(),
+            omega: Vec::new(),
+            force: Vec::new(),
+            energy: Vec::new(),
+            work: Vec::new(),
+            work_other: Vec::new(),
             stats: Stats::default(),
         }
+    }
+}
+
+impl<T: RealField + Copy> OpenLoopRun<T> {
+    fn with_capacity(n: usize) -> Self {
+        let mut run = Self::default();
+        run.reserve(n);
+        run
+    }
+
+    /// Empties every array (keeping its capacity) and zeroes the statistics.
+    pub fn clear(&mut self) {
+        self.t.clear();
+        self.q.clear();
+        self.qd.clear();
+        self.theta.clear();
+        self.omega.clear();
+        self.force.clear();
+        self.energy.clear();
+        self.work.clear();
+        self.work_other.clear();
+        self.stats = Stats::default();
+    }
+
+    /// Room for a run of `n` held forces (`n + 1` samples) without reallocating.
+    fn reserve(&mut self, n: usize) {
+        let m = n + 1;
+        self.t.reserve(m);
+        self.q.reserve(m);
+        self.qd.reserve(m);
+        self.theta.reserve(m);
+        self.omega.reserve(m);
+        self.force.reserve(n);
+        self.energy.reserve(m);
+        self.work.reserve(m);
+        self.work_other.reserve(m);
     }
 
     fn record(&mut self, plant: &Plant<T>) {
@@ -681,12 +719,46 @@ impl<T: RealField + Copy> OpenLoopRun<T> {
 }
 
 /// Runs a plant open loop from its current state: `force[k]` held for `dt` each.
-/// Checks every force and `dt` before integrating anything.
+/// Checks every force and `dt` before integrating anything. One allocation per output array
+/// (see [`run_open_loop_into`] to reuse the arrays of an earlier run).
 pub fn run_open_loop<T: RealField + Copy>(
     plant: &mut Plant<T>,
     force: &[T],
     dt: T,
 ) -> Result<OpenLoopRun<T>, PlantError> {
+    let mut run = OpenLoopRun::with_capacity(force.len());
+    run_open_loop_into(plant, force, dt, &mut run)?;
+    Ok(run)
+}
+
+/// [`run_open_loop`] into the arrays of `out`, which are cleared first and keep their
+/// capacity: a loop of many runs (a parameter sweep in one thread) allocates nothing after
+/// the first. Fresh arrays of a whole run (about 1.2 MB for 10 s at 1 kHz) are otherwise
+/// returned to the operating system when dropped (glibc trims them) and faulted in again page
+/// by page by the next run, which on this project's virtual machines costs about 15% of a 10 s
+/// run (`docs/integrators.md`).
+///
+/// On an error `out` holds the samples up to the failing one (or nothing if the arguments were
+/// rejected before integrating).
+///
+/// ```
+/// use slidercrank_control::model::SliderCrank;
+/// use slidercrank_sim::plant::{run_open_loop_into, OpenLoopRun, Plant, PlantConfig};
+///
+/// let mut out = OpenLoopRun::default();
+/// for f in [0.0f64, 5.0, 10.0] {
+///     let mut plant = Plant::new(SliderCrank::paper(), PlantConfig::default()).unwrap();
+///     run_open_loop_into(&mut plant, &[f; 500], 1e-3, &mut out).unwrap();
+///     assert_eq!(out.t.len(), 501);
+/// }
+/// ```
+pub fn run_open_loop_into<T: RealField + Copy>(
+    plant: &mut Plant<T>,
+    force: &[T],
+    dt: T,
+    out: &mut OpenLoopRun<T>,
+) -> Result<(), PlantError> {
+    out.clear();
     if !dt.is_finite() {
         return Err(PlantError::NonFinite("dt"));
     }
@@ -696,10 +768,10 @@ pub fn run_open_loop<T: RealField + Copy>(
     if !force.iter().all(|f| f.is_finite()) {
         return Err(PlantError::NonFinite("force"));
     }
+    out.reserve(force.len());
     let stats0 = plant.stats();
     let t_start = plant.time();
-    let mut run = OpenLoopRun::with_capacity(force.len());
-    run.record(plant);
+    out.record(plant);
     for (k, &f) in force.iter().enumerate() {
         // Sample times t_start + k dt, without accumulating t += dt.
         let t1 = t_start + c::<T>((k + 1) as f64) * dt;
@@ -708,16 +780,16 @@ pub fn run_open_loop<T: RealField + Copy>(
             return Err(PlantError::OutOfRange("dt"));
         }
         plant.step_to(f, t1)?;
-        run.force.push(f);
-        run.record(plant);
+        out.force.push(f);
+        out.record(plant);
     }
     let s = plant.stats();
-    run.stats = Stats {
+    out.stats = Stats {
         accepted: s.accepted - stats0.accepted,
         rejected: s.rejected - stats0.rejected,
         rhs_evals: s.rhs_evals - stats0.rhs_evals,
     };
-    Ok(run)
+    Ok(())
 }
 
 /// Open-loop simulation from `t = 0`: builds a plant, starts it at `(theta0, omega0)`

@@ -5,7 +5,8 @@ use nalgebra::Vector4;
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_sim::integrate::{DormandPrince, DormandPrinceConfig};
 use slidercrank_sim::plant::{
-    default_initial_state, open_loop, run_open_loop, Plant, PlantConfig, PlantError,
+    default_initial_state, open_loop, run_open_loop, run_open_loop_into, OpenLoopRun, Plant,
+    PlantConfig, PlantError,
 };
 
 fn model() -> SliderCrank<f64> {
@@ -360,4 +361,32 @@ fn sample_times_do_not_accumulate_rounding() {
         (plant.time(), plant.theta(), plant.omega(), plant.work())
     );
     assert_eq!(plant.time(), 0.25);
+}
+
+/// A run into reused arrays equals a fresh run, bit for bit, without reallocating; a rejected
+/// argument leaves the arrays empty.
+#[test]
+fn run_into_reused_arrays_equals_a_fresh_run() {
+    let dt = 1e-3;
+    let (th, om) = default_initial_state(&model());
+    let mut out = OpenLoopRun::default();
+    let mut ptrs = None;
+    for scale in [1.0, -2.0, 0.5] {
+        let force: Vec<f64> = force_profile(3000, dt).iter().map(|f| scale * f).collect();
+        let fresh = open_loop(model(), PlantConfig::default(), &force, dt, None, None).unwrap();
+        let mut plant = Plant::new(model(), PlantConfig::default()).unwrap();
+        plant.set_state(th, om).unwrap();
+        run_open_loop_into(&mut plant, &force, dt, &mut out).unwrap();
+        assert_eq!(out, fresh, "scale {scale}");
+        let now = (out.t.as_ptr(), out.q.as_ptr(), out.energy.as_ptr());
+        if let Some(before) = ptrs {
+            assert_eq!(now, before, "the arrays were reallocated");
+        }
+        ptrs = Some(now);
+    }
+    let mut plant = Plant::new(model(), PlantConfig::default()).unwrap();
+    let err = run_open_loop_into(&mut plant, &[1.0, f64::NAN], dt, &mut out).unwrap_err();
+    assert_eq!(err, PlantError::NonFinite("force"));
+    assert!(out.t.is_empty() && out.q.is_empty() && out.force.is_empty());
+    assert_eq!(plant.time(), 0.0, "nothing was integrated");
 }
