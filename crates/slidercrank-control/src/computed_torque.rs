@@ -359,16 +359,15 @@ impl<T: Real> FullComputedTorque<T> {
         let red = cfg.model.reduced(theta);
         let sigma = smoothstep((red.da.abs() - cfg.blend_lo) / (cfg.blend_hi - cfg.blend_lo));
         let one = T::one();
-        // Slider space, only where sigma > 0 (then |a'| > blend_lo >= 0).
+        // Slider space, weighted by sigma: where sigma > 0, |a'| > blend_lo >= 0; where
+        // sigma = 0 (a' may be 0), a' is replaced by 1 so that the unused term stays finite
+        // (a select, not a branch: the same arithmetic every step).
         let e4 = r.a - m.q[3];
         let de4 = r.da - m.qd[3];
         let centripetal = red.dda * w * w;
-        let (acc_s, acc_s_ff) = if sigma > T::zero() {
-            let v = r.dda + cfg.kv * de4 + cfg.kp * e4;
-            ((v - centripetal) / red.da, (r.dda - centripetal) / red.da)
-        } else {
-            (T::zero(), T::zero())
-        };
+        let da_s = if sigma > T::zero() { red.da } else { one };
+        let v = r.dda + cfg.kv * de4 + cfg.kp * e4;
+        let (acc_s, acc_s_ff) = ((v - centripetal) / da_s, (r.dda - centripetal) / da_s);
         // Crank space (wrapped angle error: a whole-turn offset is not an error).
         let acc_c_ff = r.alpha1;
         let acc_c =

@@ -473,7 +473,10 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
 ///
 /// One pass over the weight groups computes the update with the leak, the squared
 /// distance to `W0` (for the projection) and `|w|^2`, with four partial sums so that it
-/// vectorizes; the projection pass runs only when the ball is left.
+/// vectorizes; a second pass applies the projection, with a zero factor inside the ball.
+/// `active = false` (dead zone, frozen under saturation) runs the same passes with a zero
+/// step and no leak, which leaves the weights as they are: the cost of a step does not
+/// depend on the data.
 #[allow(clippy::too_many_arguments)]
 fn adapted<T: Real, const NI: usize, const NW: usize>(
     ad: &Adaptation<T>,
@@ -482,6 +485,7 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
     g: &Weights<T, NI, NW>,
     s4: T,
     dt: T,
+    active: bool,
     w: &mut Weights<T, NI, NW>,
 ) -> Option<T> {
     let norm = if ad.normalize {
@@ -489,8 +493,9 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
     } else {
         T::one()
     };
-    let k = dt * s4 / norm;
-    let leak = dt * ad.sigma;
+    let on = if active { T::one() } else { T::zero() };
+    let k = dt * s4 / norm * on;
+    let leak = dt * ad.sigma * on;
     let r = &ad.rates;
     let rates = [r.a, r.m, r.d, r.theta, r.w];
     let cur = current.parts();
@@ -518,15 +523,17 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
         if !n.is_finite() {
             return None;
         }
-        if n > ad.radius {
-            // w = w0 + (w - w0) radius / n
-            let s = ad.radius / n;
-            for (p, p0) in w.parts_mut().into_iter().zip(w0.parts()) {
-                for (v, v0) in p.iter_mut().zip(p0) {
-                    *v = *v0 + (*v - *v0) * s;
-                }
+        // w = w0 + (w - w0) radius / n outside the ball, written as w + (w0 - w) f with
+        // f = 1 - radius / n, and f = 0 inside (then w + (w0 - w) 0 is w exactly), so the
+        // pass runs every step. Without an update f is 0 too: weights projected onto the
+        // sphere by an earlier step may sit an ulp outside it, and must not move.
+        let f = (T::one() - ad.radius / n).max(T::zero()) * on;
+        n2 = T::zero();
+        for (p, p0) in w.parts_mut().into_iter().zip(w0.parts()) {
+            for (v, v0) in p.iter_mut().zip(p0) {
+                *v += (*v0 - *v) * f;
             }
-            n2 = w.norm_squared();
+            n2 += sum_sq(p);
         }
     }
     n2.is_finite().then_some(n2)
@@ -571,10 +578,11 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         }
         self.net.commit();
         let (force, saturated) = self.cfg.smc.force_limit.apply(u);
-        if ad.enabled
-            && parts.s4.abs() > ad.s4_dead_zone
-            && !(saturated && ad.freeze_when_saturated)
-        {
+        if ad.enabled {
+            // Outside the dead zone and not frozen: the update moves the weights. Otherwise
+            // the same passes run with a zero step (constant cost per step).
+            let active =
+                parts.s4.abs() > ad.s4_dead_zone && !(saturated && ad.freeze_when_saturated);
             // dU_NN/dW = c_y dy/dW.
             if self.cfg.output_scale != T::one() {
                 self.grad.scale(self.cfg.output_scale);
@@ -591,6 +599,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
                 &self.grad,
                 s,
                 dt,
+                active,
                 &mut self.next,
             );
             match next {

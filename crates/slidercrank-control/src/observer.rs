@@ -29,13 +29,19 @@
 //! and the error `e_{k-1}` of the previous call are propagated to `t_k`:
 //!
 //! ```text
-//! xhat2_k = xhat2_{k-1} + dt (f(q_{k-1}, xhat2_{k-1}, F_{k-1}) - k1 e_{k-1} - k0 sw(e_{k-1}))
+//! inj     = k1 e_{k-1} + k0 sw(e_{k-1})
+//! fa      = f(q_{k-1}, xhat2_{k-1}, F_{k-1})
+//! xhat2p  = xhat2_{k-1} + dt (fa - inj)                  (predictor)
+//! fb      = f(q_k, xhat2p, F_{k-1})                      (at the new measurement)
+//! xhat2_k = xhat2_{k-1} + dt ((fa + fb) / 2 - inj)
 //! xhat1_k = xhat1_{k-1} + dt (xhat2_{k-1} + xhat2_k) / 2 - dt lp e_{k-1}
 //! e_k     = xhat1_k - q_k
 //! ```
 //!
-//! (semi-implicit Euler on the velocity, trapezoid on the position, so that the estimate
-//! is the velocity at `t_k` rather than the interval mean, which would lag by `dt/2 a`).
+//! (a Heun-type step on the model term and the trapezoid on the position, so that the
+//! estimate is the velocity at `t_k` rather than the interval mean, which would lag by
+//! `dt/2 a`; the injection stays explicit, which keeps the error map linear; details and
+//! measurements in `docs/controllers.md`).
 //! The linear error dynamics per coordinate are `[e; ev]_k = M [e; ev]_{k-1}` with
 //! `M = [[1 - dt lp - dt^2 k1 / 2, dt], [-dt k1, 1]]`, trace `2 - dt lp - dt^2 k1/2`,
 //! determinant `1 - dt lp + dt^2 k1/2`. By the Jury test both eigenvalues are inside the

@@ -403,8 +403,14 @@ impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
         let mut wt = self.weights;
         let mut k_rb = self.k_rb;
         let frozen = saturated && s4 * u > T::zero();
-        if cfg.adapt && !frozen {
-            let g = s4 * dt;
+        if cfg.adapt {
+            // Frozen: the same arithmetic with a zero step (the cost of a step does not depend
+            // on the data; the guards below leave guarded weights as they are).
+            let (g, s4_abs) = if frozen {
+                (T::zero(), T::zero())
+            } else {
+                (s4 * dt, s4.abs())
+            };
             for j in 0..NW {
                 wt.w[j] += cfg.eta_w * g * grad.w[j];
                 for k in 0..NI {
@@ -416,13 +422,16 @@ impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
                 }
             }
             let wn = wt.w.iter().fold(T::zero(), |s, w| s + *w * *w).sqrt();
-            if wn > cfg.w_max {
-                let f = cfg.w_max / wn;
-                for w in wt.w.iter_mut() {
-                    *w *= f;
-                }
+            // Scaled back onto the ball |w| <= w_max (a factor of 1 inside it).
+            let f = if wn > cfg.w_max {
+                cfg.w_max / wn
+            } else {
+                T::one()
+            };
+            for w in wt.w.iter_mut() {
+                *w *= f;
             }
-            k_rb = (k_rb + cfg.eta_rb * s4.abs() * dt).min(cfg.k_rb_max);
+            k_rb = (k_rb + cfg.eta_rb * s4_abs * dt).min(cfg.k_rb_max);
         }
         let out = ControlOutput {
             force,

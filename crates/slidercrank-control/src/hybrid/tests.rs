@@ -463,3 +463,69 @@ fn explore_authority_weighting() {
         }
     }
 }
+
+/// In the dead zone, and frozen under saturation, the update runs with a zero step: the
+/// weights stay exactly as they were (with a radius, so the projection pass runs too); outside
+/// both they move.
+#[test]
+fn dead_zone_and_freeze_leave_the_weights_exactly() {
+    let base = {
+        let mut cfg = HybridConfig::tuned(random_weights(9), InputSpec::extended());
+        cfg.adaptation.radius = 5.0;
+        cfg.adaptation.sigma = 0.5;
+        cfg.adaptation.freeze_when_saturated = false;
+        cfg
+    };
+    let run = |cfg: HybridConfig<f64, 5, 4>, offset: f64| {
+        let mut ctl = H5::new(cfg).unwrap();
+        let w_start = *ctl.network().weights();
+        let mut saturated = 0;
+        for k in 0..200 {
+            let (mut m, r) = sample(k as f64 * 1e-3);
+            m.q[3] -= offset;
+            let out = ctl.update(&m, &r, 1e-3);
+            assert_eq!(out.fault, Fault::None);
+            saturated += usize::from(out.saturated);
+        }
+        (w_start, *ctl.network().weights(), saturated)
+    };
+    // A dead zone wider than any |s4| of the run.
+    let mut cfg = base;
+    cfg.adaptation.s4_dead_zone = 1e3;
+    let (w_start, w_end, _) = run(cfg, 0.0);
+    assert_eq!(w_start, w_end, "dead zone");
+    // Frozen under saturation, after the weights have left W0 (so that a leak that was not
+    // switched off would show): unsaturated steps first, then a large error against a 30 N
+    // limit; every saturated step keeps the weights of the step before.
+    let mut cfg = base;
+    cfg.smc.force_limit = crate::control::ForceLimit::new(30.0).unwrap();
+    cfg.adaptation.freeze_when_saturated = true;
+    let mut ctl = H5::new(cfg).unwrap();
+    let (mut moved, mut frozen_steps) = (false, 0);
+    for k in 0..400 {
+        let (mut m, r) = sample(k as f64 * 1e-3);
+        // Small errors for 200 steps: the measured state is put on the reference.
+        if k < 200 {
+            let mech = SliderCrank::<f64>::paper();
+            (m.q, m.qd) = mech.state_from_reduced(r.theta1, r.omega1);
+            m.q[3] -= 1e-4;
+        } else {
+            m.q[3] -= 0.1;
+        }
+        let before = *ctl.network().weights();
+        let out = ctl.update(&m, &r, 1e-3);
+        if out.saturated {
+            assert_eq!(*ctl.network().weights(), before, "k = {k}: frozen");
+            frozen_steps += usize::from(k >= 200);
+        } else {
+            moved |= *ctl.network().weights() != before;
+        }
+    }
+    assert!(moved, "the unsaturated steps adapt");
+    assert!(frozen_steps >= 190, "saturated steps: {frozen_steps}");
+    // Neither: the weights move.
+    let mut cfg = base;
+    cfg.adaptation.s4_dead_zone = 0.0;
+    let (w_start, w_end, _) = run(cfg, 0.0);
+    assert_ne!(w_start, w_end, "adaptation on");
+}
