@@ -13,7 +13,7 @@ use slidercrank_sim::closed_loop::presets::{
     override_names, run_batch, ControllerKind, ControllerSpec, Preset, Scenario, OBSERVER_OVERRIDES,
 };
 use slidercrank_sim::closed_loop::{
-    ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, RunStatus, VelocitySource,
+    ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, RunStatus, Sample, VelocitySource,
 };
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
@@ -213,8 +213,9 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
         if x.is_nan() {
             return Err(Error::value("force_limit", "must not be NaN"));
         }
-        run.force_limit = if x.is_infinite() && x > 0.0 {
-            None
+        // +inf: no limit at all, also not the preset's own (None would keep that).
+        run.force_limit = if x == f64::INFINITY {
+            Some(x)
         } else {
             Some(positive("force_limit", x)?)
         };
@@ -291,10 +292,6 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
     ))
 }
 
-fn flatten4(rows: &[[f64; 4]]) -> Vec<f64> {
-    rows.iter().flat_map(|r| r.iter().copied()).collect()
-}
-
 fn status_str(s: &RunStatus) -> &'static str {
     match s {
         RunStatus::Completed => "completed",
@@ -320,29 +317,29 @@ fn run_to_dict<'py>(
     d.set_item("message", run.status.to_string())?;
     d.set_item("completed", run.status.is_completed())?;
     d.set_item("dt", run.dt)?;
-    d.set_item("t", vec_to_py1(py, run.t))?;
-    d.set_item("q", rows_to_py(py, n, 4, flatten4(&run.q))?)?;
-    d.set_item("qd", rows_to_py(py, n, 4, flatten4(&run.qd))?)?;
-    d.set_item("q_meas", rows_to_py(py, n, 4, flatten4(&run.q_meas))?)?;
-    d.set_item("q_hat", rows_to_py(py, n, 4, flatten4(&run.q_hat))?)?;
-    d.set_item("qd_hat", rows_to_py(py, n, 4, flatten4(&run.qd_hat))?)?;
-    d.set_item("a_d", vec_to_py1(py, run.a_d))?;
-    d.set_item("da_d", vec_to_py1(py, run.da_d))?;
-    d.set_item("theta1_d", vec_to_py1(py, run.theta1_d))?;
-    d.set_item("e4", vec_to_py1(py, run.e4))?;
-    d.set_item("s4", vec_to_py1(py, run.s4))?;
-    d.set_item("u_smc", vec_to_py1(py, run.u_smc))?;
-    d.set_item("u_nn", vec_to_py1(py, run.u_nn))?;
-    d.set_item("force", vec_to_py1(py, run.force))?;
-    d.set_item("weight_norm", vec_to_py1(py, run.weight_norm))?;
-    let sat: Vec<f64> = run
-        .saturated
-        .iter()
-        .map(|&b| f64::from(u8::from(b)))
-        .collect();
-    d.set_item("saturated", vec_to_py1(py, sat))?;
-    let fault: Vec<f64> = run.fault.iter().map(|&f| f64::from(f)).collect();
-    d.set_item("fault", vec_to_py1(py, fault))?;
+    let col = |f: fn(&Sample) -> f64| -> Vec<f64> { run.signal(f).collect() };
+    let rows =
+        |f: fn(&Sample) -> [f64; 4]| -> Vec<f64> { run.samples.iter().flat_map(f).collect() };
+    d.set_item("t", vec_to_py1(py, col(|s| s.t)))?;
+    d.set_item("q", rows_to_py(py, n, 4, rows(|s| s.q))?)?;
+    d.set_item("qd", rows_to_py(py, n, 4, rows(|s| s.qd))?)?;
+    d.set_item("q_meas", rows_to_py(py, n, 4, rows(|s| s.q_meas))?)?;
+    d.set_item("q_hat", rows_to_py(py, n, 4, rows(|s| s.q_hat))?)?;
+    d.set_item("qd_hat", rows_to_py(py, n, 4, rows(|s| s.qd_hat))?)?;
+    d.set_item("a_d", vec_to_py1(py, col(|s| s.a_d)))?;
+    d.set_item("da_d", vec_to_py1(py, col(|s| s.da_d)))?;
+    d.set_item("theta1_d", vec_to_py1(py, col(|s| s.theta1_d)))?;
+    d.set_item("e4", vec_to_py1(py, col(|s| s.e4)))?;
+    d.set_item("s4", vec_to_py1(py, col(|s| s.s4)))?;
+    d.set_item("u_smc", vec_to_py1(py, col(|s| s.u_smc)))?;
+    d.set_item("u_nn", vec_to_py1(py, col(|s| s.u_nn)))?;
+    d.set_item("force", vec_to_py1(py, col(|s| s.force)))?;
+    d.set_item("weight_norm", vec_to_py1(py, col(|s| s.weight_norm)))?;
+    d.set_item(
+        "saturated",
+        vec_to_py1(py, col(|s| f64::from(u8::from(s.saturated)))),
+    )?;
+    d.set_item("fault", vec_to_py1(py, col(|s| f64::from(s.fault))))?;
     d.set_item("rhs_evals", run.stats.rhs_evals)?;
     let m = PyDict::new(py);
     for (k, v) in metrics.fields() {

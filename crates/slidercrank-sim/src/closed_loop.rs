@@ -15,8 +15,8 @@
 //!
 //! The controller and the observer are built on the *nominal* model; the plant uses the *true*
 //! parameters of [`ClosedLoopConfig::plant_params`], so model mismatch is a matter of passing two
-//! different [`Params`]. Everything recorded per sample is preallocated once per run from the
-//! number of steps (one allocation per array, none per step).
+//! different [`Params`]. Everything recorded per sample goes into one array of [`Sample`]s,
+//! allocated once per run from the number of steps (none per step).
 //!
 //! ```
 //! use nalgebra::Vector4;
@@ -101,6 +101,12 @@ pub struct ClosedLoopConfig {
     pub plant_config: PlantConfig<f64>,
     /// The slider reference.
     pub reference: SineReference<f64>,
+    /// The model whose kinematics turn the slider reference into the crank reference
+    /// (`theta1_d`, `omega1_d`, `alpha1_d`) handed to the controller: the controller's nominal
+    /// model, which is all a real controller knows. `None`: the plant's own parameters. The
+    /// recorded `theta1_d` (and the crank-angle metric) always uses the plant's geometry, the
+    /// crank angle at which the true mechanism puts the slider at `a_d`.
+    pub reference_params: Option<Params<f64>>,
     /// Initial plant state `(theta1, omega1)`; `None`: the reference-consistent state of the spec.
     pub initial_state: Option<(f64, f64)>,
     /// Initial velocity estimate of the observer, rad/s and m/s (the spec: zero).
@@ -113,7 +119,9 @@ pub struct ClosedLoopConfig {
     pub quant_m: f64,
     /// Seed of the measurement noise.
     pub seed: u64,
-    /// Actuator force limit |F1| <= limit, N (`None`: unlimited).
+    /// Actuator force limit |F1| <= limit, N (`None`: unlimited). In a
+    /// [`presets::Scenario`] the same value is the controller's limit: `None` keeps the
+    /// preset's own (40 N for the tuned presets), `Some(f64::INFINITY)` removes it.
     pub force_limit: Option<f64>,
     /// Where the controller's velocities come from.
     pub velocity: VelocitySource,
@@ -134,6 +142,7 @@ impl ClosedLoopConfig {
             plant_params: Params::paper(),
             plant_config: PlantConfig::default(),
             reference: SineReference::paper(),
+            reference_params: None,
             initial_state: None,
             observer_qd0: [0.0; 4],
             noise_std: [0.0; 4],
@@ -181,6 +190,10 @@ impl ClosedLoopConfig {
             return Err(ClosedLoopError::OutOfRange("t_final"));
         }
         self.plant_params.validate().map_err(PlantError::Model)?;
+        if let Some(p) = &self.reference_params {
+            p.validate()
+                .map_err(|e| ClosedLoopError::Config("reference_params", e.into()))?;
+        }
         self.plant_config.validate()?;
         if let Some((th, om)) = self.initial_state {
             if !th.is_finite() {
@@ -315,46 +328,56 @@ pub fn fault_code(f: Fault) -> u8 {
     }
 }
 
-/// The record of a closed-loop run, one entry per controller sample `t_k = k dt` (time-first).
-/// The force `force[k]` is held over `[t_k, t_k + dt)`; the state is the one at `t_k`.
+/// One recorded controller sample of a closed-loop run (SI units). The force is held over
+/// `[t, t + dt)`; the state is the one at `t`.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Sample {
+    /// Sample time `t_k = k dt`, s.
+    pub t: f64,
+    /// True positions q = (theta1, theta2, theta3, a).
+    pub q: [f64; 4],
+    /// True velocities.
+    pub qd: [f64; 4],
+    /// Measured positions (after noise and quantization).
+    pub q_meas: [f64; 4],
+    /// Observer's position estimate (the measurement when no observer runs).
+    pub q_hat: [f64; 4],
+    /// Observer's velocity estimate (the true velocities when no observer runs).
+    pub qd_hat: [f64; 4],
+    /// Slider reference a_d, m.
+    pub a_d: f64,
+    /// Slider reference velocity, m/s.
+    pub da_d: f64,
+    /// Crank-angle reference theta1_d(a_d) on the plant's geometry, rad (kinematically
+    /// consistent, not wrapped).
+    pub theta1_d: f64,
+    /// True slider tracking error e4 = a_d - a, m.
+    pub e4: f64,
+    /// The controller's sliding variable s4, m/s.
+    pub s4: f64,
+    /// The controller's SMC / feedback part, N.
+    pub u_smc: f64,
+    /// The controller's network / feed-forward part, N.
+    pub u_nn: f64,
+    /// The force applied to the plant, N (after both the controller's and the runner's limit).
+    pub force: f64,
+    /// The norm of the adapted weights.
+    pub weight_norm: f64,
+    /// Whether a force limit clipped the sample.
+    pub saturated: bool,
+    /// Fault code ([`fault_code`]).
+    pub fault: u8,
+}
+
+/// The record of a closed-loop run: one [`Sample`] per controller sample `t_k = k dt`, in
+/// time order, in one array allocated once for the whole run (its capacity is the number of
+/// steps; nothing is allocated per step).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClosedLoopRun {
     /// Sample time, s.
     pub dt: f64,
-    /// Sample times, s.
-    pub t: Vec<f64>,
-    /// True positions q = (theta1, theta2, theta3, a).
-    pub q: Vec<[f64; 4]>,
-    /// True velocities.
-    pub qd: Vec<[f64; 4]>,
-    /// Measured positions (after noise and quantization).
-    pub q_meas: Vec<[f64; 4]>,
-    /// Observer's position estimate (the measurement when no observer runs).
-    pub q_hat: Vec<[f64; 4]>,
-    /// Observer's velocity estimate (the true velocities when no observer runs).
-    pub qd_hat: Vec<[f64; 4]>,
-    /// Slider reference a_d, m.
-    pub a_d: Vec<f64>,
-    /// Slider reference velocity, m/s.
-    pub da_d: Vec<f64>,
-    /// Crank-angle reference theta1_d(a_d), rad (kinematically consistent, not wrapped).
-    pub theta1_d: Vec<f64>,
-    /// True slider tracking error e4 = a_d - a, m.
-    pub e4: Vec<f64>,
-    /// The controller's sliding variable s4, m/s.
-    pub s4: Vec<f64>,
-    /// The controller's SMC / feedback part, N.
-    pub u_smc: Vec<f64>,
-    /// The controller's network / feed-forward part, N.
-    pub u_nn: Vec<f64>,
-    /// The force applied to the plant, N (after both the controller's and the runner's limit).
-    pub force: Vec<f64>,
-    /// The norm of the adapted weights.
-    pub weight_norm: Vec<f64>,
-    /// Whether a force limit clipped the sample.
-    pub saturated: Vec<bool>,
-    /// Fault codes ([`fault_code`]).
-    pub fault: Vec<u8>,
+    /// The samples (fewer than the steps if the run stopped early, see `status`).
+    pub samples: Vec<Sample>,
     /// How the run ended.
     pub status: RunStatus,
     /// Integrator statistics of the run.
@@ -365,23 +388,7 @@ impl ClosedLoopRun {
     fn with_capacity(n: usize, dt: f64) -> Self {
         ClosedLoopRun {
             dt,
-            t: Vec::with_capacity(n),
-            q: Vec::with_capacity(n),
-            qd: Vec::with_capacity(n),
-            q_meas: Vec::with_capacity(n),
-            q_hat: Vec::with_capacity(n),
-            qd_hat: Vec::with_capacity(n),
-            a_d: Vec::with_capacity(n),
-            da_d: Vec::with_capacity(n),
-            theta1_d: Vec::with_capacity(n),
-            e4: Vec::with_capacity(n),
-            s4: Vec::with_capacity(n),
-            u_smc: Vec::with_capacity(n),
-            u_nn: Vec::with_capacity(n),
-            force: Vec::with_capacity(n),
-            weight_norm: Vec::with_capacity(n),
-            saturated: Vec::with_capacity(n),
-            fault: Vec::with_capacity(n),
+            samples: Vec::with_capacity(n),
             status: RunStatus::Completed,
             stats: Stats::default(),
         }
@@ -389,12 +396,17 @@ impl ClosedLoopRun {
 
     /// Number of recorded samples.
     pub fn len(&self) -> usize {
-        self.t.len()
+        self.samples.len()
     }
 
     /// Whether nothing was recorded.
     pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
+        self.samples.is_empty()
+    }
+
+    /// One signal over the run, for example `run.signal(|s| s.e4)`.
+    pub fn signal<'a, R>(&'a self, f: impl Fn(&Sample) -> R + 'a) -> impl Iterator<Item = R> + 'a {
+        self.samples.iter().map(f)
     }
 }
 
@@ -466,6 +478,15 @@ where
         return Err(ClosedLoopError::Unsupported("observer"));
     }
     let model = SliderCrank::new(cfg.plant_params).map_err(PlantError::Model)?;
+    // The controller's crank reference comes from its own (nominal) geometry; only when that
+    // differs from the plant's is a second sample taken for the recorded theta1_d.
+    let reference_model = match cfg.reference_params {
+        Some(p) if p != cfg.plant_params => Some(
+            SliderCrank::new(p)
+                .map_err(|e| ClosedLoopError::Config("reference_params", e.into()))?,
+        ),
+        _ => None,
+    };
     let mut plant = Plant::new(model, cfg.plant_config)?;
     if let Some((th, om)) = cfg.initial_state {
         plant.set_state(th, om)?;
@@ -512,7 +533,11 @@ where
             VelocitySource::Observer => qd_hat,
             VelocitySource::True => qd,
         };
-        let r: ReferenceSample<f64> = cfg.reference.sample(plant.model(), t);
+        let r_true: ReferenceSample<f64> = cfg.reference.sample(plant.model(), t);
+        let r = match &reference_model {
+            Some(m) => cfg.reference.sample(m, t),
+            None => r_true,
+        };
         let out: ControlOutput<f64> = controller.update(
             &Measurement {
                 q: q_meas,
@@ -533,24 +558,26 @@ where
             force = force.clamp(-limit, limit);
             saturated = true;
         }
-        let e4 = r.a - q[3];
-        run.t.push(t);
-        run.q.push(arr(&q));
-        run.qd.push(arr(&qd));
-        run.q_meas.push(arr(&q_meas));
-        run.q_hat.push(arr(&q_hat));
-        run.qd_hat.push(arr(&qd_hat));
-        run.a_d.push(r.a);
-        run.da_d.push(r.da);
-        run.theta1_d.push(r.theta1);
-        run.e4.push(e4);
-        run.s4.push(out.s4);
-        run.u_smc.push(out.u_smc);
-        run.u_nn.push(out.u_nn);
-        run.force.push(force);
-        run.weight_norm.push(out.weight_norm);
-        run.saturated.push(saturated);
-        run.fault.push(fault_code(fault));
+        let e4 = r_true.a - q[3];
+        run.samples.push(Sample {
+            t,
+            q: arr(&q),
+            qd: arr(&qd),
+            q_meas: arr(&q_meas),
+            q_hat: arr(&q_hat),
+            qd_hat: arr(&qd_hat),
+            a_d: r.a,
+            da_d: r.da,
+            theta1_d: r_true.theta1,
+            e4,
+            s4: out.s4,
+            u_smc: out.u_smc,
+            u_nn: out.u_nn,
+            force,
+            weight_norm: out.weight_norm,
+            saturated,
+            fault: fault_code(fault),
+        });
         let within = e4.abs() <= cfg.divergence_bound && qd[0].abs() <= cfg.divergence_speed;
         if !within {
             run.status = RunStatus::Diverged { t };

@@ -194,20 +194,22 @@ impl Metrics {
 
     /// The measures of a closed-loop run.
     pub fn of_run(run: &ClosedLoopRun, cfg: &MetricsConfig) -> Metrics {
-        let theta1: Vec<f64> = run.q.iter().map(|q| q[0]).collect();
-        let v: Vec<f64> = run.qd.iter().map(|q| q[3]).collect();
-        let v_hat: Vec<f64> = run.qd_hat.iter().map(|q| q[3]).collect();
+        // The signals as columns (the run stores whole samples).
+        let col =
+            |f: fn(&crate::closed_loop::Sample) -> f64| -> Vec<f64> { run.signal(f).collect() };
+        let saturated: Vec<bool> = run.signal(|s| s.saturated).collect();
+        let fault: Vec<u8> = run.signal(|s| s.fault).collect();
         Metrics::from_signals(
             &Signals {
-                t: &run.t,
-                e4: &run.e4,
-                force: &run.force,
-                theta1: &theta1,
-                theta1_d: &run.theta1_d,
-                slider_v: &v,
-                slider_v_hat: &v_hat,
-                saturated: &run.saturated,
-                fault: &run.fault,
+                t: &col(|s| s.t),
+                e4: &col(|s| s.e4),
+                force: &col(|s| s.force),
+                theta1: &col(|s| s.q[0]),
+                theta1_d: &col(|s| s.theta1_d),
+                slider_v: &col(|s| s.qd[3]),
+                slider_v_hat: &col(|s| s.qd_hat[3]),
+                saturated: &saturated,
+                fault: &fault,
             },
             cfg,
         )

@@ -133,19 +133,17 @@ fn records_every_sample_preallocated() {
     assert_eq!(run.status, RunStatus::Completed);
     assert_eq!(run.len(), 2000);
     // One allocation per array: the capacity is exactly the number of steps.
-    assert_eq!(run.t.capacity(), 2000);
-    assert_eq!(run.q.capacity(), 2000);
-    assert_eq!(run.force.capacity(), 2000);
-    assert_eq!(run.fault.capacity(), 2000);
-    for (k, &t) in run.t.iter().enumerate() {
+    assert_eq!(run.samples.capacity(), 2000);
+    for (k, t) in run.signal(|s| s.t).enumerate() {
         assert!((t - k as f64 * 1e-3).abs() < 1e-12);
     }
     // The first sample is the reference-consistent initial state: zero error.
-    assert!(run.e4[0].abs() < 1e-12);
-    assert!((run.q[0][3] - 0.3).abs() < 1e-12);
+    assert!(run.samples[0].e4.abs() < 1e-12);
+    assert!((run.samples[0].q[3] - 0.3).abs() < 1e-12);
     // e4 recorded is the true error a_d - a.
     for k in 0..run.len() {
-        assert!((run.e4[k] - (run.a_d[k] - run.q[k][3])).abs() < 1e-15);
+        let s = &run.samples[k];
+        assert!((s.e4 - (s.a_d - s.q[3])).abs() < 1e-15);
     }
 }
 
@@ -193,25 +191,25 @@ fn zero_order_hold_timing_and_observer_wiring() {
     // The observer at sample k sees the force held over [t_{k-1}, t_k].
     assert_eq!(obs.forces.len(), run.len() - 1);
     for k in 1..run.len() {
-        assert_eq!(obs.forces[k - 1], run.force[k - 1]);
+        assert_eq!(obs.forces[k - 1], run.samples[k - 1].force);
     }
     // The first velocity estimate is the configured one; later ones are the differences.
-    assert_eq!(run.qd_hat[0], [1.0, 2.0, 3.0, 4.0]);
+    assert_eq!(run.samples[0].qd_hat, [1.0, 2.0, 3.0, 4.0]);
     assert_eq!(ctrl.seen[0].0.qd, Vector4::new(1.0, 2.0, 3.0, 4.0));
     for k in 1..run.len() {
-        let v = (run.q_meas[k][3] - run.q_meas[k - 1][3]) / 1e-3;
-        assert!((run.qd_hat[k][3] - v).abs() < 1e-9);
+        let v = (run.samples[k].q_meas[3] - run.samples[k - 1].q_meas[3]) / 1e-3;
+        assert!((run.samples[k].qd_hat[3] - v).abs() < 1e-9);
         // ... and reach the controller.
-        assert_eq!(ctrl.seen[k].0.qd[3], run.qd_hat[k][3]);
-        assert_eq!(ctrl.seen[k].1, run.t[k]);
+        assert_eq!(ctrl.seen[k].0.qd[3], run.samples[k].qd_hat[3]);
+        assert_eq!(ctrl.seen[k].1, run.samples[k].t);
     }
     // The force at t_k changes the state only after t_k: the state at t_1 depends on F_0 only.
     let mut c2 = short(0.002);
     c2.velocity = VelocitySource::True;
     let a = run_closed_loop(&mut Constant(5.0), None, &c2).unwrap();
     let b = run_closed_loop(&mut Constant(-5.0), None, &c2).unwrap();
-    assert_eq!(a.q[0], b.q[0]);
-    assert!(a.q[1][3] != b.q[1][3]);
+    assert_eq!(a.samples[0].q, b.samples[0].q);
+    assert!(a.samples[1].q[3] != b.samples[1].q[3]);
 }
 
 #[test]
@@ -233,15 +231,10 @@ fn noise_is_seeded_and_has_the_requested_spread() {
     assert_eq!(r1, r2, "same seed, same run");
     cfg.seed = 12;
     let r3 = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
-    assert_ne!(r1.force, r3.force);
+    assert!(r1.signal(|s| s.force).ne(r3.signal(|s| s.force)));
     let n = r1.len() as f64;
     let sd = |i: usize| {
-        let s: f64 = r1
-            .q_meas
-            .iter()
-            .zip(&r1.q)
-            .map(|(m, q)| (m[i] - q[i]).powi(2))
-            .sum();
+        let s: f64 = r1.signal(|s| (s.q_meas[i] - s.q[i]).powi(2)).sum();
         (s / n).sqrt()
     };
     assert!((sd(0) / 1e-3 - 1.0).abs() < 0.06, "{}", sd(0));
@@ -255,7 +248,7 @@ fn encoder_quantization() {
     cfg.quant_m = 1e-5;
     cfg.quant_rad = 2.0 * std::f64::consts::PI / 4096.0;
     let run = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
-    for (m, q) in run.q_meas.iter().zip(&run.q) {
+    for (m, q) in run.signal(|s| (s.q_meas, s.q)) {
         let a = m[3] / 1e-5;
         assert!((a - a.round()).abs() < 1e-6);
         assert!((m[3] - q[3]).abs() <= 0.5e-5 + 1e-12);
@@ -270,8 +263,8 @@ fn force_limit_clips_and_flags() {
     let mut cfg = short(0.3);
     cfg.force_limit = Some(10.0);
     let run = run_closed_loop(&mut Constant(1000.0), None, &cfg).unwrap();
-    assert!(run.force.iter().all(|&f| f == 10.0));
-    assert!(run.saturated.iter().all(|&s| s));
+    assert!(run.signal(|s| s.force).all(|f| f == 10.0));
+    assert!(run.signal(|s| s.saturated).all(|b| b));
     let m = Metrics::of_run(
         &run,
         &MetricsConfig {
@@ -288,9 +281,9 @@ fn non_finite_controller_output_is_held_and_flagged() {
     let cfg = short(0.2);
     let run = run_closed_loop(&mut Constant(f64::NAN), None, &cfg).unwrap();
     assert!(run.status.is_completed());
-    assert!(run.force.iter().all(|&f| f == 0.0));
-    assert!(run.fault.iter().all(|&f| f == 2));
-    assert!(run.q.iter().flatten().all(|v| v.is_finite()));
+    assert!(run.signal(|s| s.force).all(|f| f == 0.0));
+    assert!(run.signal(|s| s.fault).all(|f| f == 2));
+    assert!(run.samples.iter().flat_map(|s| s.q).all(|v| v.is_finite()));
 }
 
 #[test]
@@ -306,7 +299,7 @@ fn divergence_stops_the_run_and_says_so() {
         RunStatus::Diverged { t } => {
             assert!(t < 10.0);
             assert_eq!(run.len(), (t / 1e-3).round() as usize + 1);
-            assert!(run.e4.last().unwrap().abs() > 0.05);
+            assert!(run.samples.last().unwrap().e4.abs() > 0.05);
         }
         other => panic!("expected divergence, got {other}"),
     }
@@ -330,4 +323,71 @@ fn dyn_controller_works() {
     let mut c: Box<dyn Controller<f64>> = Box::new(PdFf::new(None));
     let run = run_closed_loop(c.as_mut(), None, &cfg).unwrap();
     assert_eq!(run.len(), 100);
+}
+
+/// Records the crank reference it is given and applies a small constant force.
+struct RefSpy(Vec<f64>);
+
+impl Controller<f64> for RefSpy {
+    fn update(
+        &mut self,
+        _m: &Measurement<f64>,
+        r: &ReferenceSample<f64>,
+        _dt: f64,
+    ) -> ControlOutput<f64> {
+        self.0.push(r.theta1);
+        ControlOutput {
+            force: 1.0,
+            u_smc: 1.0,
+            ..Default::default()
+        }
+    }
+    fn reset(&mut self) {
+        self.0.clear();
+    }
+}
+
+/// The controller's crank reference comes from its nominal geometry, the recorded
+/// `theta1_d` from the plant's: with a longer true rod they differ by the geometry alone.
+#[test]
+fn crank_reference_from_the_nominal_geometry() {
+    let nominal = Params::paper();
+    let mut cfg = short(0.5);
+    cfg.divergence_bound = 10.0;
+    cfg.plant_params = Params {
+        l2: nominal.l2 * 1.1,
+        ..nominal
+    };
+    cfg.reference_params = Some(nominal);
+    let mut spy = RefSpy(Vec::new());
+    let run = run_closed_loop(&mut spy, None, &cfg).unwrap();
+    assert_eq!(spy.0.len(), run.len());
+    let (m_nom, m_true) = (
+        SliderCrank::new(nominal).unwrap(),
+        SliderCrank::new(cfg.plant_params).unwrap(),
+    );
+    let mut largest_gap: f64 = 0.0;
+    for (k, (&given, s)) in spy.0.iter().zip(&run.samples).enumerate() {
+        let (t, recorded) = (s.t, s.theta1_d);
+        let a_d = cfg.reference.slider(t).0;
+        // Each one puts its own mechanism's slider at a_d.
+        assert!(
+            (m_nom.kinematics(given).q[3] - a_d).abs() < 1e-12,
+            "k = {k}"
+        );
+        assert!(
+            (m_true.kinematics(recorded).q[3] - a_d).abs() < 1e-12,
+            "k = {k}"
+        );
+        largest_gap = largest_gap.max((given - recorded).abs());
+    }
+    assert!(
+        largest_gap > 1e-2,
+        "the geometries should differ: {largest_gap}"
+    );
+
+    // Without reference_params (or with the plant's own) both are the plant's.
+    cfg.reference_params = None;
+    let run = run_closed_loop(&mut spy, None, &cfg).unwrap();
+    assert_eq!(spy.0, run.signal(|s| s.theta1_d).collect::<Vec<_>>());
 }

@@ -3,9 +3,10 @@
 //! bounds (not exact trajectories).
 
 use slidercrank_control::model::Params;
+use slidercrank_control::observer::ModelTerm;
 use slidercrank_sim::closed_loop::presets::{
-    build_controller, build_observer, override_names, run_batch, run_scenario, ControllerKind,
-    ControllerSpec, Preset, Scenario,
+    build_controller, build_observer, observer_config, override_names, run_batch, run_scenario,
+    ControllerKind, ControllerSpec, Preset, Scenario,
 };
 use slidercrank_sim::closed_loop::{ClosedLoopConfig, ClosedLoopError};
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
@@ -149,6 +150,90 @@ fn force_limit_reaches_the_controller_and_the_plant() {
     let mut s = scenario(ControllerKind::ComputedTorque, Preset::Tuned, 2.0);
     s.run.force_limit = Some(5.0);
     let run = run_scenario(&s).unwrap();
-    assert!(run.force.iter().all(|f| f.abs() <= 5.0));
-    assert!(run.saturated.iter().any(|&b| b));
+    assert!(run.signal(|s| s.force).all(|f| f.abs() <= 5.0));
+    assert!(run.signal(|s| s.saturated).any(|b| b));
+}
+
+/// `None` keeps a tuned preset's own 40 N limit; an infinite limit removes it.
+#[test]
+fn infinite_force_limit_removes_the_presets_limit() {
+    let peak = |limit: Option<f64>| {
+        let mut s = scenario(ControllerKind::Smc, Preset::Tuned, 0.5);
+        // Start 0.3 rad off the reference: the first samples ask for a large force.
+        let (th, om) = slidercrank_sim::plant::default_initial_state(
+            &slidercrank_control::model::SliderCrank::new(Params::paper()).unwrap(),
+        );
+        s.run.initial_state = Some((th + 0.3, om));
+        s.run.force_limit = limit;
+        let run = run_scenario(&s).unwrap();
+        run.signal(|s| s.force).fold(0.0f64, |m, f| m.max(f.abs()))
+    };
+    let kept = peak(None);
+    let removed = peak(Some(f64::INFINITY));
+    assert!((kept - 40.0).abs() < 1e-9, "preset limit: peak {kept}");
+    assert!(removed > 41.0, "no limit: peak {removed}");
+}
+
+/// The observer's model term and integral gain are reachable by override, and the paper-literal
+/// (open-chain) observer closes the tuned loop too; bad codes are named.
+#[test]
+fn observer_model_term_and_ki_overrides() {
+    let nominal = Params::paper();
+    let over = |v: &[(&str, f64)]| -> Vec<(String, f64)> {
+        v.iter().map(|(k, x)| (k.to_string(), *x)).collect()
+    };
+    for (code, term) in [
+        (0.0, ModelTerm::Constrained),
+        (1.0, ModelTerm::Unconstrained),
+        (2.0, ModelTerm::None),
+    ] {
+        let cfg = observer_config(
+            Preset::Tuned,
+            &nominal,
+            &over(&[("observer.model_term", code), ("observer.ki", 30.0)]),
+        )
+        .unwrap();
+        assert_eq!(cfg.model_term, term);
+        assert_eq!(cfg.ki, [30.0; 4]);
+    }
+    for bad in [3.0, 0.5, -1.0] {
+        let err = observer_config(
+            Preset::Tuned,
+            &nominal,
+            &over(&[("observer.model_term", bad)]),
+        )
+        .unwrap_err();
+        assert_eq!(
+            err,
+            ClosedLoopError::OutOfRange("observer.model_term"),
+            "{bad}"
+        );
+    }
+    // The paper-literal model term in the tuned hybrid loop: it runs and stays bounded (its
+    // open-chain acceleration ignores the linkage's reaction, so the estimate is worse).
+    let mut s = scenario(ControllerKind::Hybrid, Preset::Tuned, 3.0);
+    s.controller.overrides = over(&[("observer.model_term", 1.0)]);
+    let run = run_scenario(&s).unwrap();
+    assert!(run.status.is_completed(), "{}", run.status);
+    let mcfg = MetricsConfig {
+        t_start: 1.0,
+        t_end: 3.0,
+        ..MetricsConfig::default()
+    };
+    let m = Metrics::of_run(&run, &mcfg);
+    println!(
+        "paper-literal model term: RMS e4 {:.3e} m, observer {:.3} %",
+        m.rms_e4, m.observer_rms_v_pct
+    );
+    assert!(
+        m.rms_e4.is_finite() && m.rms_e4 < 1e-3,
+        "RMS e4 {}",
+        m.rms_e4
+    );
+    // Measured 5.7 % (the closed-chain term: below 0.001 %, `tuned_presets_track_...`).
+    assert!(
+        m.observer_rms_v_pct > 1.0 && m.observer_rms_v_pct < 20.0,
+        "observer {} %",
+        m.observer_rms_v_pct
+    );
 }

@@ -17,7 +17,7 @@ use slidercrank_control::control::{ConfigError, Controller, ForceLimit};
 use slidercrank_control::hybrid::{Hybrid, HybridConfig, InputSpec};
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_control::observer::{
-    Observer as SmObserver, ObserverConfig, Switching, VelocityProjection,
+    ModelTerm, Observer as SmObserver, ObserverConfig, Switching, VelocityProjection,
 };
 use slidercrank_control::pid::{Pid, PidConfig};
 use slidercrank_control::smc::{SlidingLaw, Smc, SmcConfig};
@@ -199,8 +199,26 @@ pub fn override_names(kind: ControllerKind) -> &'static [&'static str] {
 
 /// Observer overrides (prefix `observer.` in a [`ControllerSpec`]'s overrides): `wn` and `zeta`
 /// set `k1 = wn^2`, `lp = 2 zeta wn` on every coordinate; `k0` the switching gain;
-/// `boundary_layer` (0: sign); `project` (0/1) the tangent projection.
-pub const OBSERVER_OVERRIDES: &[&str] = &["wn", "zeta", "k0", "boundary_layer", "project"];
+/// `boundary_layer` (0: sign); `project` (0/1) the tangent projection; `ki` the integral
+/// (disturbance) injection gain on every coordinate; `model_term` the model term `f` by its
+/// [`MODEL_TERM_CODES`] code (0: closed chain, 1: the paper-literal open chain, 2: none).
+pub const OBSERVER_OVERRIDES: &[&str] = &[
+    "wn",
+    "zeta",
+    "k0",
+    "boundary_layer",
+    "project",
+    "ki",
+    "model_term",
+];
+
+/// The codes of the `observer.model_term` override, in order: 0 the closed-chain (KKT) model
+/// term, 1 the paper-literal `D^-1 (tau - C qd - g)` of eq. (5), 2 no model term.
+pub const MODEL_TERM_CODES: [ModelTerm; 3] = [
+    ModelTerm::Constrained,
+    ModelTerm::Unconstrained,
+    ModelTerm::None,
+];
 
 fn cfg_err(name: &'static str) -> impl Fn(ConfigError) -> ClosedLoopError {
     move |e| ClosedLoopError::Config(name, e)
@@ -523,6 +541,13 @@ pub fn observer_config(
                     VelocityProjection::None
                 }
             }
+            "ki" => cfg.ki = [v; 4],
+            "model_term" => {
+                cfg.model_term = *MODEL_TERM_CODES
+                    .get(v as usize)
+                    .filter(|_| v >= 0.0 && v.fract() == 0.0)
+                    .ok_or(ClosedLoopError::OutOfRange("observer.model_term"))?;
+            }
             _ => {}
         }
     }
@@ -566,12 +591,16 @@ pub struct Scenario {
     pub run: ClosedLoopConfig,
 }
 
-/// Runs one scenario: builds the controller and the observer, then [`run_closed_loop`].
+/// Runs one scenario: builds the controller and the observer, then [`run_closed_loop`], with
+/// the crank reference taken from the nominal model (`run.reference_params` is set to
+/// `nominal`).
 pub fn run_scenario(s: &Scenario) -> Result<ClosedLoopRun, ClosedLoopError> {
-    s.run.validate()?;
-    let mut ctrl = build_controller(&s.controller, &s.nominal, s.run.force_limit)?;
+    let mut run = s.run;
+    run.reference_params = Some(s.nominal);
+    run.validate()?;
+    let mut ctrl = build_controller(&s.controller, &s.nominal, run.force_limit)?;
     let mut obs = build_observer(s.controller.preset, &s.nominal, &s.controller.overrides)?;
-    run_closed_loop(ctrl.as_mut(), Some(&mut obs), &s.run)
+    run_closed_loop(ctrl.as_mut(), Some(&mut obs), &run)
 }
 
 /// Runs scenarios in parallel (rayon), results in the order of `scenarios`.
