@@ -4,9 +4,10 @@
 #               the paper's reproduction (figures 4-7, metrics.csv/md, targets) into results/
 #   make test   set everything up and run every check (Rust and Python); .ci/run calls this
 #
-# Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.9) with pip and venv.
-# Network: crates.io and PyPI only (cargo fetches crates, pip fetches numpy, matplotlib, maturin,
-# pytest, ruff, mypy). Everything Python goes into .venv; nothing is installed system-wide.
+# Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.11) with pip and venv.
+# Network: crates.io and PyPI only (cargo fetches crates, pip fetches a current pip, numpy,
+# matplotlib, maturin, pytest, ruff, mypy). Everything Python goes into .venv; nothing is
+# installed system-wide.
 
 SHELL := /bin/bash
 .SHELLFLAGS := -euo pipefail -c
@@ -36,7 +37,10 @@ help:
 $(VPY):
 	$(PYTHON) -m venv $(VENV)
 
+# pip is upgraded first: a venv gets the pip its Python shipped with, which may be older than
+# what maturin's editable installs and the dependencies' wheels need.
 $(EXT): $(VPY) $(RUST_SOURCES)
+	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet --editable '.[dev]'
 	@test -f $@ || { echo "expected the extension at $@ after the install" >&2; exit 1; }
 	@touch $@

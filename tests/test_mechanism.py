@@ -475,7 +475,8 @@ def test_energy_conserved_without_force(any_mech: sc.SliderCrank) -> None:
     # Zero force, no friction: relative energy drift below 1e-9 over 20 s at tight tolerances.
     res = sc.open_loop(np.zeros(20_000), 1e-3, any_mech, rtol=1e-11, atol=1e-13)
     e0 = res.energy[0]
-    energy = np.array([any_mech.energy(q, qd) for q, qd in zip(res.q[::100], res.qd[::100])])
+    pairs = zip(res.q[::100], res.qd[::100], strict=True)
+    energy = np.array([any_mech.energy(q, qd) for q, qd in pairs])
     drift = np.max(np.abs(energy - e0)) / abs(e0)
     assert drift < 1e-9, drift
     assert abs(res.theta[-1] - res.theta[0]) > 4 * math.pi  # it really moved (several turns)

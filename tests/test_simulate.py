@@ -3,12 +3,17 @@ input, determinism with noise. (Bounds, not exact trajectories.)"""
 
 from __future__ import annotations
 
+import importlib
+import math
+import re
+
 import numpy as np
 import pytest
 
 import slidercrank as sc
 from slidercrank.simulate import (
     CONTROLLERS,
+    ControllerLike,
     HybridConfig,
     PidConfig,
     SmcConfig,
@@ -16,6 +21,46 @@ from slidercrank.simulate import (
 )
 
 SHORT = {"t_final": 4.0, "window": (2.0, 4.0)}
+
+# (The package attributes sc.simulate and sc.reproduce are the functions, which hide the
+# submodules of the same name: the modules come from importlib.)
+_SIM = importlib.import_module("slidercrank.simulate")
+_REP = importlib.import_module("slidercrank.reproduce")
+
+
+@pytest.mark.parametrize(
+    ("name", "module"),
+    [
+        ("ControllerConfig", _SIM),
+        ("HybridConfig", _SIM),
+        ("SmcConfig", _SIM),
+        ("ComputedTorqueConfig", _SIM),
+        ("ComputedTorqueFullConfig", _SIM),
+        ("WnnConfig", _SIM),
+        ("PidConfig", _SIM),
+        ("SimulationResult", _SIM),
+        ("simulate", _SIM),
+        ("simulate_many", _SIM),
+        ("reproduce", _REP),
+        ("Reproduction", _REP),
+    ],
+)
+def test_package_exports_the_closed_loop_api(name: str, module: object) -> None:
+    assert getattr(sc, name) is getattr(module, name)
+    assert name in sc.__all__
+
+
+def test_package_all_is_in_sync() -> None:
+    assert sorted(set(sc.__all__)) == sorted(sc.__all__), "duplicates in __all__"
+    for name in sc.__all__:
+        assert hasattr(sc, name), name
+    # Every config class of simulate.py is exported.
+    configs = {
+        n
+        for n, v in vars(_SIM).items()
+        if isinstance(v, type) and issubclass(v, _SIM.ControllerConfig)
+    }
+    assert configs <= set(sc.__all__), configs - set(sc.__all__)
 
 
 def test_result_arrays_are_time_first_and_consistent() -> None:
@@ -109,6 +154,30 @@ def test_force_limit_is_respected() -> None:
     assert res.metrics["saturation_fraction"] > 0
 
 
+def test_infinite_force_limit_removes_the_presets_limit() -> None:
+    # A start 0.3 rad off the reference asks for more than the tuned SMC's own 40 N.
+    theta0, omega0 = sc.default_initial_state()
+    kw = {"t_final": 0.5, "window": (0.0, 0.5), "theta0": theta0 + 0.3, "omega0": omega0}
+    kept = sc.simulate("smc", **kw)
+    assert np.max(np.abs(kept.force)) == pytest.approx(40.0)
+    removed = sc.simulate("smc", force_limit=math.inf, **kw)
+    assert np.max(np.abs(removed.force)) > 41.0
+    with pytest.raises(ValueError, match="force_limit"):
+        sc.simulate("smc", force_limit=-math.inf, t_final=0.1)
+
+
+def test_observer_model_term_is_selectable() -> None:
+    closed = sc.simulate(SmcConfig(observer={"model_term": "closed_chain"}), **SHORT)
+    paper = sc.simulate(SmcConfig(observer={"model_term": "paper"}), **SHORT)
+    # The open-chain term ignores the linkage's reaction: a clearly worse velocity estimate
+    # (measured about 0.0001 % vs several %), and the loop still closes.
+    assert closed.metrics["observer_rms_v_pct"] < 0.01
+    assert 1.0 < paper.metrics["observer_rms_v_pct"] < 20.0, paper.metrics
+    assert paper.completed
+    with pytest.raises(ValueError, match="model_term"):
+        sc.simulate(SmcConfig(observer={"model_term": "kkt"}), t_final=0.1)
+
+
 def test_config_objects_and_dicts() -> None:
     base = sc.simulate("smc", **SHORT)
     soft = sc.simulate(SmcConfig(kb=30.0), **SHORT)
@@ -123,12 +192,96 @@ def test_config_objects_and_dicts() -> None:
     assert pid.preset == "paper"
 
 
-def test_paper_preset_divergence_is_reported() -> None:
-    res = sc.simulate("hybrid", preset="paper", t_final=10.0)
-    assert res.status in ("completed", "diverged", "plant_failed")
-    if not res.completed:
-        assert "diverged" in res.message or "failed" in res.message
-        assert len(res.t) < 10_000
+def test_preset_argument_applies_to_a_controller_given_by_name() -> None:
+    assert sc.simulate("pid", t_final=0.1).preset == "tuned"
+    assert sc.simulate("pid", preset=None, t_final=0.1).preset == "tuned"
+    assert sc.simulate("pid", preset="paper", t_final=0.1).preset == "paper"
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [PidConfig(kp=100.0), {"kind": "pid", "kp": 100.0}],
+    ids=["config", "dict"],
+)
+def test_preset_argument_applies_to_a_config_without_a_preset(controller: ControllerLike) -> None:
+    assert PidConfig().preset is None
+    tuned = sc.simulate(controller, t_final=0.5)
+    paper = sc.simulate(controller, preset="paper", t_final=0.5)
+    assert (tuned.preset, paper.preset) == ("tuned", "paper")
+    assert not np.array_equal(tuned.force, paper.force)
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [PidConfig(preset="paper"), {"kind": "pid", "preset": "paper"}],
+    ids=["config", "dict"],
+)
+def test_own_preset_of_a_config_or_dict_wins(controller: ControllerLike) -> None:
+    own = sc.simulate(controller, t_final=0.5)
+    assert own.preset == "paper"
+    by_name = sc.simulate("pid", preset="paper", t_final=0.5)
+    np.testing.assert_array_equal(own.force, by_name.force)
+    # The same preset again is no conflict.
+    again = sc.simulate(controller, preset="paper", t_final=0.5)
+    np.testing.assert_array_equal(again.force, own.force)
+    # ... also through simulate_many.
+    (many,) = simulate_many([{"controller": controller, "t_final": 0.5}])
+    assert many.preset == "paper"
+
+
+@pytest.mark.parametrize(
+    ("controller", "other"),
+    [
+        (PidConfig(preset="paper"), "tuned"),
+        ({"kind": "pid", "preset": "paper"}, "tuned"),
+        (SmcConfig(preset="tuned"), "paper"),
+        ({"kind": "smc", "preset": "tuned"}, "paper"),
+    ],
+    ids=["config", "dict", "config-tuned", "dict-tuned"],
+)
+def test_preset_argument_contradicting_the_own_preset_is_an_error(
+    controller: ControllerLike, other: str
+) -> None:
+    with pytest.raises(ValueError, match=r"^preset="):
+        sc.simulate(controller, preset=other, t_final=0.1)
+    with pytest.raises(ValueError, match=r"^preset="):
+        simulate_many([{"controller": controller, "preset": other, "t_final": 0.1}])
+
+
+def test_preset_of_the_wrong_type_is_a_type_error() -> None:
+    with pytest.raises(TypeError, match="^preset"):
+        sc.simulate("pid", preset=1, t_final=0.1)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="^preset"):
+        sc.simulate({"kind": "pid", "preset": 1}, t_final=0.1)
+
+
+_HEAVY = sc.SliderCrank().scaled_inertia(1.3)
+
+
+@pytest.mark.parametrize("heavy", [False, True], ids=["nominal", "heavy"])
+@pytest.mark.parametrize("controller", ["hybrid", "computed_torque", "wnn", "computed_torque_full"])
+def test_paper_preset_divergence_is_reported(controller: str, heavy: bool) -> None:
+    # README: with the paper preset every run of the reproduction diverges between 2.8 and
+    # 6.6 s, except the WNN on the heavier plant, which completes but tracks with ~0.23 m RMS.
+    res = sc.simulate(controller, preset="paper", t_final=10.0, plant=_HEAVY if heavy else None)
+    if controller == "wnn" and heavy:
+        assert res.status == "completed", res.message
+        assert len(res.t) == 10_000
+        assert np.max(np.abs(res.e4)) <= 0.5
+        # Completing is not tracking: the metrics must show the error.
+        assert res.metrics["rms_e4"] > 0.1, res.metrics
+        return
+    assert res.status == "diverged", res.message
+    assert not res.completed
+    m = re.fullmatch(r"diverged at t = (\d+\.\d{3}) s", res.message)
+    assert m is not None, res.message
+    t_div = float(m.group(1))
+    assert 2.75 <= t_div <= 6.65, t_div  # "between 2.8 and 6.6 s" at the README's precision
+    # The record stops at the sample that crossed a divergence bound (|e4| > 0.5 m or a crank
+    # speed above 1000 rad/s).
+    assert len(res.t) < 10_000
+    assert res.t[-1] == pytest.approx(t_div, abs=1e-3)
+    assert abs(res.e4[-1]) > 0.5 or abs(res.qd[-1, 0]) > 1000.0
 
 
 @pytest.mark.parametrize(

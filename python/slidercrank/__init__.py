@@ -11,21 +11,47 @@ time-first; coordinates are the paper's q = (theta1, theta2, theta3, a); units a
 >>> res = sc.open_loop([0.0] * 100, 1e-3, mech)
 >>> res.q.shape
 (101, 4)
+
+Closed loop: ``sc.simulate("hybrid", preset="tuned")`` with a controller name or a config
+object (``sc.SmcConfig(kb=300.0)``, ...), several runs in parallel with ``sc.simulate_many``,
+and the paper's numerical example with ``sc.reproduce(out_dir, preset)`` (``docs/python.md``).
 """
 
 from slidercrank._native import SliderCrank, __version__
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, train
-from slidercrank.simulate import SimulationResult, simulate
+from slidercrank.reproduce import Reproduction, reproduce
+from slidercrank.simulate import (
+    ComputedTorqueConfig,
+    ComputedTorqueFullConfig,
+    ControllerConfig,
+    HybridConfig,
+    PidConfig,
+    SimulationResult,
+    SmcConfig,
+    WnnConfig,
+    simulate,
+    simulate_many,
+)
 
 __all__ = [
     "SRWNN",
+    "ComputedTorqueConfig",
+    "ComputedTorqueFullConfig",
+    "ControllerConfig",
+    "HybridConfig",
     "OpenLoopResult",
+    "PidConfig",
+    "Reproduction",
     "SimulationResult",
     "SliderCrank",
+    "SmcConfig",
+    "WnnConfig",
     "__version__",
     "default_initial_state",
     "open_loop",
+    "reproduce",
     "simulate",
+    "simulate_many",
     "train",
 ]

@@ -5,8 +5,8 @@ Sub-commands:
 * ``slidercrank demo [--out results]``: a short open-loop run of the plant; prints a summary
   and writes ``open_loop.png`` to the output folder.
 * ``slidercrank reproduce [--preset tuned|paper|both] [--out results] [--t-final 10]``: the
-  paper's numerical example (figures 4-7, metrics.csv, metrics.md, targets), see
-  :mod:`slidercrank.reproduce`.
+  paper's numerical example (figures 4-7, metrics.csv and metrics.md with one row per
+  (preset, plant, controller), targets), see :mod:`slidercrank.reproduce`.
 
 Each sub-command is one ``_add_<name>(subparsers)`` function that registers its parser and
 sets ``func`` to the function that runs it (returning the exit status).
@@ -151,9 +151,10 @@ def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "reproduce",
         help="the paper's numerical example: figures 4-7, metrics table, targets",
         description="Runs the hybrid SRWNN + SMC, the paper-form computed torque, the WNN "
-        "and the full computed torque on the nominal and on a 30%% heavier plant; writes the "
-        "figures 4-7 as PNG, metrics.csv and metrics.md, and prints the table and the verdict "
-        "on the targets.",
+        "and the full computed torque on the nominal and on a 30% heavier plant; writes the "
+        "figures 4-7 as PNG, metrics.csv and metrics.md (one row per preset, plant and "
+        "controller), and prints the table, the statements on the runs and the verdict on the "
+        "targets.",
     )
     p.add_argument(
         "--preset",

@@ -8,7 +8,10 @@ above nominal, and writes
 
 * the paper's figures 4-7 (tracking error e4, slider displacement with its reference, input
   force F1, crank angle theta1 with its reference), one PNG per figure, plant and preset;
-* ``metrics.csv`` and ``metrics.md``: one row per preset, plant and controller;
+* ``metrics.csv`` and ``metrics.md``: one row per (preset, plant, controller);
+* plain-text statements on the runs (in ``metrics.md`` and on stdout): runs that diverged or
+  whose plant failed (with the time), runs that completed but track with an RMS e4 above
+  :data:`POOR_TRACKING_RMS_E4` (10 mm), runs that hit the force limit;
 * the verdict on the targets of the project's issue 4 (in ``metrics.md`` and on stdout).
 
 All runs go to Rust in one parallel batch (:func:`slidercrank.simulate.simulate_many`).
@@ -31,6 +34,7 @@ from slidercrank.simulate import SimulationResult, simulate_many
 __all__ = [
     "CONTROLLERS",
     "PLANTS",
+    "POOR_TRACKING_RMS_E4",
     "Reproduction",
     "Target",
     "reproduce",
@@ -47,6 +51,9 @@ CONTROLLERS: tuple[tuple[str, str], ...] = (
 PLANTS: tuple[tuple[str, float], ...] = (("nominal", 1.0), ("heavy", 1.3))
 #: The peak slider reference speed 0.3 * 2.5133 m/s.
 PEAK_SPEED = 0.3 * 2.5133
+#: A completed run whose RMS e4 exceeds this, m (10 mm, 1/60 of the 0.6 m stroke; 20 times
+#: the 0.5 mm target on the heavier plant), is reported as tracking poorly.
+POOR_TRACKING_RMS_E4 = 10e-3
 
 _METRIC_COLUMNS: tuple[tuple[str, str, float, str], ...] = (
     # (metric key, column name, scale, format)
@@ -301,20 +308,36 @@ def _targets(rep: Reproduction, preset: str) -> list[Target]:
 
 
 def _statements(rep: Reproduction, preset: str) -> list[str]:
+    """Plain-text lines on the runs of ``preset``: each run that did not complete (with its
+    status message), each completed run whose RMS e4 exceeds :data:`POOR_TRACKING_RMS_E4`,
+    each run that saturated its force limit; then the hybrid's gap to full computed torque on
+    the heavier plant."""
     out = []
+    bound_mm = 1e3 * POOR_TRACKING_RMS_E4
     for plant, _ in PLANTS:
         for c, label in CONTROLLERS:
             r = rep.results[(preset, plant, c)]
-            sat = float(r.metrics["saturation_fraction"])
+            head = f"preset '{preset}', {plant} plant: {label}"
             if not r.completed:
-                out.append(f"preset '{preset}', {plant} plant: {label} {r.message}.")
-            elif sat > 0:
+                out.append(f"{head} {r.message}.")
+                continue
+            rms = float(r.metrics["rms_e4"])
+            if rms > POOR_TRACKING_RMS_E4:
                 out.append(
-                    f"preset '{preset}', {plant} plant: {label} saturates the force limit in "
-                    f"{100 * sat:.1f}% of the evaluated samples."
+                    f"{head} completed but tracks with RMS e4 = {1e3 * rms:.1f} mm "
+                    f"(poor tracking: above {bound_mm:g} mm)."
+                )
+            sat = float(r.metrics["saturation_fraction"])
+            if sat > 0:
+                out.append(
+                    f"{head} saturates the force limit in {100 * sat:.1f}% of the evaluated "
+                    "samples."
                 )
     if not out:
-        out.append(f"preset '{preset}': every run completed without saturation.")
+        out.append(
+            f"preset '{preset}': every run completed, with RMS e4 <= {bound_mm:g} mm and "
+            "without saturation."
+        )
     full_h = rep.results[(preset, "heavy", "computed_torque_full")]
     hyb_h = rep.results[(preset, "heavy", "hybrid")]
     if full_h.completed and hyb_h.completed:
@@ -381,7 +404,7 @@ def reproduce(
                     }
                 )
     results = simulate_many(scenarios)
-    rep = Reproduction(out, float(t_final), window, dict(zip(keys, results)))
+    rep = Reproduction(out, float(t_final), window, dict(zip(keys, results, strict=True)))
     _figures(rep, presets, dpi)
     for p in presets:
         rep.targets += _targets(rep, p)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,20 +59,30 @@ CONTROLLERS = (
     "pid",
 )
 PRESETS = ("paper", "tuned")
+#: The observer's model terms, in the order of their codes in Rust (`MODEL_TERM_CODES`).
+MODEL_TERMS = ("closed_chain", "paper", "none")
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
     """Base of the controller configurations: a preset and overrides of its settings.
 
+    ``preset`` is ``"paper"``, ``"tuned"`` or ``None`` (the default: the config carries no
+    preset of its own, and :func:`simulate`'s ``preset=`` argument applies, else
+    ``"tuned"``). A config that carries a preset always runs with it; passing a different
+    ``preset=`` to :func:`simulate` with it is a ``ValueError``.
+
     Every field left at ``None`` keeps the preset's value; the others override it (the Rust
     configs of ``slidercrank-control`` are the reference for their meaning and units).
     ``observer`` overrides the paired observer: ``wn`` (rad/s) and ``zeta`` set the linear
-    error dynamics, ``k0`` the switching gain, ``boundary_layer`` (0: sign), ``project``.
+    error dynamics, ``k0`` the switching gain, ``boundary_layer`` (0: sign), ``project``,
+    ``ki`` the integral (disturbance) injection gain, ``model_term`` the model term of eq. (7):
+    ``"closed_chain"`` (the default of both presets), ``"paper"`` (the paper-literal open
+    chain ``D^-1 (tau - C qd - g)``) or ``"none"``.
     """
 
-    preset: str = "tuned"
-    observer: Mapping[str, float] = field(default_factory=dict)
+    preset: str | None = None
+    observer: Mapping[str, float | str] = field(default_factory=dict)
 
     #: The controller kind (set by each subclass).
     kind = ""
@@ -87,7 +97,14 @@ class ControllerConfig:
             if v is not None:
                 out[f.name] = float(v)
         for k, v in dict(self.observer).items():
-            out[f"observer.{k}"] = float(v)
+            if k == "model_term":
+                if v not in MODEL_TERMS:
+                    raise ValueError(
+                        f"observer model_term must be one of {', '.join(MODEL_TERMS)}, got {v!r}"
+                    )
+                out["observer.model_term"] = float(MODEL_TERMS.index(v))
+            else:
+                out[f"observer.{k}"] = float(v)
         return out
 
 
@@ -202,7 +219,7 @@ _CONFIG_TYPES: dict[str, type[ControllerConfig]] = {
     )
 }
 
-ControllerLike = Union[str, ControllerConfig, Mapping[str, Any]]
+ControllerLike = str | ControllerConfig | Mapping[str, Any]
 
 
 @dataclass
@@ -291,18 +308,34 @@ class SimulationResult:
         return lines
 
 
+def _resolve_preset(own: Any, preset: str | None) -> str:
+    """The preset of a config or dict that carries ``own`` (``None``: none of its own), given
+    :func:`simulate`'s ``preset=`` argument: its own preset wins, the argument applies
+    otherwise (default ``"tuned"``), and an argument that contradicts its own is an error."""
+    if own is None:
+        return "tuned" if preset is None else preset
+    if not isinstance(own, str):
+        raise TypeError(f"preset must be a string, got {type(own).__name__}")
+    if preset is not None and preset != own:
+        raise ValueError(
+            f"preset={preset!r} contradicts the controller's own preset {own!r}: pass one or "
+            "the other (a config or dict with a preset runs with that preset)"
+        )
+    return own
+
+
 def _spec(controller: ControllerLike, preset: str | None) -> tuple[str, str, dict[str, float]]:
-    """(kind, preset, overrides) of the ``controller`` argument."""
+    """(kind, preset, overrides) of the ``controller`` argument (preset rule: :func:`simulate`)."""
+    if preset is not None and not isinstance(preset, str):
+        raise TypeError(f"preset must be a string or None, got {type(preset).__name__}")
     if isinstance(controller, str):
         if controller not in CONTROLLERS:
             raise ValueError(
                 f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}"
             )
-        p = "tuned" if preset is None else preset
-        return controller, p, {}
+        return controller, "tuned" if preset is None else preset, {}
     if isinstance(controller, ControllerConfig):
-        p = controller.preset if preset is None else preset
-        return controller.kind, p, controller.overrides()
+        return controller.kind, _resolve_preset(controller.preset, preset), controller.overrides()
     if isinstance(controller, Mapping):
         d = dict(controller)
         kind = d.pop("kind", d.pop("controller", None))
@@ -310,13 +343,13 @@ def _spec(controller: ControllerLike, preset: str | None) -> tuple[str, str, dic
             raise ValueError(
                 f"controller dict must have 'kind' in {', '.join(CONTROLLERS)}, got {kind!r}"
             )
-        p = d.pop("preset", preset if preset is not None else "tuned")
+        p = _resolve_preset(d.pop("preset", None), preset)
         obs = d.pop("observer", {})
         try:
             cfg = _CONFIG_TYPES[kind](preset=p, observer=obs, **d)
         except TypeError as e:
             raise ValueError(f"controller dict has a setting {kind} does not know: {e}") from None
-        return kind, str(p), cfg.overrides()
+        return kind, p, cfg.overrides()
     raise TypeError(
         f"controller must be a name, a ControllerConfig or a dict, got {type(controller).__name__}"
     )
@@ -372,7 +405,9 @@ def _scenario(
     dt = _check_float("dt", dt, positive=True)
     if dt > t_final:
         raise ValueError(f"dt must not exceed t_final, got dt={dt}, t_final={t_final}")
-    if force_limit is not None:
+    # math.inf: no limit at all (also not the preset's own); otherwise positive and finite.
+    no_limit = isinstance(force_limit, (int, float, np.floating)) and force_limit == math.inf
+    if force_limit is not None and not no_limit:
         force_limit = _check_float("force_limit", force_limit, positive=True)
     ns = np.asarray(noise_std, dtype=float)
     if ns.shape not in ((), (4,)):
@@ -455,7 +490,11 @@ def simulate(
         ``"computed_torque_full"``, ``"wnn"``, ``"pid"``), a :class:`ControllerConfig` (e.g.
         ``SmcConfig(kb=300.0)``) or a dict ``{"kind": "smc", "kb": 300.0, ...}``.
     preset
-        ``"paper"`` or ``"tuned"`` (default: the config's preset, else ``"tuned"``).
+        ``"paper"`` or ``"tuned"`` for a controller given by name, or by a config or dict
+        without a preset of its own (``None``, the default: ``"tuned"``). A config or dict
+        that carries its own preset (``SmcConfig(preset="paper")``, ``{"kind": "smc",
+        "preset": "paper"}``) runs with that preset; a ``preset=`` that contradicts it raises
+        ``ValueError`` (passing the same preset again is allowed).
     t_final, dt
         Duration and controller sample time, s.
     plant, nominal
@@ -466,7 +505,8 @@ def simulate(
         Gaussian measurement noise on q, one value for all four coordinates or four values
         (rad, rad, rad, m).
     force_limit
-        Actuator limit |F1| <= force_limit, N (``None``: the preset's own, if any).
+        Actuator limit |F1| <= force_limit, N (``None``: the preset's own, if any, which is
+        40 N for the tuned presets; ``math.inf``: no limit at all).
     seed
         Seed of the measurement noise.
     true_velocity

@@ -52,6 +52,22 @@ fn net_err(arg: &str, e: SrwnnError) -> Error {
     }
 }
 
+/// What a training or teacher-data setting must be, for the message of its `ValueError`.
+fn expected(name: &str) -> &'static str {
+    match name {
+        "lr" => "must hold finite, non-negative learning rates (a, m, d, theta, w)",
+        "beta" | "beta1" | "beta2" => "must be in [0, 1)",
+        "eps" => "must be finite and positive",
+        "kp" | "kv" | "theta0_offset" | "omega0_offset" => "must be finite and >= 0",
+        "delta" | "dt" => "must be finite and positive",
+        "force_limit" => "must be positive (inf: no limit)",
+        "t_final" => "must be finite, at least dt, and give at most 5e7 samples over all runs",
+        "runs" => "must be at least 1",
+        "inertia_scale" => "must be (low, high) with 0 < low <= high, both finite",
+        _ => "is invalid",
+    }
+}
+
 fn train_err(e: TrainError) -> Error {
     match e {
         TrainError::Empty => Error::value("x", "must contain at least one non-empty sequence"),
@@ -67,7 +83,7 @@ fn train_err(e: TrainError) -> Error {
             "x",
             format!("sequence {sequence}, sample {sample}: must be finite"),
         ),
-        TrainError::InvalidConfig(n) => Error::value(n, "is invalid"),
+        TrainError::InvalidConfig(n) => Error::value(n, expected(n)),
         TrainError::Network {
             epoch,
             sequence,
@@ -301,7 +317,7 @@ fn build_dyn(
             };
             Err(Error::value(
                 arg,
-                format!("(n_inputs, n_wavelons) = ({ni}, {nw}) is not a supported size; supported: {SUPPORTED}"),
+                format!("is not supported: (n_inputs, n_wavelons) = ({ni}, {nw}); supported: {SUPPORTED}"),
             ))
         }
     }
@@ -846,7 +862,8 @@ fn srwnn_teacher_data<'py>(
         .detach(|| train::generate_teacher_runs(&cfg))
         .map_err(|e| match e {
             TrainError::InvalidConfig(n) => {
-                Error::value(n.trim_start_matches("teacher."), "is invalid")
+                let n = n.trim_start_matches("teacher.");
+                Error::value(n, expected(n))
             }
             other => train_err(other),
         })?;

@@ -299,3 +299,43 @@ fn training_on_plant_data_lowers_the_loss() {
         "extended inputs must beat the paper's: {l1} vs {m1}"
     );
 }
+
+/// Plant data and training on it are reproducible: the same seeds give the same data, the
+/// same loss history and the same weights, bit for bit; another data seed gives other data.
+#[test]
+fn same_seed_same_result_on_plant_data() {
+    let cfg = TeacherDataConfig {
+        runs: 3,
+        t_final: 1.0,
+        ..plant_config()
+    };
+    let runs = generate_teacher_runs(&cfg).unwrap();
+    assert_eq!(runs, generate_teacher_runs(&cfg).unwrap());
+    let other = generate_teacher_runs(&TeacherDataConfig {
+        seed: cfg.seed + 1,
+        ..cfg
+    })
+    .unwrap();
+    assert_ne!(runs, other, "the seed must change the runs");
+
+    let tcfg = TrainConfig {
+        epochs: 5,
+        lr: LearningRates::uniform(1e-3),
+        shuffle: true,
+        seed: 11,
+        ..TrainConfig::default()
+    };
+    let raw = to_sequences(&runs, extended_inputs);
+    let data = Scaling::from_rms(&raw).apply(&raw);
+    let fit = || {
+        let mut net = Srwnn::<f64, 5, 4>::random(2);
+        let report = train(&mut net, &data, &tcfg, |_, _| true).unwrap();
+        (report.loss, *net.weights())
+    };
+    let (loss_a, w_a) = fit();
+    let (loss_b, w_b) = fit();
+    assert_eq!(loss_a, loss_b);
+    assert_eq!(w_a, w_b);
+    assert!(loss_a.iter().all(|l| l.is_finite()) && loss_a.len() == 5);
+    assert!(loss_a[4] < loss_a[0], "{loss_a:?}");
+}
