@@ -159,8 +159,16 @@ fn non_finite_inputs_hold_last_output_and_reset_recovers() {
         &H5::new(cfg).unwrap().network().weights().clone()
     );
     assert_eq!(*ctl.last(), ControlOutput::zero());
-    let out = ctl.update(&m, &r, 1e-3);
-    assert_eq!(out.fault, Fault::None);
+    // ... and from then on it behaves exactly like a fresh controller (weights adapted, memory
+    // and SMC state rebuilt from the same samples).
+    let mut fresh = H5::new(cfg).unwrap();
+    for k in 0..100 {
+        let (m, r) = sample(0.1 + k as f64 * 1e-3);
+        let out = ctl.update(&m, &r, 1e-3);
+        assert_eq!(out.fault, Fault::None);
+        assert_eq!(out, fresh.update(&m, &r, 1e-3), "k = {k}");
+    }
+    assert_eq!(ctl.network(), fresh.network());
 }
 
 #[test]
