@@ -528,6 +528,8 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
         // pass runs every step. Without an update f is 0 too: weights projected onto the
         // sphere by an earlier step may sit an ulp outside it, and must not move.
         let f = (T::one() - ad.radius / n).max(T::zero()) * on;
+        // |w|^2 again from the projected weights: the closed form from |w|^2, |w0|^2 and
+        // |w - w0|^2 saves 2.5% of a step but cancels badly after a large update.
         n2 = T::zero();
         for (p, p0) in w.parts_mut().into_iter().zip(w0.parts()) {
             for (v, v0) in p.iter_mut().zip(p0) {

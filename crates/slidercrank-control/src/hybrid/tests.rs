@@ -82,6 +82,13 @@ fn projection_keeps_weights_in_the_ball_and_finite() {
         let mut dev = *ctl.network().weights();
         dev.axpy(-1.0, &w0);
         assert!(dev.norm() <= 0.5 + 1e-9, "{}", dev.norm());
+        // The reported |W| (computed without another pass after the projection) is |W|.
+        let n = ctl.network().weights().norm();
+        assert!(
+            (out.weight_norm - n).abs() <= 1e-12 * n.max(1.0),
+            "{} vs {n}",
+            out.weight_norm
+        );
     }
 }
 
