@@ -6,7 +6,7 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use slidercrank_control::model::SliderCrank;
-use slidercrank_sim::plant::{self, PlantConfig};
+use slidercrank_sim::plant::{self, OpenLoopSample, PlantConfig};
 
 use crate::arrays::{finite, positive, rows_to_py, vec_to_py1, vector_dyn};
 use crate::errors::{Error, Result};
@@ -73,17 +73,21 @@ fn open_loop<'py>(
 
     let run = py.detach(|| plant::open_loop(model, config, &force, dt, theta0, omega0))?;
 
-    let n1 = run.t.len();
+    let n1 = run.len();
+    let col = |f: fn(&OpenLoopSample<f64>) -> f64| -> Vec<f64> { run.signal(f).collect() };
+    let rows = |f: fn(&OpenLoopSample<f64>) -> [f64; 4]| -> Vec<f64> {
+        flatten4(&run.signal(f).collect::<Vec<_>>())
+    };
     let d = PyDict::new(py);
-    d.set_item("t", vec_to_py1(py, run.t))?;
-    d.set_item("q", rows_to_py(py, n1, 4, flatten4(&run.q))?)?;
-    d.set_item("qd", rows_to_py(py, n1, 4, flatten4(&run.qd))?)?;
-    d.set_item("theta", vec_to_py1(py, run.theta))?;
-    d.set_item("omega", vec_to_py1(py, run.omega))?;
+    d.set_item("t", vec_to_py1(py, col(|s| s.t)))?;
+    d.set_item("q", rows_to_py(py, n1, 4, rows(|s| s.q))?)?;
+    d.set_item("qd", rows_to_py(py, n1, 4, rows(|s| s.qd))?)?;
+    d.set_item("theta", vec_to_py1(py, col(|s| s.q[0])))?;
+    d.set_item("omega", vec_to_py1(py, col(|s| s.qd[0])))?;
+    d.set_item("energy", vec_to_py1(py, col(|s| s.energy)))?;
+    d.set_item("work", vec_to_py1(py, col(|s| s.work)))?;
+    d.set_item("work_other", vec_to_py1(py, col(|s| s.work_other)))?;
     d.set_item("force", vec_to_py1(py, run.force))?;
-    d.set_item("energy", vec_to_py1(py, run.energy))?;
-    d.set_item("work", vec_to_py1(py, run.work))?;
-    d.set_item("work_other", vec_to_py1(py, run.work_other))?;
     d.set_item("accepted", run.stats.accepted)?;
     d.set_item("rejected", run.stats.rejected)?;
     d.set_item("rhs_evals", run.stats.rhs_evals)?;

@@ -66,7 +66,7 @@ fn plant_benches(c: &mut Criterion) {
                 let mut p = Plant::new(mech, cfg).unwrap();
                 p.set_state(th0, om0).unwrap();
                 run_open_loop_into(&mut p, black_box(&force), dt, &mut out).unwrap();
-                out.t.len()
+                out.len()
             })
         });
         // Stepping only (what a closed-loop runner pays for the plant).

@@ -625,28 +625,37 @@ pub fn default_initial_state<T: RealField + Copy>(model: &SliderCrank<T>) -> (T,
     SineReference::paper().initial_state(model)
 }
 
-/// The record of an open-loop run: samples at `t[k] = t0 + k dt`, the force held on
-/// `[t[k], t[k+1])`. Arrays are time-first.
+/// One recorded sample of an open-loop run (SI units).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OpenLoopSample<T> {
+    /// Sample time, s.
+    pub t: T,
+    /// Positions q = (theta1, theta2, theta3, a); `q[0]` is the crank angle (not wrapped).
+    pub q: [T; 4],
+    /// Velocities qd; `qd[0]` is the crank speed.
+    pub qd: [T; 4],
+    /// Total energy, J.
+    pub energy: T,
+    /// Work of F1 since the start, J.
+    pub work: T,
+    /// Work of the disturbance, load and friction since the start, J.
+    pub work_other: T,
+}
+
+/// The record of an open-loop run: `N + 1` samples at `t_k = t0 + k dt` in one array, and
+/// the `N` forces, `force[k]` held on `[t_k, t_{k+1})`.
+///
+/// One array of samples rather than one array per signal: besides one allocation instead of
+/// nine, a loop of runs then reuses the freed memory, where nine arrays of this size are given
+/// back to the operating system by glibc's heap trimming and faulted in again page by page
+/// (measured: 164 page faults and about 0.2 ms per 10 s run on this project's virtual machines,
+/// `docs/integrators.md`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OpenLoopRun<T> {
-    /// Sample times, s (N + 1).
-    pub t: Vec<T>,
-    /// Positions q = (theta1, theta2, theta3, a) at the samples (N + 1).
-    pub q: Vec<[T; 4]>,
-    /// Velocities qd at the samples (N + 1).
-    pub qd: Vec<[T; 4]>,
-    /// Crank angle, rad (N + 1).
-    pub theta: Vec<T>,
-    /// Crank speed, rad/s (N + 1).
-    pub omega: Vec<T>,
+    /// The samples (N + 1).
+    pub samples: Vec<OpenLoopSample<T>>,
     /// The held forces, N (N).
     pub force: Vec<T>,
-    /// Total energy, J (N + 1).
-    pub energy: Vec<T>,
-    /// Work of F1 since the start, J (N + 1).
-    pub work: Vec<T>,
-    /// Work of the disturbance, load and friction since the start, J (N + 1).
-    pub work_other: Vec<T>,
     /// Integrator statistics of the run.
     pub stats: Stats,
 }
@@ -656,15 +665,8 @@ impl<T> Default for OpenLoopRun<T> {
     /// A run with no samples and no capacity (to be filled by [`run_open_loop_into`]).
     fn default() -> Self {
         Self {
-            t: Vec::new(),
-            q: Vec::new(),
-            qd: Vec::new(),
-            theta: Vec::new(),
-            omega: Vec::new(),
+            samples: Vec::new(),
             force: Vec::new(),
-            energy: Vec::new(),
-            work: Vec::new(),
-            work_other: Vec::new(),
             stats: Stats::default(),
         }
     }
@@ -677,50 +679,53 @@ impl<T: RealField + Copy> OpenLoopRun<T> {
         run
     }
 
-    /// Empties every array (keeping its capacity) and zeroes the statistics.
+    /// Number of samples (the forces are one fewer).
+    pub fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
+    }
+
+    /// One signal over the run, for example `run.signal(|s| s.energy)`.
+    pub fn signal<'a, R>(
+        &'a self,
+        f: impl Fn(&OpenLoopSample<T>) -> R + 'a,
+    ) -> impl Iterator<Item = R> + 'a {
+        self.samples.iter().map(f)
+    }
+
+    /// Empties the record (keeping its capacity) and zeroes the statistics.
     pub fn clear(&mut self) {
-        self.t.clear();
-        self.q.clear();
-        self.qd.clear();
-        self.theta.clear();
-        self.omega.clear();
+        self.samples.clear();
         self.force.clear();
-        self.energy.clear();
-        self.work.clear();
-        self.work_other.clear();
         self.stats = Stats::default();
     }
 
     /// Room for a run of `n` held forces (`n + 1` samples) without reallocating.
     fn reserve(&mut self, n: usize) {
-        let m = n + 1;
-        self.t.reserve(m);
-        self.q.reserve(m);
-        self.qd.reserve(m);
-        self.theta.reserve(m);
-        self.omega.reserve(m);
+        self.samples.reserve(n + 1);
         self.force.reserve(n);
-        self.energy.reserve(m);
-        self.work.reserve(m);
-        self.work_other.reserve(m);
     }
 
     fn record(&mut self, plant: &Plant<T>) {
         let (q, qd, e) = plant.sample();
-        self.t.push(plant.time());
-        self.q.push([q[0], q[1], q[2], q[3]]);
-        self.qd.push([qd[0], qd[1], qd[2], qd[3]]);
-        self.theta.push(plant.theta());
-        self.omega.push(plant.omega());
-        self.energy.push(e);
-        self.work.push(plant.work());
-        self.work_other.push(plant.work_other());
+        self.samples.push(OpenLoopSample {
+            t: plant.time(),
+            q: [q[0], q[1], q[2], q[3]],
+            qd: [qd[0], qd[1], qd[2], qd[3]],
+            energy: e,
+            work: plant.work(),
+            work_other: plant.work_other(),
+        });
     }
 }
 
 /// Runs a plant open loop from its current state: `force[k]` held for `dt` each.
-/// Checks every force and `dt` before integrating anything. One allocation per output array
-/// (see [`run_open_loop_into`] to reuse the arrays of an earlier run).
+/// Checks every force and `dt` before integrating anything. Two allocations, the samples and
+/// the forces (see [`run_open_loop_into`] to reuse those of an earlier run).
 pub fn run_open_loop<T: RealField + Copy>(
     plant: &mut Plant<T>,
     force: &[T],
@@ -733,10 +738,7 @@ pub fn run_open_loop<T: RealField + Copy>(
 
 /// [`run_open_loop`] into the arrays of `out`, which are cleared first and keep their
 /// capacity: a loop of many runs (a parameter sweep in one thread) allocates nothing after
-/// the first. Fresh arrays of a whole run (about 1.2 MB for 10 s at 1 kHz) are otherwise
-/// returned to the operating system when dropped (glibc trims them) and faulted in again page
-/// by page by the next run, which on this project's virtual machines costs about 15% of a 10 s
-/// run (`docs/integrators.md`).
+/// the first.
 ///
 /// On an error `out` holds the samples up to the failing one (or nothing if the arguments were
 /// rejected before integrating).
@@ -749,7 +751,7 @@ pub fn run_open_loop<T: RealField + Copy>(
 /// for f in [0.0f64, 5.0, 10.0] {
 ///     let mut plant = Plant::new(SliderCrank::paper(), PlantConfig::default()).unwrap();
 ///     run_open_loop_into(&mut plant, &[f; 500], 1e-3, &mut out).unwrap();
-///     assert_eq!(out.t.len(), 501);
+///     assert_eq!(out.len(), 501);
 /// }
 /// ```
 pub fn run_open_loop_into<T: RealField + Copy>(
@@ -794,7 +796,7 @@ pub fn run_open_loop_into<T: RealField + Copy>(
 
 /// Open-loop simulation from `t = 0`: builds a plant, starts it at `(theta0, omega0)`
 /// (each defaulting to the reference-consistent initial state of the spec) and holds
-/// `force[k]` for `dt` each. One allocation per output array.
+/// `force[k]` for `dt` each.
 ///
 /// ```
 /// use slidercrank_control::model::SliderCrank;
@@ -803,9 +805,10 @@ pub fn run_open_loop_into<T: RealField + Copy>(
 /// let force = vec![0.0f64; 1000];
 /// let run = open_loop(SliderCrank::paper(), PlantConfig::default(), &force, 1e-3, None, None)
 ///     .unwrap();
-/// assert_eq!(run.t.len(), 1001);
+/// assert_eq!(run.len(), 1001);
 /// // Free motion without friction conserves energy.
-/// assert!((run.energy[1000] - run.energy[0]).abs() < 1e-9 * run.energy[0]);
+/// let (e0, e1) = (run.samples[0].energy, run.samples[1000].energy);
+/// assert!((e1 - e0).abs() < 1e-9 * e0);
 /// ```
 pub fn open_loop<T: RealField + Copy>(
     model: SliderCrank<T>,

@@ -29,16 +29,14 @@ fn energy_conserved_without_force_or_friction() {
     // 20 s at 1 kHz zero-order hold with zero force ...
     let force = vec![0.0; 20_000];
     let run = open_loop(model(), cfg, &force, 1e-3, None, None).unwrap();
-    let e0 = run.energy[0];
+    let e0 = run.samples[0].energy;
     assert!(e0 > 0.1, "the default initial state moves: E0 = {e0}");
     let drift = run
-        .energy
-        .iter()
-        .map(|e| (e - e0).abs() / e0)
+        .signal(|s| (s.energy - e0).abs() / e0)
         .fold(0.0, f64::max);
     assert!(drift < 1e-9, "relative energy drift {drift:e}");
     // ... and the crank really turned through several dead centres (clockwise).
-    assert!(run.theta[20_000] - run.theta[0] < -4.0 * std::f64::consts::PI);
+    assert!(run.samples[20_000].q[0] - run.samples[0].q[0] < -4.0 * std::f64::consts::PI);
 
     // The same 20 s in a single call.
     let mut plant = Plant::new(model(), cfg).unwrap();
@@ -56,14 +54,12 @@ fn energy_balance_with_force_disturbance_load_and_friction() {
     // Force alone: change of energy = work of F1.
     let run = open_loop(model(), PlantConfig::default(), &force, dt, None, None).unwrap();
     let scale = run
-        .work
-        .iter()
-        .map(|w| w.abs())
-        .fold(run.energy[0], f64::max);
-    for k in 0..run.t.len() {
-        let bal = run.energy[k] - run.energy[0] - run.work[k];
+        .signal(|s| s.work.abs())
+        .fold(run.samples[0].energy, f64::max);
+    for k in 0..run.len() {
+        let bal = run.samples[k].energy - run.samples[0].energy - run.samples[k].work;
         assert!(bal.abs() < 1e-8 * scale, "k = {k}: imbalance {bal:e}");
-        assert_eq!(run.work_other[k], 0.0);
+        assert_eq!(run.samples[k].work_other, 0.0);
     }
     assert!(scale > 1.0, "the force must do noticeable work: {scale}");
 
@@ -77,11 +73,14 @@ fn energy_balance_with_force_disturbance_load_and_friction() {
         .unwrap()
         .with_disturbance(|t: f64| 0.8 * (11.0 * t).sin());
     let run = run_open_loop(&mut plant, &force, dt).unwrap();
-    for k in 0..run.t.len() {
-        let bal = run.energy[k] - run.energy[0] - run.work[k] - run.work_other[k];
+    for k in 0..run.len() {
+        let bal = run.samples[k].energy
+            - run.samples[0].energy
+            - run.samples[k].work
+            - run.samples[k].work_other;
         assert!(bal.abs() < 1e-8 * scale, "k = {k}: imbalance {bal:e}");
     }
-    assert!(run.work_other[5000].abs() > 1e-3);
+    assert!(run.samples[5000].work_other.abs() > 1e-3);
 }
 
 #[test]
@@ -92,18 +91,18 @@ fn friction_dissipates_energy_monotonically() {
     };
     let force = vec![0.0; 10_000];
     let run = open_loop(model(), cfg, &force, 1e-3, None, None).unwrap();
-    for k in 1..run.energy.len() {
+    for k in 1..run.len() {
         assert!(
-            run.energy[k] <= run.energy[k - 1],
+            run.samples[k].energy <= run.samples[k - 1].energy,
             "energy rose at k = {k}: {} -> {}",
-            run.energy[k - 1],
-            run.energy[k]
+            run.samples[k - 1].energy,
+            run.samples[k].energy
         );
-        assert!(run.work_other[k] <= run.work_other[k - 1]);
+        assert!(run.samples[k].work_other <= run.samples[k - 1].work_other);
     }
-    let lost = run.energy[0] - run.energy[10_000];
-    assert!(lost > 0.05 * run.energy[0], "lost {lost}");
-    assert!((lost + run.work_other[10_000]).abs() < 1e-9 * run.energy[0]);
+    let lost = run.samples[0].energy - run.samples[10_000].energy;
+    assert!(lost > 0.05 * run.samples[0].energy, "lost {lost}");
+    assert!((lost + run.samples[10_000].work_other).abs() < 1e-9 * run.samples[0].energy);
 }
 
 #[test]
@@ -150,9 +149,9 @@ fn reported_positions_satisfy_the_constraints() {
     let run = open_loop(mech, PlantConfig::default(), &force, dt, None, None).unwrap();
     let mut worst_pos = 0.0f64;
     let mut worst_vel = 0.0f64;
-    for (q, qd) in run.q.iter().zip(&run.qd) {
-        let q = Vector4::from(*q);
-        let qd = Vector4::from(*qd);
+    for s in &run.samples {
+        let q = Vector4::from(s.q);
+        let qd = Vector4::from(s.qd);
         worst_pos = worst_pos.max(mech.constraints(&q).amax());
         worst_vel = worst_vel.max((mech.constraint_jacobian(&q) * qd).amax());
     }
@@ -167,17 +166,21 @@ fn default_initial_state_matches_the_paper_reference() {
     assert!(theta0 > 0.0 && theta0 < std::f64::consts::PI);
     assert!(omega0 < 0.0);
     let run = open_loop(mech, PlantConfig::default(), &[0.0; 10], 1e-3, None, None).unwrap();
-    assert!((run.q[0][3] - 0.3).abs() < 1e-12, "a(0) = {}", run.q[0][3]);
     assert!(
-        (run.qd[0][3] - 0.3 * 2.5133).abs() < 1e-12,
-        "da/dt(0) = {}",
-        run.qd[0][3]
+        (run.samples[0].q[3] - 0.3).abs() < 1e-12,
+        "a(0) = {}",
+        run.samples[0].q[3]
     );
-    assert_eq!(run.theta[0], theta0);
-    assert_eq!(run.omega[0], omega0);
-    assert_eq!(run.t.len(), 11);
+    assert!(
+        (run.samples[0].qd[3] - 0.3 * 2.5133).abs() < 1e-12,
+        "da/dt(0) = {}",
+        run.samples[0].qd[3]
+    );
+    assert_eq!(run.samples[0].q[0], theta0);
+    assert_eq!(run.samples[0].qd[0], omega0);
+    assert_eq!(run.len(), 11);
     assert_eq!(run.force.len(), 10);
-    assert!((run.t[10] - 0.01).abs() < 1e-15);
+    assert!((run.samples[10].t - 0.01).abs() < 1e-15);
     // Explicit initial state.
     let run = open_loop(
         mech,
@@ -188,7 +191,7 @@ fn default_initial_state_matches_the_paper_reference() {
         Some(0.0),
     )
     .unwrap();
-    assert_eq!((run.theta[0], run.omega[0]), (1.0, 0.0));
+    assert_eq!((run.samples[0].q[0], run.samples[0].qd[0]), (1.0, 0.0));
 }
 
 #[test]
@@ -298,14 +301,12 @@ fn f32_plant_conserves_energy_and_agrees_with_kkt() {
     let cfg = PlantConfig::<f32>::with_tolerances(1e-6, 1e-7);
     let force = vec![0.0f32; 5000];
     let run = open_loop(mech, cfg, &force, 1e-3, None, None).unwrap();
-    let e0 = run.energy[0];
+    let e0 = run.samples[0].energy;
     let drift = run
-        .energy
-        .iter()
-        .map(|e| (e - e0).abs() / e0)
+        .signal(|s| (s.energy - e0).abs() / e0)
         .fold(0.0f32, f32::max);
     assert!(drift < 1e-4, "f32 relative drift {drift:e}");
-    assert!(run.theta[5000] - run.theta[0] < -6.0);
+    assert!(run.samples[5000].q[0] - run.samples[0].q[0] < -6.0);
 
     let mut plant = Plant::new(mech, cfg).unwrap();
     let mut worst = 0.0f32;
@@ -320,9 +321,9 @@ fn f32_plant_conserves_energy_and_agrees_with_kkt() {
         plant.step(f, 1e-3).unwrap();
     }
     assert!(worst < 1e-4, "f32 worst relative difference {worst:e}");
-    let bal = plant.energy() - run.energy[0] - plant.work();
+    let bal = plant.energy() - run.samples[0].energy - plant.work();
     assert!(
-        bal.abs() < 1e-4 * run.energy[0].max(plant.work().abs()),
+        bal.abs() < 1e-4 * run.samples[0].energy.max(plant.work().abs()),
         "{bal:e}"
     );
 }
@@ -341,10 +342,10 @@ fn sample_times_do_not_accumulate_rounding() {
         None,
     )
     .unwrap();
-    for (k, &t) in run.t.iter().enumerate() {
+    for (k, t) in run.signal(|s| s.t).enumerate() {
         assert_eq!(t, k as f64 * dt, "t[{k}]");
     }
-    assert_eq!(run.t[10_000], 10.0);
+    assert_eq!(run.samples[10_000].t, 10.0);
 
     // step_to: a target time that is not later than now is an error and keeps the state.
     let mut plant = Plant::new(model(), PlantConfig::default()).unwrap();
@@ -378,7 +379,7 @@ fn run_into_reused_arrays_equals_a_fresh_run() {
         plant.set_state(th, om).unwrap();
         run_open_loop_into(&mut plant, &force, dt, &mut out).unwrap();
         assert_eq!(out, fresh, "scale {scale}");
-        let now = (out.t.as_ptr(), out.q.as_ptr(), out.energy.as_ptr());
+        let now = (out.samples.as_ptr(), out.force.as_ptr());
         if let Some(before) = ptrs {
             assert_eq!(now, before, "the arrays were reallocated");
         }
@@ -387,6 +388,6 @@ fn run_into_reused_arrays_equals_a_fresh_run() {
     let mut plant = Plant::new(model(), PlantConfig::default()).unwrap();
     let err = run_open_loop_into(&mut plant, &[1.0, f64::NAN], dt, &mut out).unwrap_err();
     assert_eq!(err, PlantError::NonFinite("force"));
-    assert!(out.t.is_empty() && out.q.is_empty() && out.force.is_empty());
+    assert!(out.is_empty() && out.force.is_empty());
     assert_eq!(plant.time(), 0.0, "nothing was integrated");
 }
