@@ -165,9 +165,9 @@ def open_loop(
 
     ``mech``: the mechanism (default ``SliderCrank()``). ``theta0`` (rad) and ``omega0``
     (rad/s) default to :func:`default_initial_state`, each on its own: with only ``theta0``
-    given, the speed is still the default one (that of the reference at its default angle). ``friction`` is viscous friction on the
-    crank (N m s/rad, >= 0), ``load_torque`` a constant crank torque (N m), ``max_steps`` the
-    integration steps allowed per sample.
+    given, the speed is still the default one (that of the reference at its default angle).
+    ``friction`` is viscous friction on the crank (N m s/rad, >= 0), ``load_torque`` a constant
+    crank torque (N m), ``max_steps`` the integration steps allowed per sample.
 
     Raises ValueError naming the argument for bad shapes or values (``force`` must be 1-D,
     non-empty and finite; ``dt`` > 0; ...) and RuntimeError if the integrator fails.
