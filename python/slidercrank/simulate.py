@@ -333,7 +333,7 @@ def _spec(controller: ControllerLike, preset: str | None) -> tuple[str, str, dic
             raise ValueError(
                 f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}"
             )
-        return controller, "tuned" if preset is None else preset, {}
+        return controller, _resolve_preset(None, preset), {}
     if isinstance(controller, ControllerConfig):
         return controller.kind, _resolve_preset(controller.preset, preset), controller.overrides()
     if isinstance(controller, Mapping):

@@ -156,6 +156,11 @@ pub(crate) fn rows_to_py(
     Ok(a.into_pyarray(py))
 }
 
+/// Row-major data for an (N, 4) array: the 4-vector `row(s)` of each recorded sample.
+pub(crate) fn rows4<S>(samples: &[S], row: impl Fn(&S) -> [f64; 4]) -> Vec<f64> {
+    samples.iter().flat_map(row).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

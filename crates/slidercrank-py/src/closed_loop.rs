@@ -17,7 +17,7 @@ use slidercrank_sim::closed_loop::{
 };
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
-use crate::arrays::{finite, positive, read_array, rows_to_py, vec_to_py1};
+use crate::arrays::{finite, positive, read_array, rows4, rows_to_py, vec_to_py1};
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
 
@@ -318,14 +318,21 @@ fn run_to_dict<'py>(
     d.set_item("completed", run.status.is_completed())?;
     d.set_item("dt", run.dt)?;
     let col = |f: fn(&Sample) -> f64| -> Vec<f64> { run.signal(f).collect() };
-    let rows =
-        |f: fn(&Sample) -> [f64; 4]| -> Vec<f64> { run.samples.iter().flat_map(f).collect() };
     d.set_item("t", vec_to_py1(py, col(|s| s.t)))?;
-    d.set_item("q", rows_to_py(py, n, 4, rows(|s| s.q))?)?;
-    d.set_item("qd", rows_to_py(py, n, 4, rows(|s| s.qd))?)?;
-    d.set_item("q_meas", rows_to_py(py, n, 4, rows(|s| s.q_meas))?)?;
-    d.set_item("q_hat", rows_to_py(py, n, 4, rows(|s| s.q_hat))?)?;
-    d.set_item("qd_hat", rows_to_py(py, n, 4, rows(|s| s.qd_hat))?)?;
+    d.set_item("q", rows_to_py(py, n, 4, rows4(&run.samples, |s| s.q))?)?;
+    d.set_item("qd", rows_to_py(py, n, 4, rows4(&run.samples, |s| s.qd))?)?;
+    d.set_item(
+        "q_meas",
+        rows_to_py(py, n, 4, rows4(&run.samples, |s| s.q_meas))?,
+    )?;
+    d.set_item(
+        "q_hat",
+        rows_to_py(py, n, 4, rows4(&run.samples, |s| s.q_hat))?,
+    )?;
+    d.set_item(
+        "qd_hat",
+        rows_to_py(py, n, 4, rows4(&run.samples, |s| s.qd_hat))?,
+    )?;
     d.set_item("a_d", vec_to_py1(py, col(|s| s.a_d)))?;
     d.set_item("da_d", vec_to_py1(py, col(|s| s.da_d)))?;
     d.set_item("theta1_d", vec_to_py1(py, col(|s| s.theta1_d)))?;

@@ -8,18 +8,13 @@ use pyo3::types::PyDict;
 use slidercrank_control::model::SliderCrank;
 use slidercrank_sim::plant::{self, OpenLoopSample, PlantConfig};
 
-use crate::arrays::{finite, positive, rows_to_py, vec_to_py1, vector_dyn};
+use crate::arrays::{finite, positive, rows4, rows_to_py, vec_to_py1, vector_dyn};
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
 
 // ---------------------------------------------------------------------------------------------
 // Open loop (issue 2)
 // ---------------------------------------------------------------------------------------------
-
-/// Flattens `[q; 4]` rows into row-major data for an (N, 4) array.
-fn flatten4(rows: &[[f64; 4]]) -> Vec<f64> {
-    rows.iter().flat_map(|r| r.iter().copied()).collect()
-}
 
 /// Open-loop run of the plant: `force[k]` (N) held for `dt` (s) each, from
 /// `(theta0, omega0)` (default: the reference-consistent initial state of the spec).
@@ -75,13 +70,10 @@ fn open_loop<'py>(
 
     let n1 = run.len();
     let col = |f: fn(&OpenLoopSample<f64>) -> f64| -> Vec<f64> { run.signal(f).collect() };
-    let rows = |f: fn(&OpenLoopSample<f64>) -> [f64; 4]| -> Vec<f64> {
-        flatten4(&run.signal(f).collect::<Vec<_>>())
-    };
     let d = PyDict::new(py);
     d.set_item("t", vec_to_py1(py, col(|s| s.t)))?;
-    d.set_item("q", rows_to_py(py, n1, 4, rows(|s| s.q))?)?;
-    d.set_item("qd", rows_to_py(py, n1, 4, rows(|s| s.qd))?)?;
+    d.set_item("q", rows_to_py(py, n1, 4, rows4(&run.samples, |s| s.q))?)?;
+    d.set_item("qd", rows_to_py(py, n1, 4, rows4(&run.samples, |s| s.qd))?)?;
     d.set_item("theta", vec_to_py1(py, col(|s| s.q[0])))?;
     d.set_item("omega", vec_to_py1(py, col(|s| s.qd[0])))?;
     d.set_item("energy", vec_to_py1(py, col(|s| s.energy)))?;
@@ -118,7 +110,7 @@ mod tests {
     #[test]
     fn rows_flatten_row_major() {
         assert_eq!(
-            flatten4(&[[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]]),
+            rows4(&[[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]], |r| *r),
             vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]
         );
     }

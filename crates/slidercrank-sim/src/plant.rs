@@ -673,12 +673,6 @@ impl<T> Default for OpenLoopRun<T> {
 }
 
 impl<T: RealField + Copy> OpenLoopRun<T> {
-    fn with_capacity(n: usize) -> Self {
-        let mut run = Self::default();
-        run.reserve(n);
-        run
-    }
-
     /// Number of samples (the forces are one fewer).
     pub fn len(&self) -> usize {
         self.samples.len()
@@ -731,7 +725,8 @@ pub fn run_open_loop<T: RealField + Copy>(
     force: &[T],
     dt: T,
 ) -> Result<OpenLoopRun<T>, PlantError> {
-    let mut run = OpenLoopRun::with_capacity(force.len());
+    // run_open_loop_into reserves the arrays once the arguments have passed.
+    let mut run = OpenLoopRun::default();
     run_open_loop_into(plant, force, dt, &mut run)?;
     Ok(run)
 }
