@@ -3,10 +3,11 @@
 #   make demo   set everything up (.venv, release build of the extension) and run the main job:
 #               the paper's reproduction (figures 4-7, metrics.csv/md, targets) into results/
 #   make test   set everything up and run every check (Rust and Python); .ci/run calls this
+#   make docs   the API references: Rust (cargo doc, target/doc) and Python (pdoc, docs/api)
 #
 # Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.11) with pip and venv.
 # Network: crates.io and PyPI only (cargo fetches crates, pip fetches a current pip, numpy,
-# matplotlib, maturin, pytest, ruff, mypy). Everything Python goes into .venv; nothing is
+# matplotlib, maturin, pytest, ruff, mypy, pdoc). Everything Python goes into .venv; nothing is
 # installed system-wide.
 
 SHELL := /bin/bash
@@ -25,11 +26,12 @@ RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
 	$(shell find crates -path '*/src/*.rs' -o -name Cargo.toml 2>/dev/null)
 PIP := $(VPY) -m pip --disable-pip-version-check
 
-.PHONY: help setup demo test rust-test embedded-check python-check clean
+.PHONY: help setup demo test rust-test rust-doc embedded-check python-check python-doc docs clean
 
 help:
 	@echo "make demo   set up .venv and reproduce the paper's example (writes results/)"
 	@echo "make test   set up .venv and run all checks (cargo fmt/clippy/test, no_std build, ruff, mypy, stubtest, pytest)"
+	@echo "make docs   build the API references (target/doc for Rust, docs/api for Python)"
 	@echo "make clean  remove .venv, build outputs and results/"
 
 # A virtual environment with the package installed (editable: Python files are used in place,
@@ -51,7 +53,20 @@ demo: setup
 	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
-test: rust-test embedded-check python-check
+test: rust-test embedded-check python-check docs
+
+# The API references, built with every warning an error (a broken link or an undocumented
+# item fails `make test`).
+docs: rust-doc python-doc
+
+rust-doc:
+	RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+
+# pdoc renders the NumPy-style docstrings (and the extension's, typed by _native.pyi).
+python-doc: setup
+	rm -rf docs/api
+	$(VPY) -W error -m pdoc --docformat numpy --output-directory docs/api slidercrank
+	@test -f docs/api/slidercrank.html
 
 rust-test:
 	cargo fmt --all --check
@@ -68,7 +83,9 @@ python-check: setup
 	$(VPY) -m mypy python/slidercrank
 	$(VPY) -m mypy.stubtest slidercrank._native
 	$(VPY) -m pytest
+	# The examples in the docstrings (__main__ would run the command line on import).
+	$(VPY) -m pytest --doctest-modules python/slidercrank --ignore=python/slidercrank/__main__.py
 
 clean:
-	rm -rf $(VENV) results $(EXT) tests/embedded/target
+	rm -rf $(VENV) results $(EXT) tests/embedded/target docs/api
 	cargo clean

@@ -225,6 +225,22 @@ def test_non_finite_arrays_name_the_argument(mech: sc.SliderCrank, value: float)
             call()
 
 
+def test_forward_dynamics_rejects_q_off_the_constraints(mech: sc.SliderCrank) -> None:
+    q, dq = mech.kinematics(1.0)
+    qd = dq * -2.0
+    # Exactly on the constraints, and a few ulps off (rounded coordinates): accepted.
+    mech.forward_dynamics(q, qd, 1.0)
+    mech.forward_dynamics(q + 1e-13, qd, 1.0)
+    # The slider 1 mm (or 1 um) away from where the crank puts it: not a configuration.
+    for offset in (1e-3, 1e-6):
+        off = q.copy()
+        off[3] += offset
+        with pytest.raises(ValueError, match=r"^q violates the loop-closure constraints"):
+            mech.forward_dynamics(off, qd, 1.0)
+    with pytest.raises(ValueError, match=r"^q "):
+        mech.forward_dynamics(np.zeros(4), qd, 1.0)
+
+
 def test_wrong_types_are_type_errors_naming_the_argument(mech: sc.SliderCrank) -> None:
     with pytest.raises(TypeError, match="^q "):
         mech.mass_matrix(None)  # type: ignore[arg-type]
@@ -432,7 +448,7 @@ def test_energy_matches_the_reduced_inertia(
 def test_open_loop_result_layout(mech: sc.SliderCrank) -> None:
     force = np.linspace(-1.0, 1.0, 250)
     res = sc.open_loop(force, 2e-3, mech)
-    assert isinstance(res, sc.OpenLoopResult) and res.success
+    assert isinstance(res, sc.OpenLoopResult)
     n = force.shape[0]
     assert res.t.shape == (n + 1,) and res.q.shape == (n + 1, 4) and res.qd.shape == (n + 1, 4)
     assert res.force.shape == (n,) and res.energy.shape == (n + 1,)

@@ -13,7 +13,7 @@ __version__: str
 __all__ = ["__version__"]
 
 # ---------------------------------------------------------------------------------------------
-# mechanism.rs: the mechanism model (issue 2)
+# mechanism.rs: the mechanism model
 # ---------------------------------------------------------------------------------------------
 
 __all__ += ["SliderCrank", "_slider_crank_from_params"]
@@ -104,7 +104,7 @@ class SliderCrank:
 def _slider_crank_from_params(values: list[float]) -> SliderCrank: ...
 
 # ---------------------------------------------------------------------------------------------
-# simulation.rs: open loop (issue 2)
+# simulation.rs: open loop
 # ---------------------------------------------------------------------------------------------
 
 __all__ += ["default_initial_state", "open_loop"]
@@ -125,7 +125,7 @@ def open_loop(
 def default_initial_state(mech: SliderCrank | None = None) -> tuple[float, float]: ...
 
 # ---------------------------------------------------------------------------------------------
-# network.rs: the SRWNN (issue 3)
+# network.rs: the SRWNN
 # ---------------------------------------------------------------------------------------------
 
 __all__ += [
@@ -219,7 +219,7 @@ def srwnn_teacher_data(
 ) -> dict[str, Any]: ...
 
 # ---------------------------------------------------------------------------------------------
-# closed_loop.rs: closed-loop runs (issue 4)
+# closed_loop.rs: closed-loop runs
 # ---------------------------------------------------------------------------------------------
 
 __all__ += ["closed_loop_batch", "closed_loop_options"]

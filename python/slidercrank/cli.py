@@ -42,9 +42,43 @@ def run_demo(
 ) -> OpenLoopResult:
     """The open-loop demo: the plant from the spec's initial state under a sinusoidal force.
 
-    ``F1(t) = force_amplitude * sin(2.5133 t)`` N, held for ``dt`` each, for ``t_final`` s.
+    ``F1(t) = force_amplitude * sin(2.5133 t)``, held for ``dt`` each, for ``t_final``.
     Prints a summary (unless ``quiet``), writes ``open_loop.png`` to ``out_dir`` and returns
     the result.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        Folder for ``open_loop.png`` (created if missing).
+    t_final : float
+        Duration, s (> 0).
+    dt : float
+        Sample time, s, in (0, t_final].
+    force_amplitude : float
+        Amplitude of the force, N.
+    friction : float
+        Viscous friction on the crank, N m s/rad (>= 0).
+    quiet : bool
+        Print nothing.
+
+    Returns
+    -------
+    OpenLoopResult
+        The run.
+
+    Raises
+    ------
+    ValueError
+        For a bad ``t_final``, ``dt`` or ``friction`` (named in the message).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from slidercrank.cli import run_demo
+    >>> res = run_demo(Path(tempfile.mkdtemp()), t_final=0.1, quiet=True)
+    >>> res.force.shape
+    (100,)
     """
     if not (math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be positive, got {t_final}")
@@ -170,7 +204,20 @@ def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command."""
+    """The argument parser with every sub-command.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser of ``slidercrank [--version] COMMAND ...``; each sub-command sets
+        ``func``, the function that runs it.
+
+    Examples
+    --------
+    >>> from slidercrank.cli import build_parser
+    >>> build_parser().parse_args(["demo", "--t-final", "2"]).t_final
+    2.0
+    """
     parser = argparse.ArgumentParser(
         prog="slidercrank",
         description="Slider-crank mechanism: plant simulation and control.",
@@ -186,7 +233,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the command line; returns the exit status."""
+    """Runs the command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success, 2 for a bad argument value or a failed run (the
+        message goes to stderr).
+
+    Raises
+    ------
+    SystemExit
+        From argparse, for ``--help``, ``--version`` or unparsable arguments.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from slidercrank.cli import main
+    >>> main(["demo", "--t-final", "0.1", "--quiet", "--out", tempfile.mkdtemp()])
+    0
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

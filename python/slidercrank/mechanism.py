@@ -36,13 +36,37 @@ COORDINATES: tuple[tuple[str, str], ...] = (
 
 @dataclass(frozen=True, repr=False)
 class OpenLoopResult:
-    """The record of an open-loop run of the plant.
+    """The record of an open-loop run of the plant, as returned by :func:`open_loop`.
 
-    Arrays are time-first: ``t`` has shape (N+1,), ``q`` and ``qd`` (N+1, 4) in the paper's
-    coordinates (theta1, theta2, theta3, a), ``force`` (N,) with ``force[k]`` held on
-    ``[t[k], t[k+1])``. ``energy`` is the total energy, ``work`` the work of the force and
-    ``work_other`` that of friction and load torque since the start, all (N+1,), in J; the
-    energy balance ``energy - energy[0] == work + work_other`` holds up to the integration error.
+    Arrays are time-first. A failed integration raises instead of returning a result, so
+    every ``OpenLoopResult`` holds a complete run.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N+1,)
+        Sample times, s.
+    q, qd : ndarray, shape (N+1, 4)
+        Positions (theta1, theta2, theta3 in rad, a in m) and velocities (rad/s, m/s).
+    force : ndarray, shape (N,)
+        Slider force F1, N; ``force[k]`` is held on ``[t[k], t[k+1])``.
+    energy, work, work_other : ndarray, shape (N+1,)
+        Total energy, work of the force, and work of friction and load torque since the
+        start, J. ``energy - energy[0] == work + work_other`` up to the integration error.
+    mech : SliderCrank
+        The mechanism that was simulated.
+    dt : float
+        Sample time, s.
+    stats : dict of str to int
+        Integrator counts: ``accepted``, ``rejected`` steps and ``rhs_evals``.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> res = sc.open_loop([0.0] * 10, 1e-3)
+    >>> res.q.shape, res.force.shape
+    ((11, 4), (10,))
+    >>> bool(abs(res.energy_residual).max() < 1e-9)
+    True
     """
 
     t: FloatArray
@@ -55,8 +79,6 @@ class OpenLoopResult:
     mech: SliderCrank
     dt: float
     stats: dict[str, int] = field(default_factory=dict)
-    success: bool = True
-    message: str = "integration finished"
 
     @property
     def theta(self) -> FloatArray:
@@ -88,11 +110,26 @@ class OpenLoopResult:
         n = self.force.shape[0]
         return (
             f"OpenLoopResult(samples={n}, dt={self.dt!r}, t_final={float(self.t[-1])!r}, "
-            f"success={self.success!r}, stats={self.stats!r})"
+            f"stats={self.stats!r})"
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The arrays by name (``q_theta1`` ... ``qd_a`` for the columns), e.g. for pandas."""
+        """The arrays by name, one column each, for a table (pandas, CSV).
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``t``, ``q_theta1`` ... ``q_a`` and ``qd_theta1`` ... ``qd_a`` (rad, m, rad/s,
+            m/s), ``force`` (N; the last value repeated at ``t[-1]`` so that every column
+            has N+1 rows), ``energy``, ``work`` and ``work_other`` (J).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> cols = sc.open_loop([1.0] * 5, 1e-3).to_dict()
+        >>> sorted(cols)[:3], len(cols["force"])
+        (['energy', 'force', 'q_a'], 6)
+        """
         out: dict[str, Any] = {"t": self.t}
         for i, (name, _unit) in enumerate(COORDINATES):
             out[f"q_{name}"] = self.q[:, i]
@@ -107,8 +144,31 @@ class OpenLoopResult:
     def plot(self, ax: Axes | Sequence[Axes] | None = None) -> list[Line2D]:
         """Plots the slider displacement, the crank angle and the force against time.
 
-        ``ax``: ``None`` (a new figure with three stacked axes), a sequence of three axes, or a
-        single axes (then only the slider displacement is drawn). Returns the line handles.
+        Parameters
+        ----------
+        ax : matplotlib Axes, sequence of three Axes, or None
+            ``None``: a new figure with three stacked axes; three axes: displacement (m),
+            crank angle (rad) and force (N), top to bottom; one axes: only the slider
+            displacement.
+
+        Returns
+        -------
+        list of matplotlib Line2D
+            The line handles.
+
+        Raises
+        ------
+        ValueError
+            If ``ax`` is a sequence of neither one nor three axes.
+
+        Examples
+        --------
+        >>> import matplotlib
+        >>> matplotlib.use("Agg")
+        >>> import slidercrank as sc
+        >>> lines = sc.open_loop([1.0] * 5, 1e-3).plot()
+        >>> len(lines)
+        3
         """
         if ax is None:
             import matplotlib.pyplot as plt
@@ -138,8 +198,31 @@ class OpenLoopResult:
 def default_initial_state(mech: SliderCrank | None = None) -> tuple[float, float]:
     """The reference-consistent initial state ``(theta0, omega0)`` of the spec.
 
-    a(0) = 0.3 m with theta1 in (0, pi) and da/dt(0) = 0.3 * 2.5133 m/s (the crank turns
-    clockwise, so omega0 < 0).
+    The state in which the slider is on the paper's reference at t = 0: a(0) = 0.3 m with
+    theta1 in (0, pi) and da/dt(0) = 0.3 * 2.5133 m/s (the crank turns clockwise, so
+    omega0 < 0).
+
+    Parameters
+    ----------
+    mech : SliderCrank, optional
+        The mechanism (default ``SliderCrank()``, the paper's).
+
+    Returns
+    -------
+    tuple of float
+        ``(theta0, omega0)``: crank angle in rad and crank speed in rad/s.
+
+    Raises
+    ------
+    TypeError
+        If ``mech`` is not a ``SliderCrank``.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> theta0, omega0 = sc.default_initial_state()
+    >>> round(sc.SliderCrank().slider_position(theta0), 12), omega0 < 0
+    (0.3, True)
     """
     return _native.default_initial_state(mech)
 
@@ -157,20 +240,56 @@ def open_loop(
     load_torque: float = 0.0,
     max_steps: int = 100_000,
 ) -> OpenLoopResult:
-    """Runs the plant open loop: ``force[k]`` (N) on the slider, held for ``dt`` (s) each.
+    """Runs the plant open loop: ``force[k]`` on the slider, held for ``dt`` each.
 
     The plant integrates the exact reduced equation in the crank angle with adaptive
-    Dormand-Prince 5(4) (``rtol``, ``atol``) between the samples; q and qd come from the
-    closed-chain kinematics, so the constraints hold at every sample.
+    Dormand-Prince 5(4) between the samples; q and qd come from the closed-chain kinematics,
+    so the constraints hold at every sample.
 
-    ``mech``: the mechanism (default ``SliderCrank()``). ``theta0`` (rad) and ``omega0``
-    (rad/s) default to :func:`default_initial_state`, each on its own: with only ``theta0``
-    given, the speed is still the default one (that of the reference at its default angle).
-    ``friction`` is viscous friction on the crank (N m s/rad, >= 0), ``load_torque`` a constant
-    crank torque (N m), ``max_steps`` the integration steps allowed per sample.
+    Parameters
+    ----------
+    force : array_like, shape (N,)
+        Slider force F1 for each sample, N (finite, at least one).
+    dt : float
+        Sample time, s (> 0).
+    mech : SliderCrank, optional
+        The mechanism (default ``SliderCrank()``, the paper's).
+    theta0 : float, optional
+        Initial crank angle, rad (default: that of :func:`default_initial_state`).
+    omega0 : float, optional
+        Initial crank speed, rad/s (default: that of :func:`default_initial_state`, also
+        when only ``theta0`` is given).
+    rtol, atol : float
+        Relative and absolute tolerances of the integrator (> 0).
+    friction : float
+        Viscous friction on the crank, N m s/rad (>= 0).
+    load_torque : float
+        Constant load torque on the crank, N m.
+    max_steps : int
+        Integration steps allowed per sample (> 0).
 
-    Raises ValueError naming the argument for bad shapes or values (``force`` must be 1-D,
-    non-empty and finite; ``dt`` > 0; ...) and RuntimeError if the integrator fails.
+    Returns
+    -------
+    OpenLoopResult
+        The N+1 samples and the N forces.
+
+    Raises
+    ------
+    ValueError
+        For a bad shape or value, naming the argument (``force`` not 1-D, empty or not
+        finite; ``dt <= 0``; negative ``friction``; ...).
+    TypeError
+        For an argument of the wrong kind (``mech`` not a ``SliderCrank``, a string for
+        ``force``, ...).
+    RuntimeError
+        If the integrator gives up (step size too small, ``max_steps`` used up).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> res = sc.open_loop([2.0] * 100, 1e-3, friction=0.01)
+    >>> float(res.t[-1]), res.stats["rejected"]
+    (0.1, 0)
     """
     raw = _native.open_loop(
         force,

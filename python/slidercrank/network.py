@@ -53,6 +53,40 @@ class SRWNN:
     order one: scale the data, or pass weights. Every ``|d_jk|`` is kept at or above
     ``d_min``. Supported sizes: ``n_inputs`` in 1..6 and ``n_wavelons`` in
     {1, 2, 3, 4, 5, 6, 8, 10, 12, 16}.
+
+    Parameters
+    ----------
+    n_inputs : int
+        Number of inputs N_i.
+    n_wavelons : int
+        Number of product nodes N_w.
+    seed : int
+        Seed of the random initial weights (ignored when ``weights`` is given).
+    weights : array_like, shape (n_weights,), optional
+        The flat weight vector (units of the inputs: ``m`` like ``x``, ``d`` like ``x``,
+        ``w`` and ``a`` like ``y`` per unit product and per unit ``x``).
+    d_min : float
+        Smallest allowed ``|d_jk|``, in the units of the inputs (> 0).
+    sensitivity_limit : float
+        Clip bound of the recurrent sensitivities of the exact gradient (> 0).
+
+    Raises
+    ------
+    TypeError
+        If a size or the seed is not an integer.
+    ValueError
+        For an unsupported size, a weight vector of the wrong length or with NaN, or a
+        non-positive ``d_min`` or ``sensitivity_limit`` (the message names the argument).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import slidercrank as sc
+    >>> net = sc.SRWNN(2, 3, seed=1)
+    >>> net.n_weights
+    23
+    >>> net.run(np.zeros((4, 2))).shape
+    (4,)
     """
 
     __slots__ = ("_net",)
@@ -89,7 +123,19 @@ class SRWNN:
 
     @classmethod
     def paper(cls) -> SRWNN:
-        """The paper's initial weights, eq. (58): inputs (e4, de4), 2 product nodes."""
+        """The paper's initial weights, eq. (58): inputs (e4, de4), 2 product nodes.
+
+        Returns
+        -------
+        SRWNN
+            A (2, 2) network with the weights of eq. (58) and a zero memory.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN.paper()
+        SRWNN(n_inputs=2, n_wavelons=2, n_weights=16)
+        """
         return cls._wrap(_native.SRWNN.paper())
 
     # -- sizes and configuration ----------------------------------------------------------
@@ -137,15 +183,38 @@ class SRWNN:
         self._net.weights = np.asarray(value, dtype=np.float64)
 
     def layout(self) -> dict[str, slice]:
-        """The slice of each group of eq. (27) in the flat vector."""
+        """The slice of each group of eq. (27) in the flat vector.
+
+        Returns
+        -------
+        dict of str to slice
+            For ``a``, ``m``, ``d``, ``theta`` and ``w``, in that order.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN.paper().layout()["w"]
+        slice(14, 16, None)
+        """
         ni, nw = self.n_inputs, self.n_wavelons
         nn = ni * nw
         starts = [0, ni, ni + nn, ni + 2 * nn, ni + 3 * nn, ni + 3 * nn + nw]
         return {g: slice(starts[i], starts[i + 1]) for i, g in enumerate(GROUPS)}
 
     def parts(self) -> dict[str, FloatArray]:
-        """The weights by group: ``a`` (N_i,), ``m``, ``d``, ``theta`` (N_w, N_i), ``w``
-        (N_w,) (copies)."""
+        """The weights by group (copies).
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``a`` (N_i,), ``m``, ``d``, ``theta`` (N_w, N_i) and ``w`` (N_w,).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN(3, 2).parts()["m"].shape
+        (2, 3)
+        """
         w = self.weights
         out: dict[str, FloatArray] = {}
         for g, s in self.layout().items():
@@ -154,7 +223,19 @@ class SRWNN:
         return out
 
     def weight_norm(self) -> float:
-        """Euclidean norm of the flat weight vector."""
+        """Euclidean norm of the flat weight vector.
+
+        Returns
+        -------
+        float
+            ``|W|`` (mixed units of the weights).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN.paper().weight_norm() > 0
+        True
+        """
         return float(np.linalg.norm(self.weights))
 
     # -- state -----------------------------------------------------------------------------
@@ -175,33 +256,157 @@ class SRWNN:
         return self._net.sensitivity_clips
 
     def set_state(self, memory: ArrayLike, sensitivities: ArrayLike) -> None:
-        """Restores the memory and the recurrent sensitivities."""
+        """Restores the memory and the recurrent sensitivities.
+
+        Parameters
+        ----------
+        memory : array_like, shape (n_wavelons, n_inputs)
+            The memory phi_jk(n-1) (dimensionless wavelet values).
+        sensitivities : array_like, shape (n_wavelons, n_inputs, 3)
+            d phi_jk(n-1) / d(m_jk, d_jk, theta_jk).
+
+        Raises
+        ------
+        ValueError
+            For a wrong shape or a non-finite value (naming the argument).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> net = sc.SRWNN.paper()
+        >>> net.set_state(net.memory + 0.1, net.sensitivities)
+        >>> float(net.memory[0, 0])
+        0.1
+        """
         self._net.set_state(memory, sensitivities)
 
     def reset(self) -> None:
-        """Zeroes the memory and the recurrent sensitivities."""
+        """Zeroes the memory and the recurrent sensitivities (the weights stay).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> net = sc.SRWNN.paper()
+        >>> _ = net.run([[0.5, 0.5]])
+        >>> net.reset()
+        >>> float(abs(net.memory).max())
+        0.0
+        """
         self._net.reset()
 
     # -- running ---------------------------------------------------------------------------
 
     def run(self, x: ArrayLike) -> FloatArray:
-        """Runs over ``x`` of shape (N, n_inputs), carrying the memory; returns y (N,)."""
+        """Runs the network over a sequence, carrying the memory from sample to sample.
+
+        Parameters
+        ----------
+        x : array_like, shape (N, n_inputs)
+            The inputs, in the units the weights expect (SI for the paper's network).
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            The outputs y(n).
+
+        Raises
+        ------
+        ValueError
+            For a wrong shape or a non-finite input.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN.paper().run([[0.0, 0.0], [0.01, 0.0]]).shape
+        (2,)
+        """
         return self._net.run(x)
 
     def gradient(self, x_n: ArrayLike, mode: str = "exact") -> tuple[float, FloatArray]:
-        """One more step like :meth:`run` for one sample ``x_n`` (n_inputs,): returns
-        ``(y_n, dy_n/dW)``. ``"exact"`` differentiates through the whole sequence since
-        :meth:`reset`; ``"truncated"`` holds phi(n-1) fixed (eqs. 29-33 with the product
-        rule that eq. 34 omits)."""
+        """One more step like :meth:`run`, with the gradient of the output.
+
+        Parameters
+        ----------
+        x_n : array_like, shape (n_inputs,)
+            One input sample.
+        mode : {"exact", "truncated"}
+            ``"exact"`` differentiates through the whole sequence since :meth:`reset`
+            (real-time recurrent learning); ``"truncated"`` holds phi(n-1) fixed (eqs. 29-33
+            with the product rule that eq. 34 omits).
+
+        Returns
+        -------
+        tuple of (float, ndarray of shape (n_weights,))
+            ``(y_n, dy_n/dW)`` in the flat weight order.
+
+        Raises
+        ------
+        ValueError
+            For a wrong shape, a non-finite input or an unknown ``mode``.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> y, g = sc.SRWNN.paper().gradient([0.01, -0.02], mode="truncated")
+        >>> g.shape
+        (16,)
+        """
         return self._net.gradient(x_n, mode)
 
     def evaluate(self, x: ArrayLike | Sequence[ArrayLike], y_target: Any) -> float:
-        """Mean e^2/2 over the sequences, each from a reset memory (net unchanged)."""
+        """The training loss on data: the mean of e^2/2 over every sample.
+
+        Each sequence starts from a zero memory; the network itself is left unchanged.
+
+        Parameters
+        ----------
+        x : array_like or list of array_like
+            One sequence (N, n_inputs), several of equal length (S, N, n_inputs), or a list
+            of (N_i, n_inputs) arrays.
+        y_target : array_like or list of array_like
+            The targets, (N,), (S, N) or a list of (N_i,) arrays, in the units of y.
+
+        Returns
+        -------
+        float
+            Mean of (y - y_target)^2 / 2.
+
+        Raises
+        ------
+        ValueError
+            For inconsistent shapes or non-finite data.
+        TypeError
+            If ``x`` is a list and ``y_target`` is not.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import slidercrank as sc
+        >>> net = sc.SRWNN.paper()
+        >>> y = net.copy().run(np.ones((3, 2)))
+        >>> net.evaluate(np.ones((3, 2)), y)
+        0.0
+        """
         xs, ys = _as_sequences(x, y_target)
         return self._net.evaluate(xs, ys)
 
     def copy(self) -> SRWNN:
-        """An independent copy (weights, configuration and state)."""
+        """An independent copy (weights, configuration and state).
+
+        Returns
+        -------
+        SRWNN
+            The copy.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> net = sc.SRWNN.paper()
+        >>> twin = net.copy()
+        >>> twin.weights = twin.weights * 0
+        >>> net.weight_norm() > 0
+        True
+        """
         return SRWNN._wrap(self._net.copy())
 
     def __copy__(self) -> SRWNN:
@@ -225,8 +430,21 @@ class SRWNN:
     # -- persistence -----------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready description: sizes, configuration, weights (flat and by group) and
-        the recurrent state. Floats are written with ``repr``, which round-trips exactly."""
+        """A JSON-ready description of the network.
+
+        Returns
+        -------
+        dict
+            Format and version, sizes, configuration, the flat weights and the recurrent
+            state. Floats are Python floats (``json`` writes them with ``repr``, which
+            round-trips exactly).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN.paper().to_dict()["n_wavelons"]
+        2
+        """
         return {
             "format": _FORMAT,
             "version": _VERSION,
@@ -242,7 +460,32 @@ class SRWNN:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SRWNN:
-        """The inverse of :meth:`to_dict`."""
+        """The inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data : mapping
+            A description written by :meth:`to_dict` (or read from its JSON).
+
+        Returns
+        -------
+        SRWNN
+            The network, with its recurrent state if ``data`` has one.
+
+        Raises
+        ------
+        TypeError
+            If ``data`` is not a mapping.
+        ValueError
+            For another format or version, a missing field, or invalid values.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> net = sc.SRWNN.paper()
+        >>> bool((sc.SRWNN.from_dict(net.to_dict()).weights == net.weights).all())
+        True
+        """
         if not isinstance(data, Mapping):
             raise TypeError(f"data must be a mapping, got {type(data).__name__}")
         if data.get("format") != _FORMAT:
@@ -267,14 +510,61 @@ class SRWNN:
         return net
 
     def save(self, path: PathLike) -> None:
-        """Writes the network (weights, configuration, state) as JSON."""
+        """Writes the network (weights, configuration, state) as JSON.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write (overwritten).
+
+        Raises
+        ------
+        OSError
+            If the file cannot be written.
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> import slidercrank as sc
+        >>> path = os.path.join(tempfile.mkdtemp(), "net.json")
+        >>> sc.SRWNN.paper().save(path)
+        >>> sc.SRWNN.load(path).n_inputs
+        2
+        """
         with open(path, "w", encoding="utf-8") as f:
             json.dump(self.to_dict(), f, indent=1, allow_nan=False)
             f.write("\n")
 
     @classmethod
     def load(cls, path: PathLike) -> SRWNN:
-        """Reads a network written by :meth:`save` (bit-exact)."""
+        """Reads a network written by :meth:`save` (bit-exact).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The JSON file.
+
+        Returns
+        -------
+        SRWNN
+            The network, weights and state exactly as saved.
+
+        Raises
+        ------
+        OSError
+            If the file cannot be read.
+        ValueError
+            If it is not an SRWNN description (see :meth:`from_dict`).
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> import slidercrank as sc
+        >>> path = os.path.join(tempfile.mkdtemp(), "net.json")
+        >>> sc.SRWNN.paper().save(path)
+        >>> sc.SRWNN.load(path).weight_norm() == sc.SRWNN.paper().weight_norm()
+        True
+        """
         with open(path, encoding="utf-8") as f:
             return cls.from_dict(json.load(f))
 
@@ -324,6 +614,58 @@ def train(
     update. Rust does the work with the GIL released; ``progress=True`` shows a tqdm bar and
     ``callback(epoch, loss)`` is called after each epoch (returning ``False`` stops).
     Ctrl-C interrupts between epochs (the weights are then those after the last epoch).
+
+    Parameters
+    ----------
+    net : SRWNN
+        The network, trained in place.
+    x : array_like or list of array_like
+        The inputs (see above), in the units the weights expect.
+    y_target : array_like or list of array_like
+        The targets, in the units of y.
+    epochs : int
+        Number of passes over the data (>= 0).
+    lr : float or dict of str to float, optional
+        Learning rate(s), per unit of the loss gradient (default 0.01).
+    mode : {"exact", "truncated"}
+        The gradient (see :meth:`SRWNN.gradient`).
+    optimizer : {"sgd", "momentum", "adam"}
+        The update rule.
+    momentum : float
+        Momentum coefficient of ``"momentum"``, in [0, 1).
+    beta1, beta2, eps : float
+        Adam's moment decay rates, in [0, 1), and its denominator offset (> 0).
+    shuffle : bool
+        Whether to shuffle whole sequences each epoch.
+    seed : int
+        Seed of the shuffling (>= 0).
+    progress : bool
+        Show a tqdm progress bar.
+    callback : callable, optional
+        ``callback(epoch, loss)`` after each epoch; returning ``False`` stops.
+
+    Returns
+    -------
+    ndarray, shape (epochs_run,)
+        The loss of each epoch run.
+
+    Raises
+    ------
+    TypeError
+        If ``net`` is not an ``SRWNN``, ``epochs`` not an integer or ``lr`` of the wrong kind.
+    ValueError
+        For bad data or settings (naming the argument): negative ``epochs`` or ``seed``,
+        unknown ``mode`` or ``optimizer``, an unknown group in ``lr``, inconsistent shapes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import slidercrank as sc
+    >>> teacher, net = sc.SRWNN(2, 2, seed=1), sc.SRWNN(2, 2, seed=2)
+    >>> x = np.random.default_rng(0).uniform(-1, 1, (200, 2))
+    >>> loss = sc.train(net, x, teacher.run(x), epochs=20, lr=0.05)
+    >>> bool(loss[-1] < loss[0])
+    True
     """
     if not isinstance(net, SRWNN):
         raise TypeError(f"net must be an SRWNN, got {type(net).__name__}")
@@ -396,6 +738,46 @@ def teacher_data(
     list of (N, n_inputs) arrays, ``y`` the teacher's force per run, and ``raw`` all recorded
     signals. ``inputs``: ``"paper"`` (e4, de4) or ``"extended"`` (e4, de4, a_d, da_d, dda_d).
     Extra keywords (kp, kv, delta, force_limit) tune the teacher. The data are unscaled (SI).
+
+    Parameters
+    ----------
+    inputs : {"paper", "extended"}
+        Which input columns to return.
+    runs : int
+        Number of runs (> 0), each on its own plant and initial state.
+    t_final : float
+        Duration of each run, s (> 0).
+    dt : float
+        Sample time, s (> 0).
+    inertia_scale : tuple of float
+        Range ``(lo, hi)`` of the factor on the plant's masses and inertias (> 0).
+    theta0_offset : float
+        Range of the initial crank-angle offset, rad (>= 0).
+    omega0_offset : float
+        Range of the initial crank-speed offset, rad/s (>= 0).
+    seed : int
+        Seed of the plants and initial states.
+    **teacher : float
+        ``kp`` (1/s^2), ``kv`` (1/s), ``delta`` (dead-centre regularization) and
+        ``force_limit`` (N) of the teacher.
+
+    Returns
+    -------
+    tuple of (list of ndarray, list of ndarray, dict)
+        ``x`` (N, n_inputs) per run in SI units (m, m/s, m/s^2), ``y`` the teacher's force
+        per run (N), and ``raw``, every recorded signal by name.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``inputs``, an unknown teacher keyword or a bad setting (named).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> x, y, raw = sc.network.teacher_data("paper", runs=1, t_final=0.1)
+    >>> x[0].shape, y[0].shape
+    ((100, 2), (100,))
     """
     cols = {"paper": ("e4", "de4"), "extended": ("e4", "de4", "a_d", "da_d", "dda_d")}
     if inputs not in cols:

@@ -12,7 +12,7 @@ above nominal, and writes
 * plain-text statements on the runs (in ``metrics.md`` and on stdout): runs that diverged or
   whose plant failed (with the time), runs that completed but track with an RMS e4 above
   :data:`POOR_TRACKING_RMS_E4` (10 mm), runs that hit the force limit;
-* the verdict on the targets of the project's issue 4 (in ``metrics.md`` and on stdout).
+* the verdict on the reproduction's targets (in ``metrics.md`` and on stdout).
 
 All runs go to Rust in one parallel batch (:func:`slidercrank.simulate.simulate_many`).
 """
@@ -72,7 +72,7 @@ _METRIC_COLUMNS: tuple[tuple[str, str, float, str], ...] = (
 
 @dataclass(frozen=True)
 class Target:
-    """One target of issue 4 and how the run measured against it."""
+    """One target of the reproduction and how the run measured against it."""
 
     preset: str
     description: str
@@ -244,7 +244,7 @@ def _save(fig: object, path: Path, dpi: int) -> Path:
 
 
 def _targets(rep: Reproduction, preset: str) -> list[Target]:
-    """The targets of issue 4, measured on this run (all presets are judged the same way)."""
+    """The reproduction's targets, measured on this run (all presets are judged the same way)."""
     m = {(p, c): rep.results[(preset, p, c)] for p, _ in PLANTS for c, _ in CONTROLLERS}
 
     def v(plant: str, ctrl: str, key: str) -> float:
@@ -430,7 +430,7 @@ def reproduce(
         "",
         *[f"- {s}" for s in rep.statements],
         "",
-        "## Targets (issue 4)",
+        "## Targets of the reproduction",
         "",
         *[f"- {t.line()}" for t in rep.targets],
         "",

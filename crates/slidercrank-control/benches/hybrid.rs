@@ -125,7 +125,7 @@ fn bench_type<T: Real>(cr: &mut Criterion, ty: &str) {
         b.iter(|| constrained_acceleration(&mech, black_box(&q), black_box(&qd), c(5.0)))
     });
     g.bench_function("kkt_lu", |b| {
-        b.iter(|| mech.forward_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
+        b.iter(|| mech.forward_dynamics_kkt(black_box(&q), black_box(&qd), black_box(&tau)))
     });
     g.finish();
 }

@@ -22,7 +22,7 @@ fn bench_model<T: Real>(cr: &mut Criterion, name: &str) {
         b.iter(|| mech.coriolis(black_box(&q), black_box(&qd)))
     });
     g.bench_function("forward_dynamics_kkt", |b| {
-        b.iter(|| mech.forward_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
+        b.iter(|| mech.forward_dynamics_kkt(black_box(&q), black_box(&qd), black_box(&tau)))
     });
     g.bench_function("reduced_rhs", |b| {
         b.iter(|| {

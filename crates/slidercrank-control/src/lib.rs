@@ -18,6 +18,9 @@ pub mod smc;
 pub mod srwnn;
 pub mod wnn;
 
+#[cfg(test)]
+mod test_support;
+
 /// The scalar type every algorithm of this crate is generic over: `f32` or `f64`.
 ///
 /// A blanket alias for [`nalgebra::RealField`] + [`Copy`]; with nalgebra's `libm` feature both

@@ -39,6 +39,9 @@ pub enum ModelError {
     OutOfStroke,
     /// A linear system of the dynamics was singular (only for non-physical inputs).
     Singular,
+    /// The coordinates `q` violate the loop-closure constraints `phi(q) = 0` by more than
+    /// [`SliderCrank::constraint_tolerance`].
+    OffConstraint,
 }
 
 impl ModelError {
@@ -50,6 +53,7 @@ impl ModelError {
             }
             ModelError::RodNotLongerThanCrank => Some("l2"),
             ModelError::OutOfStroke => Some("a"),
+            ModelError::OffConstraint => Some("q"),
             ModelError::Singular => None,
         }
     }
@@ -71,6 +75,11 @@ impl fmt::Display for ModelError {
                 write!(f, "a is outside the stroke [0, 2 l1] of the slider")
             }
             ModelError::Singular => write!(f, "singular system in the dynamics"),
+            ModelError::OffConstraint => write!(
+                f,
+                "q violates the loop-closure constraints phi(q) = 0 (build q from a crank \
+                 angle with kinematics)"
+            ),
         }
     }
 }
@@ -578,13 +587,45 @@ impl<T: Real> SliderCrank<T> {
         })
     }
 
-    /// Constrained accelerations qdd (see [`SliderCrank::forward_dynamics_kkt`]).
+    /// The largest constraint residual `max_i |phi_i(q)|` that [`SliderCrank::forward_dynamics`]
+    /// accepts: `max(1e-9, 100 eps) (l1 + l2)` (in m for the two position equations, rad for
+    /// the angle sum), about 1e-9 m for the paper's mechanism in f64. Coordinates from
+    /// [`SliderCrank::kinematics`] are a few ulps off; anything beyond this is not a
+    /// configuration of the mechanism, and the KKT solve would quietly return the
+    /// accelerations of a different, unphysical state.
+    pub fn constraint_tolerance(&self) -> T {
+        let rel = T::default_epsilon() * c::<T>(100.0);
+        rel.max(c(1e-9)) * (self.p.l1 + self.p.l2)
+    }
+
+    /// Constrained accelerations qdd (see [`SliderCrank::forward_dynamics_kkt`]), after
+    /// checking that `q` satisfies the constraints within
+    /// [`SliderCrank::constraint_tolerance`] (else [`ModelError::OffConstraint`]; NaN or
+    /// infinity in `q`: [`ModelError::NonFinite`]`("q")`).
+    ///
+    /// ```
+    /// use nalgebra::Vector4;
+    /// use slidercrank_control::model::{ModelError, SliderCrank};
+    /// let mech = SliderCrank::<f64>::paper();
+    /// let kin = mech.kinematics(1.0);
+    /// let tau = Vector4::new(0.0, 0.0, 0.0, 2.0);
+    /// assert!(mech.forward_dynamics(&kin.q, &kin.dq, &tau).is_ok());
+    /// let mut off = kin.q;
+    /// off[3] += 1e-3; // the slider 1 mm away from where the crank puts it
+    /// assert_eq!(mech.forward_dynamics(&off, &kin.dq, &tau), Err(ModelError::OffConstraint));
+    /// ```
     pub fn forward_dynamics(
         &self,
         q: &Vector4<T>,
         qd: &Vector4<T>,
         tau: &Vector4<T>,
     ) -> Result<Vector4<T>, ModelError> {
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(ModelError::NonFinite("q"));
+        }
+        if self.constraints(q).amax() > self.constraint_tolerance() {
+            return Err(ModelError::OffConstraint);
+        }
         self.forward_dynamics_kkt(q, qd, tau).map(|r| r.qdd)
     }
 

@@ -666,4 +666,4 @@ impl<T: Real> Observer<T> {
 }
 
 #[cfg(test)]
-pub(crate) mod tests;
+mod tests;

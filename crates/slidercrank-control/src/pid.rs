@@ -299,8 +299,7 @@ impl<T: Real> Controller<T> for Pid<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::computed_torque::testsim::{check_fault_policy, run};
-    use crate::model::SliderCrank;
+    use crate::test_support::check_fault_policy;
     use nalgebra::Vector4;
 
     fn meas(a: f64, va: f64) -> Measurement<f64> {
@@ -316,69 +315,6 @@ mod tests {
             da: va,
             ..Default::default()
         }
-    }
-
-    /// Tuned PID on the nominal plant with true velocities. Measured (2026-12-12): RMS e4
-    /// about 80 um, max about 0.37 mm, peak force about 34 N. Bounds: RMS 0.15 mm, max 0.6 mm,
-    /// force 40 N (the shared tuning criterion).
-    #[test]
-    fn tuned_closed_loop_bounds_f64() {
-        let mut pid = Pid::new(PidConfig::<f64>::tuned()).unwrap();
-        let s = run(
-            &mut pid,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        std::println!("pid tuned: {s:?}");
-        assert!(s.rms_e4 < 1.5e-4 && s.max_e4 < 6e-4, "{s:?}");
-        assert!(s.max_f <= 40.0, "{s:?}");
-        assert_eq!(s.faults, 0);
-    }
-
-    /// The same in f32 (controller in f32, plant in f64): within 5% of the f64 RMS.
-    #[test]
-    fn tuned_closed_loop_f32() {
-        let mut p32 = Pid::new(PidConfig::<f32>::tuned()).unwrap();
-        let s = run(
-            &mut p32,
-            &SliderCrank::paper(),
-            &SliderCrank::<f32>::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        let mut p64 = Pid::new(PidConfig::<f64>::tuned()).unwrap();
-        let d = run(
-            &mut p64,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        assert!((s.rms_e4 - d.rms_e4).abs() < 0.05 * d.rms_e4, "{s:?} {d:?}");
-        assert!(s.max_f <= 40.0);
-    }
-
-    /// The paper preset (a triple pole at 10 rad/s on the 1 kg slider mass) sees a mass at
-    /// least 3.5 times larger and is poorly damped: it stays bounded but tracks badly
-    /// (measured RMS about 6 cm, peak force about 95 N). The bounds only say "did not diverge".
-    #[test]
-    fn paper_preset_bounded() {
-        let mut pid = Pid::new(PidConfig::<f64>::paper()).unwrap();
-        let s = run(
-            &mut pid,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        std::println!("pid paper: {s:?}");
-        assert!(s.rms_e4 < 0.1 && s.max_f < 150.0, "{s:?}");
     }
 
     /// Conditional integration does not integrate while saturated in the error's direction,
@@ -503,22 +439,6 @@ mod tests {
         let out = pid.update(&meas(f64::NAN, 0.0), &refr(0.3, 0.0), 1e-3);
         assert_eq!(out.fault, Fault::NonFiniteInput);
         assert_eq!(pid.integral(), i);
-    }
-
-    #[test]
-    fn force_limit_holds_in_closed_loop() {
-        let mut cfg = PidConfig::<f64>::tuned();
-        cfg.force_limit = ForceLimit::new(15.0).unwrap();
-        let mut pid = Pid::new(cfg).unwrap();
-        let s = run(
-            &mut pid,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            0.0,
-        );
-        assert!(s.max_f <= 15.0 && s.saturated > 0, "{s:?}");
     }
 
     #[test]

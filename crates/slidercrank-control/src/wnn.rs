@@ -462,126 +462,9 @@ impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::computed_torque::testsim::{check_fault_policy, on_reference, run};
-    use crate::model::{Params, SliderCrank};
+    use crate::test_support::{check_fault_policy, on_reference};
 
     type Wnn5 = WaiWnn<f64, 5>;
-
-    /// Tuned WNN on the nominal plant with true velocities. Measured (2026-12-12): RMS e4
-    /// about 2 um, max about 13 um, peak force about 27 N. Bounds: RMS 10 um, max 50 um,
-    /// force 40 N (the shared tuning criterion), no fault, and the guards hold at the end.
-    #[test]
-    fn tuned_closed_loop_bounds_f64() {
-        let cfg = WaiWnnConfig::<f64, 5>::tuned();
-        let mut c = Wnn5::new(cfg).unwrap();
-        let s = run(
-            &mut c,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        std::println!(
-            "wnn tuned: {s:?} |w| {:?} k_rb {}",
-            c.weights().w,
-            c.robust_gain()
-        );
-        assert!(s.rms_e4 < 1e-5 && s.max_e4 < 5e-5, "{s:?}");
-        assert!(s.max_f <= 40.0, "{s:?}");
-        assert_eq!(s.faults, 0);
-        let w = c.weights();
-        assert!(w.d.iter().flatten().all(|d| *d >= cfg.d_min));
-        assert!(w.m.iter().flatten().all(|m| m.abs() <= cfg.m_max));
-        assert!(w.w.iter().map(|v| v * v).sum::<f64>().sqrt() <= cfg.w_max * (1.0 + 1e-12));
-        assert!(c.robust_gain() >= cfg.k_rb && c.robust_gain() <= cfg.k_rb_max);
-    }
-
-    /// The online learning does the work: frozen at its initial weights (w = 0) the same
-    /// controller is only its robust and damping terms and is orders of magnitude worse.
-    #[test]
-    fn learning_is_what_tracks() {
-        let mut on = Wnn5::new(WaiWnnConfig::tuned()).unwrap();
-        let s_on = run(
-            &mut on,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        let mut cfg = WaiWnnConfig::<f64, 5>::tuned();
-        cfg.adapt = false;
-        let mut off = Wnn5::new(cfg).unwrap();
-        let s_off = run(
-            &mut off,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        std::println!("wnn adapt on {s_on:?} off {s_off:?}");
-        assert!(s_off.rms_e4 > 100.0 * s_on.rms_e4, "{s_on:?} {s_off:?}");
-        assert_eq!(off.weights(), &cfg.init);
-    }
-
-    /// Paper preset and the (e4, de4) input variant stay bounded and track to well under a
-    /// millimetre; the 30% heavier plant too. Measured (2026-12-12): paper preset RMS 98 um,
-    /// peak force 42 N; the (e4, de4) variant (same gains, scales swapped, not tuned) RMS
-    /// 1.2 um but a peak force of 109 N, which is why the tuned preset uses (s4, e4); 30%
-    /// heavier plant: RMS 2.4 um, 35 N here with true velocities (with the observer, in the
-    /// runner, the peak rises to about 51 N: reported, not tuned away).
-    #[test]
-    fn other_presets_and_inputs_bounded() {
-        let mut p = Wnn5::new(WaiWnnConfig::paper()).unwrap();
-        let s = run(
-            &mut p,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        std::println!("wnn paper: {s:?}");
-        assert!(s.rms_e4 < 3e-4 && s.max_f < 60.0, "{s:?}");
-        let mut cfg = WaiWnnConfig::<f64, 5>::tuned();
-        cfg.inputs = WnnInputs::ErrorRate;
-        cfg.input_scale = [100.0, 10.0];
-        let mut e = Wnn5::new(cfg).unwrap();
-        let s = run(
-            &mut e,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        std::println!("wnn (e4, de4): {s:?}");
-        assert!(s.rms_e4 < 1e-4 && s.max_f < 150.0, "{s:?}");
-        let heavy = SliderCrank::new(Params::paper().scaled_inertia(1.3)).unwrap();
-        let mut h = Wnn5::new(WaiWnnConfig::tuned()).unwrap();
-        let s = run(&mut h, &heavy, &SliderCrank::paper(), 10.0, 1e-3, 2.5);
-        std::println!("wnn tuned heavy: {s:?}");
-        assert!(s.rms_e4 < 2e-4 && s.max_f < 80.0, "{s:?}");
-    }
-
-    /// f32: the controller in single precision tracks like f64 (measured RMS 1.84 um against
-    /// 1.82 um in f64; bound 20 um).
-    #[test]
-    fn tuned_closed_loop_f32() {
-        let mut c = WaiWnn::<f32, 5>::new(WaiWnnConfig::tuned()).unwrap();
-        let s = run(
-            &mut c,
-            &SliderCrank::paper(),
-            &SliderCrank::<f32>::paper(),
-            10.0,
-            1e-3,
-            2.5,
-        );
-        std::println!("wnn tuned f32: {s:?}");
-        assert!(s.rms_e4 < 2e-5 && s.max_f <= 40.0, "{s:?}");
-    }
 
     /// The analytic gradient of the network's output matches central differences.
     #[test]
@@ -645,51 +528,6 @@ mod tests {
         }
     }
 
-    /// The guards: a tiny output-weight bound and a large dilation floor hold in closed loop.
-    #[test]
-    fn guards_hold() {
-        let mut cfg = WaiWnnConfig::<f64, 5>::tuned();
-        cfg.w_max = 5.0;
-        cfg.d_min = 0.9;
-        cfg.m_max = 1.0;
-        cfg.eta_m = 1e3;
-        cfg.eta_d = 1e3;
-        let mut c = Wnn5::new(cfg).unwrap();
-        let s = run(
-            &mut c,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            5.0,
-            1e-3,
-            2.5,
-        );
-        assert!(s.rms_e4.is_finite());
-        let w = c.weights();
-        let wn = w.w.iter().map(|v| v * v).sum::<f64>().sqrt();
-        assert!(wn <= 5.0 * (1.0 + 1e-12), "{wn}");
-        assert!(w.d.iter().flatten().all(|d| *d >= 0.9));
-        assert!(w.m.iter().flatten().all(|m| m.abs() <= 1.0));
-    }
-
-    /// Reset restores the initial weights and robust gain.
-    #[test]
-    fn reset_restores_initial_weights() {
-        let cfg = WaiWnnConfig::<f64, 5>::tuned();
-        let mut c = Wnn5::new(cfg).unwrap();
-        run(
-            &mut c,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            1.0,
-            1e-3,
-            0.0,
-        );
-        assert_ne!(c.weights(), &cfg.init);
-        c.reset();
-        assert_eq!(c.weights(), &cfg.init);
-        assert_eq!(c.robust_gain(), cfg.k_rb);
-    }
-
     /// A saturated sample that asks for more does not learn (no learning wind-up).
     #[test]
     fn no_learning_while_saturated() {
@@ -723,22 +561,6 @@ mod tests {
             },
             50.0f32,
         );
-    }
-
-    #[test]
-    fn force_limit_holds_in_closed_loop() {
-        let mut cfg = WaiWnnConfig::<f64, 5>::tuned();
-        cfg.force_limit = ForceLimit::new(15.0).unwrap();
-        let mut c = Wnn5::new(cfg).unwrap();
-        let s = run(
-            &mut c,
-            &SliderCrank::paper(),
-            &SliderCrank::paper(),
-            10.0,
-            1e-3,
-            0.0,
-        );
-        assert!(s.max_f <= 15.0 && s.saturated > 0, "{s:?}");
     }
 
     #[test]

@@ -102,30 +102,6 @@ pub(crate) fn vector_dyn(name: &str, obj: &Bound<'_, PyAny>, min_len: usize) -> 
     Ok(data)
 }
 
-/// Reads a 2-D array of finite numbers with `ncols` columns (any number when `None`):
-/// returns `(nrows, ncols, row-major data)`. (For sample-by-feature inputs such as the
-/// network's `(N, n_inputs)` arrays.)
-#[allow(dead_code)]
-pub(crate) fn matrix_dyn(
-    name: &str,
-    obj: &Bound<'_, PyAny>,
-    ncols: Option<usize>,
-) -> Result<(usize, usize, Vec<f64>)> {
-    let (shape, data) = read_array(name, obj)?;
-    match (shape.as_slice(), ncols) {
-        ([r, c], Some(n)) if *c == n => Ok((*r, *c, data)),
-        ([r, c], None) => Ok((*r, *c, data)),
-        (_, Some(n)) => Err(Error::value(
-            name,
-            format!("must have shape (N, {n}), got {}", shape_str(&shape)),
-        )),
-        (_, None) => Err(Error::value(
-            name,
-            format!("must be 2-D, got shape {}", shape_str(&shape)),
-        )),
-    }
-}
-
 /// A new 1-D NumPy array with a copy of `v`.
 pub(crate) fn to_py1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)

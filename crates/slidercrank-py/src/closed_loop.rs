@@ -1,4 +1,4 @@
-//! Bindings of the closed-loop runner (issue 4): one scenario or a batch run in parallel.
+//! Bindings of the closed-loop runner: one scenario or a batch run in parallel.
 //!
 //! A scenario is a dict of plain values (built by `python/slidercrank/simulate.py`, which is
 //! the documented front): every key is checked here and an error names the key. The runs

@@ -8,10 +8,10 @@ use nalgebra::{Vector3, Vector4};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use slidercrank_control::model::{Params, SliderCrank};
+use slidercrank_control::model::{ModelError, Params, SliderCrank};
 
 use crate::arrays::{finite, mat_to_py, to_py1, vector};
-use crate::errors::Result;
+use crate::errors::{Error, Result};
 
 /// A 1-D NumPy array of `float64`.
 type Vec1<'py> = Bound<'py, PyArray1<f64>>;
@@ -51,6 +51,38 @@ fn param_mut<'a>(p: &'a mut Params<f64>, name: &str) -> Option<&'a mut f64> {
 /// izz1 = izz2 = izz3 = 0.18 kg m^2), masses 1 kg (not given in the paper) and no in-plane
 /// gravity (horizontal mechanism; gravity=9.81 for a vertical one). Any parameter can be
 /// overridden by keyword; the object is immutable (use `replace` for a modified copy).
+///
+/// Parameters
+/// ----------
+/// m1, m2, m3 : float, optional
+///     Masses of the crank, the rod and the slider, kg (> 0).
+/// l1, l2 : float, optional
+///     Crank and rod lengths, m (l1 > 0, l2 > l1).
+/// lc1, lc2 : float, optional
+///     Centre-of-mass distances of the crank (from its pivot) and the rod (from the crank
+///     pin), m (>= 0).
+/// izz1, izz2, izz3 : float, optional
+///     Moments of inertia about the centres of mass, kg m^2 (>= 0).
+/// gravity : float, optional
+///     In-plane gravity along -y, m/s^2.
+///
+/// Raises
+/// ------
+/// ValueError
+///     Naming the parameter, for a non-finite value, a non-positive mass or crank length, a
+///     negative length or inertia, or l2 <= l1.
+/// TypeError
+///     For an unknown keyword or a positional argument.
+///
+/// Examples
+/// --------
+/// >>> import slidercrank as sc
+/// >>> mech = sc.SliderCrank(m3=2.0)
+/// >>> mech.stroke, mech.m3
+/// (0.6, 2.0)
+/// >>> q, dq = mech.kinematics(1.0)
+/// >>> float(abs(mech.constraints(q)).max()) < 1e-15
+/// True
 #[pyclass(name = "SliderCrank", module = "slidercrank._native", frozen)]
 #[derive(Clone)]
 pub(crate) struct PySliderCrank {
@@ -82,10 +114,8 @@ impl PySliderCrank {
 
 #[pymethods]
 impl PySliderCrank {
-    /// Creates the mechanism; every keyword overrides one parameter of the defaults.
-    ///
-    /// Raises ValueError naming the parameter for a non-finite value, a non-positive mass or
-    /// crank length, a negative length or inertia, or l2 <= l1; TypeError for an unknown keyword.
+    /// Creates the mechanism; every keyword overrides one parameter of the defaults (see the
+    /// class).
     #[new]
     #[pyo3(signature = (*, m1=None, m2=None, m3=None, l1=None, l2=None, lc1=None, lc2=None,
         izz1=None, izz2=None, izz3=None, gravity=None))]
@@ -121,7 +151,28 @@ impl PySliderCrank {
         )
     }
 
-    /// A copy with some parameters replaced (same keywords and checks as the constructor).
+    /// A copy with some parameters replaced.
+    ///
+    /// Parameters
+    /// ----------
+    /// m1, m2, m3, l1, l2, lc1, lc2, izz1, izz2, izz3, gravity : float, optional
+    ///     As for the constructor (kg, m, kg m^2, m/s^2); the others are kept.
+    ///
+    /// Returns
+    /// -------
+    /// SliderCrank
+    ///     The modified copy.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     As the constructor, naming the parameter.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> sc.SliderCrank().replace(l2=0.6).l2
+    /// 0.6
     #[pyo3(signature = (*, m1=None, m2=None, m3=None, l1=None, l2=None, lc1=None, lc2=None,
         izz1=None, izz2=None, izz3=None, gravity=None))]
     #[allow(clippy::too_many_arguments)]
@@ -157,8 +208,29 @@ impl PySliderCrank {
         )
     }
 
-    /// A copy with all masses and moments of inertia multiplied by `factor` (> 0), for
-    /// model-mismatch studies (`factor=1.3`: 30% heavier).
+    /// A copy with all masses and moments of inertia multiplied by `factor`, for
+    /// model-mismatch studies.
+    ///
+    /// Parameters
+    /// ----------
+    /// factor : float
+    ///     The factor (> 0, dimensionless; 1.3: 30% heavier).
+    ///
+    /// Returns
+    /// -------
+    /// SliderCrank
+    ///     The scaled copy (lengths unchanged).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     If `factor` is not finite and positive.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> sc.SliderCrank().scaled_inertia(1.3).m1
+    /// 1.3
     fn scaled_inertia(&self, factor: f64) -> Result<Self> {
         crate::arrays::positive("factor", factor)?;
         Ok(PySliderCrank {
@@ -272,8 +344,31 @@ impl PySliderCrank {
         Ok((rebuild, (param_values(slf.get().p()),)))
     }
 
-    /// Closed-chain kinematics at the crank angle `theta1` (rad, not wrapped):
-    /// returns `(q, dq_dtheta1)`, two arrays of shape (4,).
+    /// Closed-chain kinematics at a crank angle.
+    ///
+    /// Parameters
+    /// ----------
+    /// theta1 : float
+    ///     Crank angle, rad (not wrapped).
+    ///
+    /// Returns
+    /// -------
+    /// tuple of ndarray
+    ///     `(q, dq_dtheta1)`, each of shape (4,): the coordinates (rad, rad, rad, m) and
+    ///     their derivatives with respect to theta1 (1, 1, 1, m/rad).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     If `theta1` is not finite.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import math
+    /// >>> import slidercrank as sc
+    /// >>> q, dq = sc.SliderCrank().kinematics(math.pi)   # bottom dead centre
+    /// >>> abs(float(q[3])) < 1e-15, abs(float(dq[3])) < 1e-15
+    /// (True, True)
     fn kinematics<'py>(&self, py: Python<'py>, theta1: f64) -> Result<(Vec1<'py>, Vec1<'py>)> {
         let k = self.inner.kinematics(finite("theta1", theta1)?);
         Ok((to_py1(py, k.q.as_slice()), to_py1(py, k.dq.as_slice())))
@@ -294,8 +389,31 @@ impl PySliderCrank {
         Ok(self.inner.slider_position(finite("theta1", theta1)?))
     }
 
-    /// Crank angle for the slider displacement `a` in [0, stroke]: in [0, pi] on the upper
-    /// branch (`upper=True`), in [-pi, 0] otherwise. ValueError outside the stroke.
+    /// The crank angle that puts the slider at a displacement.
+    ///
+    /// Parameters
+    /// ----------
+    /// a : float
+    ///     Slider displacement, m, in [0, stroke].
+    /// upper : bool
+    ///     The branch: theta1 in [0, pi] (True) or in [-pi, 0] (False).
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     theta1, rad.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     If `a` is not finite or outside the stroke.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> round(mech.slider_position(mech.theta_from_slider(0.3)), 12)
+    /// 0.3
     #[pyo3(signature = (a, upper=true))]
     fn theta_from_slider(&self, a: f64, upper: bool) -> Result<f64> {
         Ok(self.inner.theta_from_slider(a, upper)?)
@@ -373,8 +491,40 @@ impl PySliderCrank {
         Ok(to_py1(py, b.as_slice()))
     }
 
-    /// Constrained accelerations qdd, shape (4,), for the slider force `force` (N), from the
-    /// KKT system [D A^T; A 0] [qdd; -lambda] = [tau - C qd - g; -dA/dt qd], tau = (0, 0, 0, F1).
+    /// Constrained accelerations from the KKT system
+    /// [D A^T; A 0] [qdd; -lambda] = [tau - C qd - g; -dA/dt qd], tau = (0, 0, 0, F1).
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (rad, rad, rad, m) on the loop-closure constraints: `max |phi(q)|` at
+    ///     most `1e-9 (l1 + l2)` (m, rad), which `kinematics` meets by a wide margin.
+    /// qd : array_like, shape (4,)
+    ///     Velocities (rad/s, m/s); a component off the constraints' tangent space is not
+    ///     checked.
+    /// force : float
+    ///     Slider force F1, N.
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (4,)
+    ///     qdd, rad/s^2 and m/s^2.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     Naming the argument: a wrong shape or a non-finite value, or `q` off the
+    ///     constraints (the message gives the residual and the tolerance).
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> q, dq = mech.kinematics(1.0)
+    /// >>> mech.forward_dynamics(q, -2.0 * dq, 5.0).shape
+    /// (4,)
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
@@ -385,7 +535,22 @@ impl PySliderCrank {
         let q: Vector4<f64> = vector("q", q)?;
         let qd: Vector4<f64> = vector("qd", qd)?;
         let tau = Vector4::new(0.0, 0.0, 0.0, finite("force", force)?);
-        let qdd = self.inner.forward_dynamics(&q, &qd, &tau)?;
+        let qdd = self
+            .inner
+            .forward_dynamics(&q, &qd, &tau)
+            .map_err(|e| match e {
+                // The residual and the tolerance in the message, so the caller sees how far off.
+                ModelError::OffConstraint => Error::value(
+                    "q",
+                    format!(
+                        "violates the loop-closure constraints phi(q) = 0: max |phi(q)| = {:.3e}, \
+                     tolerance {:.3e} (build q from a crank angle with kinematics(theta1))",
+                        self.inner.constraints(&q).amax(),
+                        self.inner.constraint_tolerance()
+                    ),
+                ),
+                other => other.into(),
+            })?;
         Ok(to_py1(py, qdd.as_slice()))
     }
 
@@ -414,8 +579,35 @@ impl PySliderCrank {
         Ok(d)
     }
 
-    /// Crank acceleration (rad/s^2) from the reduced equation for crank angle `theta1`, crank
-    /// speed `omega`, slider force `force` and an extra crank torque `tau` (N m).
+    /// Crank acceleration from the exact reduced equation
+    /// J thetadd + 1/2 J' thetad^2 + V' = F1 a' + tau.
+    ///
+    /// Parameters
+    /// ----------
+    /// theta1 : float
+    ///     Crank angle, rad.
+    /// omega : float
+    ///     Crank speed, rad/s.
+    /// force : float
+    ///     Slider force F1, N.
+    /// tau : float
+    ///     Extra torque on the crank, N m.
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     d omega / dt, rad/s^2.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     If an argument is not finite (named).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> sc.SliderCrank().reduced_acceleration(1.0, 0.0, 0.0)   # at rest, no force
+    /// 0.0
     #[pyo3(signature = (theta1, omega, force, tau=0.0))]
     fn reduced_acceleration(&self, theta1: f64, omega: f64, force: f64, tau: f64) -> Result<f64> {
         Ok(self.inner.reduced_acceleration(

@@ -1,4 +1,4 @@
-//! Bindings of the simulators: the open-loop plant run (and, later, closed-loop runs).
+//! Bindings of the open-loop plant run (the closed-loop runs are in `closed_loop.rs`).
 //!
 //! Long runs release the GIL (`py.detach`) while Rust integrates: the inputs are copied into
 //! Rust values first, the outputs are turned into NumPy arrays after.
@@ -13,7 +13,7 @@ use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
 
 // ---------------------------------------------------------------------------------------------
-// Open loop (issue 2)
+// Open loop
 // ---------------------------------------------------------------------------------------------
 
 /// Open-loop run of the plant: `force[k]` (N) held for `dt` (s) each, from
@@ -97,7 +97,6 @@ fn default_initial_state(mech: Option<PyRef<'_, PySliderCrank>>) -> (f64, f64) {
 
 /// Adds this part's classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    // Open loop (issue 2).
     m.add_function(wrap_pyfunction!(open_loop, m)?)?;
     m.add_function(wrap_pyfunction!(default_initial_state, m)?)?;
     Ok(())

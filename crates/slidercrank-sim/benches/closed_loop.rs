@@ -1,7 +1,7 @@
 //! Benchmark of the closed loop: the paper's scenario, 10 s at 1 kHz, tuned hybrid SRWNN + SMC
 //! with the tuned observer on the nominal plant (controller, observer and Dormand–Prince plant
 //! between samples, the whole record preallocated). Also the paper-form computed torque and the
-//! full computed torque for comparison. Target (issue 4): the hybrid run under 20 ms.
+//! full computed torque for comparison. Target: the hybrid run under 20 ms.
 //!
 //! Run with `cargo bench -p slidercrank-sim --bench closed_loop`.
 

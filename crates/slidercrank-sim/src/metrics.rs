@@ -35,7 +35,7 @@ pub struct MetricsConfig {
 }
 
 impl Default for MetricsConfig {
-    /// The window `[2.5, 10] s`, observer after 0.5 s, peak speed `0.3 * 2.5133 m/s`.
+    /// The reproduction's window `[2.5, 10] s`, observer after 0.5 s, peak speed `0.3 * 2.5133 m/s`.
     fn default() -> Self {
         MetricsConfig {
             t_start: 2.5,

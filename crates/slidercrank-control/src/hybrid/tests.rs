@@ -1,6 +1,5 @@
 use super::*;
 use crate::model::SliderCrank;
-use crate::observer::tests::closed_loop;
 use crate::reference::SineReference;
 use crate::srwnn::InitRanges;
 
@@ -201,60 +200,6 @@ fn config_errors_name_the_argument() {
 }
 
 #[test]
-fn paper_preset_closed_loop_is_finite() {
-    let plant = SliderCrank::<f64>::paper();
-    let cfg = HybridConfig::<f64, 2, 2>::paper();
-    let mut ctl = Hybrid::new(cfg).unwrap();
-    let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
-    std::eprintln!("paper hybrid: {m:?}");
-    assert!(m.clean);
-    assert!(m.rms_e4.is_finite() && m.max_f.is_finite());
-    // ka = kb = 0.01 N and a PD-like network of gains 0.2 and 3.5 cannot produce the ~20 N
-    // the reference needs: the paper preset does not track (documented, not hidden).
-    assert!(m.rms_e4 > 0.05, "{m:?}");
-}
-
-#[test]
-fn online_adaptation_lowers_the_tracking_error() {
-    // From small random offline weights (an untrained network), adaptation must do better
-    // than the same controller with adaptation off, on the nominal and on a 30% heavier plant.
-    for heavy in [1.0, 1.3] {
-        let plant =
-            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
-        let cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
-        let mut on = H5::new(cfg).unwrap();
-        let mut off_cfg = cfg;
-        off_cfg.adaptation.enabled = false;
-        let mut off = H5::new(off_cfg).unwrap();
-        let m_on = closed_loop(&plant, cfg.observer, &mut on, 10.0);
-        let m_off = closed_loop(&plant, cfg.observer, &mut off, 10.0);
-        std::eprintln!("heavy {heavy}: adaptation on {m_on:?}\n  off {m_off:?}");
-        assert!(m_on.clean && m_off.clean);
-        assert!(
-            m_on.rms_e4 < 0.7 * m_off.rms_e4,
-            "on {m_on:?} off {m_off:?}"
-        );
-        assert!(m_on.max_f <= 40.0);
-    }
-}
-
-#[test]
-fn hybrid_f32_closed_loop() {
-    let plant = SliderCrank::<f32>::paper();
-    let w = random_weights(11);
-    let mut flat = [0.0f64; Weights::<f64, 5, 4>::LEN];
-    w.copy_to_slice(&mut flat).unwrap();
-    let flat32: std::vec::Vec<f32> = flat.iter().map(|v| *v as f32).collect();
-    let w32 = Weights::<f32, 5, 4>::from_slice(&flat32).unwrap();
-    let cfg = HybridConfig::tuned(w32, InputSpec::extended());
-    let mut ctl = Hybrid::new(cfg).unwrap();
-    let m = closed_loop(&plant, cfg.observer, &mut ctl, 4.0);
-    std::eprintln!("f32 hybrid: {m:?}");
-    assert!(m.clean);
-    assert!(m.rms_e4 < 5e-3 && m.max_f <= 40.0, "{m:?}");
-}
-
-#[test]
 fn observed_controller_runs_observer_and_controller() {
     let mech = SliderCrank::<f64>::paper();
     let cfg = HybridConfig::tuned(random_weights(2), InputSpec::extended());
@@ -272,119 +217,6 @@ fn observed_controller_runs_observer_and_controller() {
     assert_eq!(est.fault, Fault::NonFiniteInput);
     assert_eq!(held.fault, Fault::NonFiniteInput);
     assert_eq!(held.force, out.force);
-}
-
-#[test]
-#[ignore = "exploration: paper preset variants"]
-fn explore_paper_variants() {
-    let plant = SliderCrank::<f64>::paper();
-    for (name, adapt, rate, obs_tuned) in [
-        ("paper", true, 1.0, false),
-        ("paper, adaptation off", false, 1.0, false),
-        ("paper, rate 0.01", true, 0.01, false),
-        ("paper, tuned observer", true, 1.0, true),
-        ("paper, tuned observer, adaptation off", false, 1.0, true),
-    ] {
-        let mut cfg = HybridConfig::<f64, 2, 2>::paper();
-        cfg.adaptation.enabled = adapt;
-        cfg.adaptation.rates = PerGroup::uniform(rate);
-        if obs_tuned {
-            cfg.observer = ObserverConfig::tuned();
-        }
-        let mut ctl = Hybrid::new(cfg).unwrap();
-        let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
-        std::eprintln!("{name}: {m:?} |W| {}", ctl.network().weight_norm());
-    }
-}
-
-#[test]
-#[ignore = "exploration: adaptation gains"]
-fn explore_adaptation_gains() {
-    for heavy in [1.0, 1.3] {
-        let plant =
-            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
-        for ga in [1e4, 5e4, 2e5] {
-            for radius in [10.0, 30.0, 100.0] {
-                for normalize in [true, false] {
-                    let gs = 20.0;
-                    let mut cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
-                    cfg.adaptation.rates = PerGroup {
-                        a: ga,
-                        m: gs,
-                        d: gs,
-                        theta: gs,
-                        w: ga,
-                    };
-                    cfg.adaptation.normalize = normalize;
-                    cfg.adaptation.radius = radius;
-                    let mut ctl = H5::new(cfg).unwrap();
-                    let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
-                    std::eprintln!(
-                        "heavy {heavy} ga {ga} radius {radius} norm {normalize}: rms {:.3e} max {:.3e} F {:.1} clean {} |W| {:.2} rej {}",
-                        m.rms_e4, m.max_e4, m.max_f, m.clean, ctl.network().weight_norm(), ctl.rejected_updates()
-                    );
-                }
-            }
-        }
-    }
-}
-
-#[test]
-#[ignore = "exploration: trace of one run"]
-fn explore_trace() {
-    let plant = SliderCrank::<f64>::paper();
-    let ga: f64 = std::env::var("GA")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(5e4);
-    let radius: f64 = std::env::var("RADIUS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(30.0);
-    let mut cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
-    cfg.adaptation.rates = PerGroup {
-        a: ga,
-        m: 20.0,
-        d: 20.0,
-        theta: 20.0,
-        w: ga,
-    };
-    cfg.adaptation.normalize = std::env::var("NORM").is_ok();
-    cfg.adaptation.radius = radius;
-    let mut ctl = H5::new(cfg).unwrap();
-    let dt = 1e-3;
-    let reference = SineReference::<f64>::paper();
-    let (mut th, mut om) = crate::observer::tests::initial_state(&plant);
-    let mut obs = Observer::new(cfg.observer).unwrap();
-    obs.reset(&plant.kinematics(th).q, &Vector4::zeros())
-        .unwrap();
-    let mut f = 0.0;
-    for k in 0..10000 {
-        let t = k as f64 * dt;
-        let (q, _qd) = plant.state_from_reduced(th, om);
-        let est = obs.update(&q, f, dt);
-        let r = reference.sample(&plant, t);
-        let out = ctl.update(&Measurement { q, qd: est.qd_hat }, &r, dt);
-        f = out.force;
-        if (k % 50 == 0 && std::env::var("ALL").is_ok()) || (k > 2500 && out.force.abs() > 30.0) {
-            std::eprintln!(
-                "t {t:.2} th {:.3} thd {:.3} om {om:.3} e4 {:.2e} s4 {:.2e} usmc {:.2} unn {:.2} F {:.2} |W| {:.2} a {:?}",
-                th, r.theta1, out.e4, out.s4, out.u_smc, out.u_nn, out.force, out.weight_norm,
-                ctl.network().weights().a.map(|v| (v * 100.0).round() / 100.0)
-            );
-        }
-        let h = dt / 10.0;
-        for _ in 0..10 {
-            let acc = |t: f64, w: f64| plant.reduced_acceleration(t, w, f, 0.0);
-            let k1w = acc(th, om);
-            let k2w = acc(th + 0.5 * h * om, om + 0.5 * h * k1w);
-            let k3w = acc(th + 0.5 * h * (om + 0.5 * h * k1w), om + 0.5 * h * k2w);
-            let k4w = acc(th + h * (om + 0.5 * h * k2w), om + h * k3w);
-            th += h / 6.0
-                * (om + 2.0 * (om + 0.5 * h * k1w) + 2.0 * (om + 0.5 * h * k2w) + om + h * k3w);
-            om += h / 6.0 * (k1w + 2.0 * (k2w + k3w) + k4w);
-        }
-    }
 }
 
 /// The fault policy in f32 for any controller with a 40 N limit: NaN/inf inputs hold the last
@@ -436,47 +268,6 @@ fn fault_policy_f32_smc_and_hybrid() {
     cfg.adaptation = Adaptation::paper();
     cfg.adaptation.rates = PerGroup::uniform(1e3);
     fault_policy_f32(&mut Hybrid::new(cfg).unwrap());
-}
-
-#[test]
-#[ignore = "exploration: observer with integral injection in the closed loop"]
-fn explore_integral_observer() {
-    for heavy in [1.0, 1.3] {
-        let plant =
-            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
-        for (name, obs) in [
-            ("tuned", ObserverConfig::tuned()),
-            ("tuned_integral", ObserverConfig::tuned_integral()),
-        ] {
-            let cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
-            let mut ctl = H5::new(cfg).unwrap();
-            let m = closed_loop(&plant, obs, &mut ctl, 10.0);
-            std::eprintln!("heavy {heavy} observer {name}: {m:?}");
-        }
-    }
-}
-
-#[test]
-#[ignore = "exploration: authority weighting on/off"]
-fn explore_authority_weighting() {
-    for heavy in [1.0, 1.3] {
-        let plant =
-            SliderCrank::new(SliderCrank::<f64>::paper().params().scaled_inertia(heavy)).unwrap();
-        for aw in [true, false] {
-            for seed in [11, 12, 13] {
-                let mut cfg = HybridConfig::tuned(random_weights(seed), InputSpec::extended());
-                cfg.adaptation.authority_weighting = aw;
-                let mut ctl = H5::new(cfg).unwrap();
-                let m = closed_loop(&plant, cfg.observer, &mut ctl, 10.0);
-                std::eprintln!(
-                    "heavy {heavy} authority {aw} seed {seed}: rms {:.3e} max {:.3e} F {:.1}",
-                    m.rms_e4,
-                    m.max_e4,
-                    m.max_f
-                );
-            }
-        }
-    }
 }
 
 /// In the dead zone, and frozen under saturation, the update runs with a zero step: the

@@ -392,3 +392,35 @@ fn paper_defaults_and_stroke() {
     assert!(mech.reduced(0.0).da.abs() < 1e-15);
     assert!(mech.reduced(core::f64::consts::PI).da.abs() < 1e-15);
 }
+
+/// `forward_dynamics` accepts coordinates on the constraints (to rounding) and rejects any
+/// that are off by more than the documented tolerance, in both precisions.
+#[test]
+fn forward_dynamics_checks_the_constraint_residual() {
+    fn case<T: crate::Real>(step: f64) {
+        let mech = SliderCrank::<T>::paper();
+        let tau = Vector4::new(T::zero(), T::zero(), T::zero(), crate::c(3.0));
+        for k in 0..50 {
+            let kin = mech.kinematics(crate::c(-3.0 + step * k as f64));
+            assert!(mech.forward_dynamics(&kin.q, &kin.dq, &tau).is_ok());
+            for i in 0..4 {
+                let mut off = kin.q;
+                off[i] += mech.constraint_tolerance() * crate::c(4.0);
+                assert_eq!(
+                    mech.forward_dynamics(&off, &kin.dq, &tau),
+                    Err(ModelError::OffConstraint),
+                    "coordinate {i}"
+                );
+            }
+        }
+        let mut nan = mech.kinematics(T::one()).q;
+        nan[2] = T::zero() / T::zero();
+        assert_eq!(
+            mech.forward_dynamics(&nan, &Vector4::zeros(), &tau),
+            Err(ModelError::NonFinite("q"))
+        );
+        assert_eq!(ModelError::OffConstraint.argument(), Some("q"));
+    }
+    case::<f64>(0.123);
+    case::<f32>(0.123);
+}

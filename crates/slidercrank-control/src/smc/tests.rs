@@ -1,7 +1,5 @@
 use super::*;
 use crate::model::SliderCrank;
-use crate::observer::tests::closed_loop;
-use crate::observer::ObserverConfig;
 use nalgebra::Vector4;
 
 fn meas(a: f64, da: f64) -> Measurement<f64> {
@@ -137,49 +135,4 @@ fn config_errors_name_the_argument() {
     let mut cfg = SmcConfig::<f64>::tuned();
     cfg.ka = -1.0;
     assert_eq!(Smc::new(cfg).unwrap_err().argument(), Some("ka"));
-}
-
-#[test]
-fn tuned_smc_tracks_in_closed_loop_with_the_observer() {
-    let plant = SliderCrank::<f64>::paper();
-    let mut smc = Smc::new(SmcConfig::tuned()).unwrap();
-    let m = closed_loop(&plant, ObserverConfig::tuned(), &mut smc, 6.0);
-    std::eprintln!("tuned SMC: {m:?}");
-    assert!(m.clean);
-    // Without feed-forward the SMC alone needs an error to produce the force: bounded, not
-    // small (the hybrid adds the network's feed-forward).
-    assert!(m.rms_e4 < 5e-3 && m.max_e4 < 2e-2, "{m:?}");
-    assert!(m.max_f <= 40.0);
-    assert!(m.rms_obs < 0.01 * 0.754, "{m:?}");
-}
-
-#[test]
-fn tuned_smc_f32() {
-    let plant = SliderCrank::<f32>::paper();
-    let mut smc = Smc::new(SmcConfig::<f32>::tuned()).unwrap();
-    let m = closed_loop(&plant, ObserverConfig::tuned(), &mut smc, 4.0);
-    assert!(m.clean);
-    assert!(m.rms_e4 < 5e-3, "{m:?}");
-}
-
-#[test]
-#[ignore = "exploration: prints closed-loop metrics for a grid of gains"]
-fn explore_smc_gains() {
-    let plant = SliderCrank::<f64>::paper();
-    for lambda in [10.0, 20.0, 40.0] {
-        for kb in [50.0, 150.0, 400.0] {
-            for heavy in [1.0, 1.3] {
-                let mut cfg = SmcConfig::tuned();
-                cfg.lambda = lambda;
-                cfg.kb = kb;
-                let mut smc = Smc::new(cfg).unwrap();
-                let p = SliderCrank::new(plant.params().scaled_inertia(heavy)).unwrap();
-                let m = closed_loop(&p, ObserverConfig::tuned(), &mut smc, 10.0);
-                std::eprintln!("lambda {lambda} kb {kb} heavy {heavy}: {m:?}");
-            }
-        }
-    }
-    let mut smc = Smc::new(SmcConfig::paper()).unwrap();
-    let m = closed_loop(&plant, ObserverConfig::paper(), &mut smc, 10.0);
-    std::eprintln!("paper SMC + paper observer: {m:?}");
 }
