@@ -62,10 +62,14 @@ docs: rust-doc python-doc
 rust-doc:
 	RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 
-# pdoc renders the NumPy-style docstrings (and the extension's, typed by _native.pyi).
+# pdoc renders the NumPy-style docstrings, the extension's included. Every
+# public module is named: pdoc would otherwise show only the submodules in __all__ (and
+# warn once for those named twice, which is harmless).
+PY_MODULES := slidercrank $(subst /,.,$(patsubst python/%.py,%,$(filter-out %/__init__.py \
+	%/__main__.py,$(wildcard python/slidercrank/*.py))))
 python-doc: setup
 	rm -rf docs/api
-	$(VPY) -W error -m pdoc --docformat numpy --output-directory docs/api slidercrank
+	$(VPY) -W error -W "ignore:The module specification:UserWarning" -m pdoc --docformat numpy --output-directory docs/api $(PY_MODULES)
 	@test -f docs/api/slidercrank.html
 
 rust-test:

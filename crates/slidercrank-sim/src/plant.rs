@@ -645,11 +645,9 @@ pub struct OpenLoopSample<T> {
 /// The record of an open-loop run: `N + 1` samples at `t_k = t0 + k dt` in one array, and
 /// the `N` forces, `force[k]` held on `[t_k, t_{k+1})`.
 ///
-/// One array of samples rather than one array per signal: besides one allocation instead of
-/// nine, a loop of runs then reuses the freed memory, where nine arrays of this size are given
-/// back to the operating system by glibc's heap trimming and faulted in again page by page
-/// (measured: 164 page faults and about 0.2 ms per 10 s run on this project's virtual machines,
-/// `docs/integrators.md`).
+/// One array of samples rather than one array per signal, so that a loop of runs reuses the
+/// freed memory instead of faulting it in again page by page (why: `docs/integrators.md`,
+/// "Benchmarks").
 #[derive(Debug, Clone, PartialEq)]
 pub struct OpenLoopRun<T> {
     /// The samples (N + 1).
@@ -820,51 +818,4 @@ pub fn open_loop<T: RealField + Copy>(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The projected sine, cosine and secant stay those of the integrated angle (to 1e-14)
-    /// over many samples, at crank speeds on both sides of the rotation's range limit.
-    #[test]
-    fn projection_tracks_the_angle() {
-        let model = SliderCrank::<f64>::paper();
-        for (omega, dt) in [(-2.5, 1e-3), (40.0, 1e-3), (-150.0, 1e-3), (3.0, 0.05)] {
-            let mut plant = Plant::new(model, PlantConfig::default()).unwrap();
-            plant.set_state(0.4, omega).unwrap();
-            let mut worst: f64 = 0.0;
-            for k in 0..3000 {
-                plant.step(5.0 * (k as f64 * 0.01).sin(), dt).unwrap();
-                let (s, co) = plant.theta().sin_cos();
-                worst = worst
-                    .max((plant.y[2] - s).abs())
-                    .max((plant.y[3] - co).abs())
-                    .max((plant.y[4] - model.rod_secant(s)).abs());
-            }
-            assert!(worst < 1e-14, "omega {omega}, dt {dt}: {worst:e}");
-        }
-    }
-
-    /// The plant's positions, velocities and energy equal the model's kinematics and its
-    /// four-coordinate energy.
-    #[test]
-    fn sample_matches_model_kinematics_and_energy() {
-        let model = SliderCrank::<f64>::paper();
-        let mut plant = Plant::new(model, PlantConfig::default()).unwrap();
-        for k in -300..=300 {
-            let theta = k as f64 * 0.0217;
-            let omega = 3.0 * (k as f64 * 0.1).sin();
-            plant.set_state(theta, omega).unwrap();
-            let (q, qd) = model.state_from_reduced(theta, omega);
-            let (pq, pqd) = plant.state();
-            assert!((pq - q).amax() < 1e-15, "q at {theta}");
-            assert!((pqd - qd).amax() < 1e-14, "qd at {theta}");
-            let e = model.energy(&q, &qd);
-            assert!(
-                (plant.energy() - e).abs() < 1e-14 * e.max(1.0),
-                "E at {theta}"
-            );
-            let acc = model.reduced_acceleration(theta, omega, 2.5, 0.0);
-            assert!((plant.acceleration(2.5) - acc).abs() < 1e-13 * acc.abs().max(1.0));
-        }
-    }
-}
+mod tests;
