@@ -46,3 +46,22 @@ def test_public_items_have_numpy_sections(name: str, obj: object) -> None:
         assert "Parameters\n----------" in doc, f"{name}: no Parameters section"
     if inspect.isfunction(obj):
         assert "Returns\n-------" in doc, f"{name}: no Returns section"
+
+
+def _public_methods() -> list[tuple[str, object]]:
+    out: list[tuple[str, object]] = []
+    for cls in (sc.SliderCrank, sc.SRWNN, sc.OpenLoopResult):
+        for name in sorted(vars(cls)):
+            static = inspect.getattr_static(cls, name)
+            if name.startswith("_") or inspect.isdatadescriptor(static):
+                continue  # private, or a property / getter (a one-line docstring suffices)
+            member = getattr(cls, name)
+            if callable(member):
+                out.append((f"{cls.__name__}.{name}", member))
+    return out
+
+
+@pytest.mark.parametrize(("name", "obj"), _public_methods(), ids=lambda v: str(v))
+def test_public_methods_have_examples(name: str, obj: object) -> None:
+    doc = inspect.getdoc(obj) or ""
+    assert "Examples\n--------" in doc, f"{name}: no Examples section"

@@ -299,7 +299,18 @@ impl PySliderCrank {
         self.inner.stroke()
     }
 
-    /// All parameters as a new dict {name: value}.
+    /// All parameters as a new dict.
+    ///
+    /// Returns
+    /// -------
+    /// dict of str to float
+    ///     `{name: value}` for m1 ... gravity (kg, m, kg m^2, m/s^2).
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> sc.SliderCrank().params()["l2"]
+    /// 0.5
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         for (name, v) in PARAM_NAMES.iter().zip(param_values(self.p())) {
@@ -374,7 +385,28 @@ impl PySliderCrank {
         Ok((to_py1(py, k.q.as_slice()), to_py1(py, k.dq.as_slice())))
     }
 
-    /// The second derivative d^2 q / dtheta1^2 at the crank angle `theta1`, shape (4,).
+    /// The second derivative d^2 q / dtheta1^2 of the coordinates at a crank angle.
+    ///
+    /// Parameters
+    /// ----------
+    /// theta1 : float
+    ///     Crank angle, rad.
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (4,)
+    ///     d^2 q / dtheta1^2 (1/rad for the angles, m/rad^2 for the slider).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     If `theta1` is not finite.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> sc.SliderCrank().kinematics_second(1.0).shape
+    /// (4,)
     fn kinematics_second<'py>(
         &self,
         py: Python<'py>,
@@ -384,7 +416,28 @@ impl PySliderCrank {
         Ok(to_py1(py, k.ddq.as_slice()))
     }
 
-    /// Slider displacement a(theta1), m.
+    /// Slider displacement a(theta1).
+    ///
+    /// Parameters
+    /// ----------
+    /// theta1 : float
+    ///     Crank angle, rad.
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     a, m (0 at bottom dead centre, 2 l1 at top dead centre).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     If `theta1` is not finite.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> round(sc.SliderCrank().slider_position(0.0), 12)   # top dead centre
+    /// 0.6
     fn slider_position(&self, theta1: f64) -> Result<f64> {
         Ok(self.inner.slider_position(finite("theta1", theta1)?))
     }
@@ -419,7 +472,33 @@ impl PySliderCrank {
         Ok(self.inner.theta_from_slider(a, upper)?)
     }
 
-    /// Inertia matrix D(q) of the four bodies, shape (4, 4), symmetric positive definite.
+    /// Inertia matrix D(q) of the four bodies, symmetric positive definite.
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (4, 4)
+    ///     D(q), kg m^2 (angle rows and columns), kg (slider).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import numpy as np
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> D = mech.mass_matrix(mech.kinematics(1.0)[0])
+    /// >>> bool(np.allclose(D, D.T))
+    /// True
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
@@ -429,8 +508,35 @@ impl PySliderCrank {
         Ok(mat_to_py(py, &self.inner.mass_matrix(&q)))
     }
 
-    /// Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols, shape (4, 4)
-    /// (dD/dt - 2C is skew-symmetric).
+    /// Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols (dD/dt - 2C is
+    /// skew-symmetric).
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    /// qd : array_like, shape (4,)
+    ///     Velocities (rad/s, m/s).
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (4, 4)
+    ///     C(q, qd); `C @ qd` is in N m (angles) and N (slider).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> q, dq = mech.kinematics(1.0)
+    /// >>> mech.coriolis(q, 2.0 * dq).shape
+    /// (4, 4)
     fn coriolis<'py>(
         &self,
         py: Python<'py>,
@@ -442,7 +548,31 @@ impl PySliderCrank {
         Ok(mat_to_py(py, &self.inner.coriolis(&q, &qd)))
     }
 
-    /// Gravity vector g(q) = dV/dq, shape (4,) (zero without in-plane gravity).
+    /// Gravity vector g(q) = dV/dq (zero without in-plane gravity).
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (4,)
+    ///     g(q), N m (angles) and N (slider).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank(gravity=9.81)
+    /// >>> float(abs(mech.gravity_vector(mech.kinematics(1.0)[0])).max()) > 0
+    /// True
     fn gravity_vector<'py>(
         &self,
         py: Python<'py>,
@@ -452,13 +582,61 @@ impl PySliderCrank {
         Ok(to_py1(py, self.inner.gravity_vector(&q).as_slice()))
     }
 
-    /// Potential energy V(q), J.
+    /// Potential energy V(q) of gravity (zero without in-plane gravity).
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     V(q), J.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> mech.potential_energy(mech.kinematics(1.0)[0])
+    /// 0.0
     fn potential_energy(&self, q: &Bound<'_, PyAny>) -> Result<f64> {
         let q: Vector4<f64> = vector("q", q)?;
         Ok(self.inner.potential_energy(&q))
     }
 
-    /// Constraint residual phi(q), shape (3,): zero on the closed chain.
+    /// Constraint residual phi(q): zero on the closed chain.
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (3,)
+    ///     The two loop-closure position equations (m) and the angle sum (rad).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> float(abs(mech.constraints(mech.kinematics(2.0)[0])).max()) < 1e-15
+    /// True
     fn constraints<'py>(
         &self,
         py: Python<'py>,
@@ -468,7 +646,32 @@ impl PySliderCrank {
         Ok(to_py1(py, self.inner.constraints(&q).as_slice()))
     }
 
-    /// Constraint Jacobian A(q) = dphi/dq, shape (3, 4).
+    /// Constraint Jacobian A(q) = dphi/dq.
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (3, 4)
+    ///     A(q) (m/rad, 1 and dimensionless entries as phi and q dictate).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> q, dq = mech.kinematics(1.0)
+    /// >>> float(abs(mech.constraint_jacobian(q) @ dq).max()) < 1e-14
+    /// True
     fn constraint_jacobian<'py>(
         &self,
         py: Python<'py>,
@@ -478,7 +681,35 @@ impl PySliderCrank {
         Ok(mat_to_py(py, &self.inner.constraint_jacobian(&q)))
     }
 
-    /// The velocity-product term dA/dt qd of the constraint accelerations, shape (3,).
+    /// The velocity-product term dA/dt qd of the constraint accelerations
+    /// A qdd + dA/dt qd = 0.
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    /// qd : array_like, shape (4,)
+    ///     Velocities (rad/s, m/s).
+    ///
+    /// Returns
+    /// -------
+    /// ndarray, shape (3,)
+    ///     dA/dt qd, m/s^2 (positions) and rad/s^2 (angle sum).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> q, dq = mech.kinematics(1.0)
+    /// >>> mech.constraint_bias(q, dq).shape
+    /// (3,)
     fn constraint_bias<'py>(
         &self,
         py: Python<'py>,
@@ -554,15 +785,65 @@ impl PySliderCrank {
         Ok(to_py1(py, qdd.as_slice()))
     }
 
-    /// Total energy 1/2 qd^T D(q) qd + V(q), J.
+    /// Total energy 1/2 qd^T D(q) qd + V(q).
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (4,)
+    ///     Coordinates (theta1, theta2, theta3 in rad, a in m).
+    /// qd : array_like, shape (4,)
+    ///     Velocities (rad/s, m/s).
+    ///
+    /// Returns
+    /// -------
+    /// float
+    ///     The energy, J.
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     For a wrong shape or a non-finite value, naming the argument.
+    /// TypeError
+    ///     For an argument that is not an array of numbers.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> mech = sc.SliderCrank()
+    /// >>> q, dq = mech.kinematics(1.0)
+    /// >>> mech.energy(q, 0.0 * dq)
+    /// 0.0
     fn energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> Result<f64> {
         let q: Vector4<f64> = vector("q", q)?;
         let qd: Vector4<f64> = vector("qd", qd)?;
         Ok(self.inner.energy(&q, &qd))
     }
 
-    /// Terms of the exact reduced equation J thetadd + 1/2 J' thetad^2 + V' = F1 a' at the
-    /// crank angle `theta1`: a dict with keys a, da, dda, j, dj, dv.
+    /// Terms of the exact reduced equation J thetadd + 1/2 J' thetad^2 + V' = F1 a' at a
+    /// crank angle.
+    ///
+    /// Parameters
+    /// ----------
+    /// theta1 : float
+    ///     Crank angle, rad.
+    ///
+    /// Returns
+    /// -------
+    /// dict of str to float
+    ///     `a` (m), `da` = a' (m/rad), `dda` = a'' (m/rad^2), `j` = J (kg m^2),
+    ///     `dj` = J' (kg m^2/rad) and `dv` = V' (N m).
+    ///
+    /// Raises
+    /// ------
+    /// ValueError
+    ///     If `theta1` is not finite.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> r = sc.SliderCrank().reduced(1.0)
+    /// >>> sorted(r)
+    /// ['a', 'da', 'dda', 'dj', 'dv', 'j']
     fn reduced<'py>(&self, py: Python<'py>, theta1: f64) -> Result<Bound<'py, PyDict>> {
         let r = self.inner.reduced(finite("theta1", theta1)?);
         let d = PyDict::new(py);
