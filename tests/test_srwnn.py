@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 import slidercrank as sc
-from slidercrank.network import teacher_data
 
 PAPER_W = np.array(
     [0.1999, 3.5, 3.7, 1.3, 7.1, 6.0, 0.7, 1.8999, 0.15, 6.4, 12.7, 10.4, 5.5, 0.9, 2.3, 1.2]
@@ -348,25 +347,59 @@ def test_same_seed_same_result_and_callbacks() -> None:
 
 
 def test_teacher_data_from_the_plant_and_extended_inputs_learn() -> None:
-    x, y, raw = teacher_data("extended", runs=2, t_final=1.0, dt=5e-3, seed=1)
-    assert len(x) == 2 and x[0].shape == (200, 5) and y[0].shape == (200,)
-    assert np.abs(raw["e4"][0]).max() < 0.02
-    assert np.isfinite(np.concatenate(y)).all()
-    xp, yp, _ = teacher_data("paper", runs=2, t_final=1.0, dt=5e-3, seed=1)
-    assert xp[0].shape == (200, 2)
-    np.testing.assert_array_equal(yp[0], y[0])
+    x, y = sc.teacher_data(runs=2, t_final=1.0, dt=5e-3, seed=1)
+    assert x.shape == (2, 200, 5) and y.shape == (2, 200)
+    assert np.isfinite(x).all() and np.isfinite(y).all()
+    # Tuned spec: e4 in mm (the teacher tracks within 20 mm), the reference inputs in [-1, 1],
+    # the target in units of the tuned output scale (10 N: a few units).
+    assert np.abs(x[..., 0]).max() < 20.0
+    assert np.abs(x[..., 2:]).max() <= 1.0 + 1e-9
+    assert 0.1 < np.sqrt(np.mean(y**2)) < 10.0
+    xp, yp = sc.teacher_data(runs=2, t_final=1.0, dt=5e-3, seed=1, inputs="paper")
+    assert xp.shape == (2, 200, 2)
+    # Same runs: the paper's inputs are e4, de4 in SI units, its target the force in N.
+    np.testing.assert_allclose(xp[..., 0] * 1e3, x[..., 0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(yp, 10.0 * y, rtol=1e-12)
     # Scaled data, a (5, 8) network: training lowers the loss.
-    sx = np.sqrt(np.mean(np.concatenate(x) ** 2, axis=0))
-    sy = np.sqrt(np.mean(np.concatenate(y) ** 2))
-    xs = [xi / sx for xi in x]
-    ys = [yi / sy for yi in y]
     net = sc.SRWNN(5, 8, seed=1)
-    l0 = net.evaluate(xs, ys)
-    sc.train(net, xs, ys, epochs=40, lr=1e-3, optimizer="adam")
-    assert net.evaluate(xs, ys) < 0.5 * l0
-    with pytest.raises(ValueError, match="^inputs"):
-        teacher_data("all")
-    with pytest.raises(ValueError, match="^dt"):
-        teacher_data(dt=-1.0)
-    with pytest.raises(ValueError, match="^t_final"):
-        teacher_data(t_final=1e9)
+    sx = np.sqrt(np.mean(x**2, axis=(0, 1)))
+    l0 = net.evaluate(x / sx, y)
+    sc.train(net, x / sx, y, epochs=40, lr=1e-3, optimizer="adam")
+    assert net.evaluate(x / sx, y) < 0.5 * l0
+
+
+def test_teacher_data_of_another_mechanism_with_noise() -> None:
+    mech = sc.SliderCrank(l1=0.2, l2=0.45, lc1=0.1, lc2=0.2, m3=2.0)
+    x, y = sc.teacher_data(mech=mech, runs=2, t_final=2.0, seed=3, inertia_range=(1.0, 1.0))
+    # The reference spans this mechanism's stroke (0.4 m): a_d normalized by the tuned spec's
+    # (a_d - 0.3) / 0.3 reaches (0 - 0.3) / 0.3 = -1 and (0.4 - 0.3) / 0.3 = 1/3.
+    np.testing.assert_allclose([x[..., 2].min(), x[..., 2].max()], [-1.0, 1.0 / 3.0], atol=2e-3)
+    # The teacher tracks this mechanism (its own nominal model): e4 below 1 mm after 0.5 s.
+    assert np.abs(x[:, 500:, 0]).max() < 1.0
+    xn, yn = sc.teacher_data(
+        mech=mech, runs=2, t_final=2.0, seed=3, inertia_range=(1.0, 1.0), noise_std=[0, 0, 0, 1e-5]
+    )
+    np.testing.assert_array_equal(yn, y)  # the teacher acts on the true state
+    d = (xn - x)[..., 0] * 1e-3  # the slider noise, m
+    assert 0.9e-5 < np.std(d) < 1.1e-5
+    assert not np.array_equal(xn[..., 1], x[..., 1])  # the observer sees the noise
+
+
+def test_teacher_data_errors_name_the_argument() -> None:
+    for kwargs, exc, pattern in [
+        ({"inputs": "all"}, ValueError, "^inputs must be one of 'tuned', 'paper'"),
+        ({"dt": -1.0}, ValueError, "^dt"),
+        ({"t_final": 1e9}, ValueError, "^t_final"),
+        ({"runs": 0}, ValueError, "^runs"),
+        ({"runs": 1.5}, TypeError, "^runs"),
+        ({"inertia_range": (1.2, 0.8)}, ValueError, "^inertia_range"),
+        ({"inertia_range": 3}, TypeError, "^inertia_range"),
+        ({"noise_std": -1.0}, ValueError, "^noise_std"),
+        ({"noise_std": [1.0, 2.0]}, ValueError, "^noise_std"),
+        ({"teacher": {"kq": 1.0}}, ValueError, "^teacher has unknown key"),
+        ({"teacher": {"kp": -1.0}}, ValueError, "^kp"),
+        ({"mech": "paper"}, TypeError, "^mech"),
+        ({"reference": "sine"}, ValueError, "^reference"),
+    ]:
+        with pytest.raises(exc, match=pattern):
+            sc.teacher_data(**({"runs": 1, "t_final": 0.1} | kwargs))  # type: ignore[arg-type]

@@ -19,7 +19,7 @@ and the paper's numerical example with ``sc.reproduce(out_dir, preset)`` (``docs
 
 from slidercrank._native import SliderCrank, __version__
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
-from slidercrank.network import SRWNN, train
+from slidercrank.network import SRWNN, teacher_data, train
 from slidercrank.reproduce import Reproduction, reproduce
 from slidercrank.simulate import (
     ComputedTorqueConfig,
@@ -53,5 +53,6 @@ __all__ = [
     "reproduce",
     "simulate",
     "simulate_many",
+    "teacher_data",
     "train",
 ]

@@ -132,6 +132,7 @@ __all__ += [
     "SRWNN",
     "SRWNN_SUPPORTED_N_INPUTS",
     "SRWNN_SUPPORTED_N_WAVELONS",
+    "hybrid_teacher_data",
     "srwnn_teacher_data",
     "train_srwnn",
 ]
@@ -155,6 +156,12 @@ class SRWNN:
     ) -> SRWNN: ...
     @staticmethod
     def paper() -> SRWNN: ...
+    @staticmethod
+    def tuned() -> SRWNN: ...
+    def to_bytes(self, dtype: str = "f64") -> bytes: ...
+    @staticmethod
+    def from_bytes(data: bytes | bytearray | memoryview) -> SRWNN: ...
+    def to_rust(self, name: str, dtype: str = "f64") -> str: ...
     @property
     def n_inputs(self) -> int: ...
     @property
@@ -217,6 +224,24 @@ def srwnn_teacher_data(
     force_limit: float = 200.0,
     seed: int = 0,
 ) -> dict[str, Any]: ...
+def hybrid_teacher_data(
+    *,
+    mech: SliderCrank | None = None,
+    inputs: str = "tuned",
+    runs: int = 8,
+    t_final: float = 5.0,
+    dt: float = 0.001,
+    inertia_range: tuple[float, float] = ...,
+    noise_std: ArrayLike | None = None,
+    observer: bool = True,
+    theta0_offset: float = 0.1,
+    omega0_offset: float = 0.5,
+    kp: float = 400.0,
+    kv: float = 40.0,
+    delta: float = 0.02,
+    force_limit: float = 200.0,
+    seed: int = 0,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
 
 # ---------------------------------------------------------------------------------------------
 # closed_loop.rs: closed-loop runs (issue 4)

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slidercrank import _native
 
-__all__ = ["GROUPS", "SRWNN", "teacher_data", "train"]
+__all__ = ["GROUPS", "INPUT_SPECS", "SRWNN", "teacher_data", "train"]
 
 FloatArray = NDArray[np.float64]
 
@@ -91,6 +91,14 @@ class SRWNN:
     def paper(cls) -> SRWNN:
         """The paper's initial weights, eq. (58): inputs (e4, de4), 2 product nodes."""
         return cls._wrap(_native.SRWNN.paper())
+
+    @classmethod
+    def tuned(cls) -> SRWNN:
+        """The network the tuned hybrid controller ships with (its offline weights, before any
+        online adaptation): 5 inputs (the tuned input spec, see :func:`teacher_data` with
+        ``inputs="tuned"``), 8 product nodes, output in units of the tuned output scale
+        (10 N)."""
+        return cls._wrap(_native.SRWNN.tuned())
 
     # -- sizes and configuration ----------------------------------------------------------
 
@@ -210,6 +218,26 @@ class SRWNN:
     def __deepcopy__(self, memo: dict[int, Any]) -> SRWNN:
         return self.copy()
 
+    def __eq__(self, other: object) -> bool:
+        """Equal networks have the same sizes, configuration, weights and recurrent state
+        (memory, sensitivities, clip count), compared exactly: they give the same outputs
+        from here on. A network and its blob (:meth:`to_bytes`) compare equal after
+        :meth:`reset` (a blob holds no state; :func:`train` leaves the network reset)."""
+        if not isinstance(other, SRWNN):
+            return NotImplemented
+        a, b = self._net, other._net
+        return (
+            (a.n_inputs, a.n_wavelons, a.d_min, a.sensitivity_limit)
+            == (b.n_inputs, b.n_wavelons, b.d_min, b.sensitivity_limit)
+            and a.sensitivity_clips == b.sensitivity_clips
+            and np.array_equal(a.weights, b.weights)
+            and np.array_equal(a.memory, b.memory)
+            and np.array_equal(a.sensitivities, b.sensitivities)
+        )
+
+    # Mutable (weights and state change), so not hashable.
+    __hash__ = None  # type: ignore[assignment]
+
     def __getstate__(self) -> dict[str, Any]:
         return self.to_dict()
 
@@ -277,6 +305,58 @@ class SRWNN:
         """Reads a network written by :meth:`save` (bit-exact)."""
         with open(path, encoding="utf-8") as f:
             return cls.from_dict(json.load(f))
+
+    # -- export for firmware ---------------------------------------------------------------
+
+    def to_bytes(self, dtype: str = "f64") -> bytes:
+        """The weight blob for firmware: a 16-byte header (magic ``b"SRWN"``, format version,
+        dtype, sizes), ``d_min``, ``sensitivity_limit`` and the flat weights as little-endian
+        ``dtype`` (``"f64"`` or ``"f32"``, rounded to nearest), then a CRC-32. Layout:
+        docs/srwnn.md. The firmware crate loads it with ``Srwnn::<f32 | f64, NI, NW>::
+        from_le_bytes`` (or ``Weights::from_le_bytes``), Python with :meth:`from_bytes`. The
+        recurrent state is not included. ``ValueError`` if a weight does not fit in ``dtype``.
+
+        >>> import slidercrank as sc
+        >>> net = sc.SRWNN.paper()
+        >>> blob = net.to_bytes()
+        >>> len(blob), blob[:4]
+        (164, b'SRWN')
+        >>> sc.SRWNN.from_bytes(blob) == net
+        True
+        """
+        _check_dtype(dtype)
+        return self._net.to_bytes(dtype)
+
+    @classmethod
+    def from_bytes(cls, data: bytes | bytearray | memoryview) -> SRWNN:
+        """The network of a blob written by :meth:`to_bytes` (either dtype; f32 values are
+        widened exactly), memory reset. ``ValueError`` for a blob with the wrong magic,
+        version, dtype code, sizes, length or checksum, or non-finite values; ``TypeError`` if
+        ``data`` is not bytes-like."""
+        return cls._wrap(_native.SRWNN.from_bytes(data))
+
+    def to_rust(self, name: str, dtype: str = "f64") -> str:
+        """Rust source declaring the weights as ``pub const {name}:
+        slidercrank_control::srwnn::Weights<{dtype}, NI, NW>`` and the network configuration
+        as ``pub const {name}_CONFIG: slidercrank_control::srwnn::SrwnnConfig<{dtype}>``, for a
+        firmware crate to ``include!`` or paste (the literals are the shortest decimals that
+        read back to the same values, so the constant is bit-exact). ``name`` must be a Rust
+        identifier (``ValueError`` otherwise).
+
+        >>> import slidercrank as sc
+        >>> src = sc.SRWNN.paper().to_rust("PAPER")
+        >>> "pub const PAPER: slidercrank_control::srwnn::Weights<f64, 2, 2>" in src
+        True
+        """
+        if not isinstance(name, str):
+            raise TypeError(f"name must be a str, got {type(name).__name__}")
+        _check_dtype(dtype)
+        return self._net.to_rust(name, dtype)
+
+
+def _check_dtype(dtype: object) -> None:
+    if not isinstance(dtype, str):
+        raise TypeError(f"dtype must be 'f32' or 'f64', got {type(dtype).__name__}")
 
 
 def _as_sequences(x: Any, y: Any) -> tuple[Any, Any]:
@@ -379,37 +459,107 @@ def train(
             bar.close()
 
 
+#: The input specs :func:`teacher_data` knows: the network inputs of the hybrid preset of that
+#: name (and its output scale, sliding surface and observer).
+INPUT_SPECS: tuple[str, ...] = ("tuned", "paper")
+
+_TEACHER_KEYS = ("kp", "kv", "delta", "force_limit")
+
+
 def teacher_data(
-    inputs: str = "extended",
     *,
+    mech: _native.SliderCrank | None = None,
+    reference: None = None,
     runs: int = 8,
     t_final: float = 5.0,
     dt: float = 1e-3,
-    inertia_scale: tuple[float, float] = (0.7, 1.3),
+    inertia_range: tuple[float, float] = (0.7, 1.3),
+    noise_std: float | Sequence[float] = 0.0,
+    seed: int = 0,
+    inputs: str = "tuned",
+    observer: bool = True,
     theta0_offset: float = 0.1,
     omega0_offset: float = 0.5,
-    seed: int = 0,
-    **teacher: float,
-) -> tuple[list[FloatArray], list[FloatArray], dict[str, Any]]:
-    """Training data from the plant under the model-based teacher (crank-space computed
-    torque on the nominal model, see docs/srwnn.md): returns ``(x, y, raw)`` with ``x`` a
-    list of (N, n_inputs) arrays, ``y`` the teacher's force per run, and ``raw`` all recorded
-    signals. ``inputs``: ``"paper"`` (e4, de4) or ``"extended"`` (e4, de4, a_d, da_d, dda_d).
-    Extra keywords (kp, kv, delta, force_limit) tune the teacher. The data are unscaled (SI).
+    teacher: Mapping[str, float] | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Training data for a hybrid controller's network: closed-loop runs of a mechanism under
+    the model-based teacher, as the inputs the hybrid's network would see and the force it
+    should produce.
+
+    Returns ``(x, y)``: ``x`` of shape (runs, N, n_inputs), the network inputs computed with
+    the hybrid's own input spec (``InputSpec::evaluate`` of the control crate, the function the
+    controller calls in the loop) from what a controller measures: the positions with
+    ``noise_std`` noise and, with ``observer=True``, the velocities of the preset's observer
+    (on ``mech``); ``y`` of shape (runs, N), the teacher's force divided by the preset's
+    output scale (so ``sc.train(net, x, y)`` fits ``net`` to what the hybrid adds,
+    ``U_NN = output_scale * net(x)``). N = round(t_final / dt).
+
+    The teacher (docs/srwnn.md) is crank-space computed torque on the nominal model ``mech``
+    (default ``sc.SliderCrank()``) plus PD on the crank error; it acts on the true state. Each
+    run draws the true plant's mass and inertia factor uniformly in ``inertia_range`` and the
+    initial crank-angle and speed offsets in ``+-theta0_offset`` rad and ``+-omega0_offset``
+    rad/s (seeded by ``seed``). ``teacher``: overrides of the teacher's gains ``kp`` (1/s^2,
+    default 400), ``kv`` (1/s, 40), ``delta`` (m/rad, 0.02) and ``force_limit`` (N, 200).
+
+    ``inputs`` names the input spec: ``"tuned"`` (default; the tuned hybrid's 5 scaled inputs
+    e4 in mm, de4 in cm/s and the normalized reference a_d, da_d, dda_d; output scale 10 N;
+    :meth:`SRWNN.tuned` is a network for it) or ``"paper"`` (e4, de4 in SI units; output
+    scale 1 N).
+
+    ``reference``: the slider reference of every run. For now only ``None``: the paper's sine
+    on this mechanism, full stroke at 2.5133 rad/s (``0.3 sin(2.5133 t) + 0.3`` m on the
+    paper's mechanism, offset = amplitude = stroke / 2 on another).
+
+    >>> import slidercrank as sc
+    >>> x, y = sc.teacher_data(runs=2, t_final=0.5)
+    >>> x.shape, y.shape
+    ((2, 500, 5), (2, 500))
     """
-    cols = {"paper": ("e4", "de4"), "extended": ("e4", "de4", "a_d", "da_d", "dda_d")}
-    if inputs not in cols:
-        raise ValueError(f"inputs must be 'paper' or 'extended', got {inputs!r}")
-    raw = _native.srwnn_teacher_data(
-        runs=runs,
-        t_final=t_final,
-        dt=dt,
-        inertia_scale=inertia_scale,
-        theta0_offset=theta0_offset,
-        omega0_offset=omega0_offset,
-        seed=seed,
-        **teacher,
+    if reference is not None:
+        raise ValueError(
+            "reference: only None (the paper's sine on the mechanism) is supported so far, "
+            f"got {reference!r}"
+        )
+    if mech is not None and not isinstance(mech, _native.SliderCrank):
+        raise TypeError(f"mech must be a SliderCrank, got {type(mech).__name__}")
+    if not isinstance(inputs, str) or inputs not in INPUT_SPECS:
+        names = ", ".join(map(repr, INPUT_SPECS))
+        raise ValueError(f"inputs must be one of {names}, got {inputs!r}")
+    for name, v in (("runs", runs), ("seed", seed)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise TypeError(f"{name} must be an integer, got {type(v).__name__}")
+        if v < 0:
+            raise ValueError(f"{name} must not be negative, got {v}")
+    if not isinstance(observer, (bool, np.bool_)):
+        raise TypeError(f"observer must be a bool, got {type(observer).__name__}")
+    try:
+        lo, hi = (float(r) for r in inertia_range)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"inertia_range must be a pair of numbers (low, high), got {inertia_range!r}"
+        ) from None
+    gains: dict[str, float] = {}
+    if teacher is not None:
+        if not isinstance(teacher, Mapping):
+            raise TypeError(f"teacher must be a dict, got {type(teacher).__name__}")
+        for k, g in teacher.items():
+            if k not in _TEACHER_KEYS:
+                raise ValueError(
+                    f"teacher has unknown key {k!r} (allowed: {', '.join(_TEACHER_KEYS)})"
+                )
+            gains[str(k)] = float(g)
+    x, y, _scale = _native.hybrid_teacher_data(
+        mech=mech,
+        inputs=inputs,
+        runs=int(runs),
+        t_final=float(t_final),
+        dt=float(dt),
+        inertia_range=(lo, hi),
+        noise_std=np.asarray(noise_std, dtype=np.float64),
+        observer=bool(observer),
+        theta0_offset=float(theta0_offset),
+        omega0_offset=float(omega0_offset),
+        seed=int(seed),
+        **gains,
     )
-    x = [np.column_stack([raw[c][i] for c in cols[inputs]]) for i in range(len(raw["force"]))]
-    y = [np.asarray(f) for f in raw["force"]]
-    return x, y, raw
+    return x, y

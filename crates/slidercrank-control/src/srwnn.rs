@@ -46,11 +46,16 @@
 //! assert!(y2.is_finite());
 //! ```
 
+mod blob;
 mod exp;
 mod optim;
 mod rng;
 mod weights;
 
+pub use blob::{
+    blob_len, crc32, decode, encode, BlobError, BlobHeader, BlobScalar, Dtype, BLOB_CHECKSUM_LEN,
+    BLOB_HEADER_LEN, BLOB_MAGIC, BLOB_VERSION,
+};
 pub use exp::exp_poly;
 pub use optim::{Adam, Momentum, Optimizer, Sgd};
 pub use rng::SplitMix64;

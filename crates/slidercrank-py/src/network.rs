@@ -8,16 +8,23 @@
 
 use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
+use pyo3::types::PyBytes;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use slidercrank_control::srwnn::{
-    GradientMode, LearningRates, Srwnn, SrwnnConfig, SrwnnError, SrwnnState, Weights,
+    decode, encode, BlobError, BlobHeader, Dtype, GradientMode, LearningRates, Srwnn, SrwnnConfig,
+    SrwnnError, SrwnnState, Weights,
 };
 use slidercrank_sim::train::{
     self, OptimizerKind, Sequence, TeacherDataConfig, TrainConfig, TrainError, TrainReport,
 };
 
+use slidercrank_sim::closed_loop::presets::tuned_hybrid_config;
+
+use slidercrank_control::model::SliderCrank;
+
 use crate::arrays::{positive, read_array, shape_str, vec_to_py1};
 use crate::errors::{Error, Result};
+use crate::mechanism::PySliderCrank;
 
 /// The supported numbers of inputs, and of product nodes for each.
 const SUPPORTED_NI: &str = "1, 2, 3, 4, 5, 6";
@@ -52,6 +59,47 @@ fn net_err(arg: &str, e: SrwnnError) -> Error {
     }
 }
 
+/// A refused weight blob: `ValueError` naming `data` (the argument of `from_bytes`).
+fn blob_err(e: BlobError) -> Error {
+    Error::value("data", format!("is not a valid SRWNN weight blob: it {e}"))
+}
+
+fn parse_dtype(dtype: &str) -> Result<Dtype> {
+    match dtype {
+        "f64" | "float64" => Ok(Dtype::F64),
+        "f32" | "float32" => Ok(Dtype::F32),
+        other => Err(Error::value(
+            "dtype",
+            format!("must be 'f32' or 'f64', got {other:?}"),
+        )),
+    }
+}
+
+/// `name` is a Rust identifier usable as a constant's name (ASCII letters, digits and `_`,
+/// not starting with a digit, not `_` alone, not a keyword).
+fn check_rust_name(name: &str) -> Result<()> {
+    const KEYWORDS: &[&str] = &[
+        "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum",
+        "extern", "false", "fn", "for", "if", "impl", "in", "let", "loop", "match", "mod", "move",
+        "mut", "pub", "ref", "return", "self", "Self", "static", "struct", "super", "trait",
+        "true", "type", "unsafe", "use", "where", "while", "abstract", "become", "box", "do",
+        "final", "gen", "macro", "override", "priv", "try", "typeof", "unsized", "virtual",
+        "yield",
+    ];
+    let mut chars = name.chars();
+    let ok_start = chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
+    let ok_rest = name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !ok_start || !ok_rest || name == "_" || KEYWORDS.contains(&name) {
+        return Err(Error::value(
+            "name",
+            format!("must be a Rust identifier (letters, digits, _; not a keyword), got {name:?}"),
+        ));
+    }
+    Ok(())
+}
+
 /// What a training or teacher-data setting must be, for the message of its `ValueError`.
 fn expected(name: &str) -> &'static str {
     match name {
@@ -61,9 +109,13 @@ fn expected(name: &str) -> &'static str {
         "kp" | "kv" | "theta0_offset" | "omega0_offset" => "must be finite and >= 0",
         "delta" | "dt" => "must be finite and positive",
         "force_limit" => "must be positive (inf: no limit)",
-        "t_final" => "must be finite, at least dt, and give at most 5e7 samples over all runs",
+        "t_final" => "must be finite, at least dt, and give at most 1e7 samples over all runs",
         "runs" => "must be at least 1",
-        "inertia_scale" => "must be (low, high) with 0 < low <= high, both finite",
+        "inertia_scale" | "inertia_range" => {
+            "must be (low, high) with 0 < low <= high, both finite"
+        }
+        "noise_std" => "must be finite and >= 0",
+        "observer" => "is invalid for this mechanism",
         _ => "is invalid",
     }
 }
@@ -148,6 +200,10 @@ pub(crate) trait DynNet: Send + Sync {
     ) -> core::result::Result<TrainReport, TrainError>;
     fn evaluate(&self, seqs: &[(Vec<f64>, Vec<f64>)]) -> core::result::Result<f64, TrainError>;
     fn boxed_clone(&self) -> Box<dyn DynNet>;
+    /// The weight blob of the network in `dtype` (the control crate's writer).
+    fn to_blob(&self, dtype: Dtype) -> core::result::Result<Vec<u8>, BlobError>;
+    /// The weights as the body of a Rust `const` of type `Weights<T, NI, NW>` in `dtype`.
+    fn rust_literal(&self, dtype: Dtype) -> String;
 }
 
 fn rows<const NI: usize>(x: &[f64]) -> Vec<[f64; NI]> {
@@ -261,21 +317,81 @@ impl<const NI: usize, const NW: usize> DynNet for Srwnn<f64, NI, NW> {
     fn boxed_clone(&self) -> Box<dyn DynNet> {
         Box::new(*self)
     }
+    fn to_blob(&self, dtype: Dtype) -> core::result::Result<Vec<u8>, BlobError> {
+        let cfg = *Srwnn::config(self);
+        let w = Srwnn::weights(self);
+        let mut out = vec![0u8; slidercrank_control::srwnn::blob_len(dtype, NI, NW)];
+        match dtype {
+            Dtype::F64 => encode(w, &cfg, &mut out)?,
+            Dtype::F32 => {
+                // Rounded to the nearest f32; a weight beyond the f32 range becomes infinite
+                // and the writer refuses it.
+                let flat: Vec<f32> = w.iter().map(|v| v as f32).collect();
+                let w32 = Weights::<f32, NI, NW>::from_slice(&flat)
+                    .map_err(|_| BlobError::InconsistentSizes)?;
+                let c32 = SrwnnConfig {
+                    d_min: cfg.d_min as f32,
+                    sensitivity_limit: cfg.sensitivity_limit as f32,
+                };
+                encode(&w32, &c32, &mut out)?
+            }
+        };
+        Ok(out)
+    }
+    fn rust_literal(&self, dtype: Dtype) -> String {
+        let w = Srwnn::weights(self);
+        // `{:?}` prints the shortest decimal that reads back to the same value (of f64, or of
+        // the f32 it is rounded to), and Rust's float literals are correctly rounded, so the
+        // constant is bit-exact.
+        let fmt = |v: f64| match dtype {
+            Dtype::F64 => format!("{v:?}"),
+            Dtype::F32 => format!("{:?}", v as f32),
+        };
+        let row = |v: &[f64]| v.iter().map(|x| fmt(*x)).collect::<Vec<_>>().join(", ");
+        let mut s = String::from("Weights {\n");
+        s.push_str(&format!("    a: [{}],\n", row(&w.a)));
+        for (name, g) in [("m", &w.m), ("d", &w.d), ("theta", &w.theta)] {
+            s.push_str(&format!("    {name}: [\n"));
+            for r in g.iter() {
+                s.push_str(&format!("        [{}],\n", row(r)));
+            }
+            s.push_str("    ],\n");
+        }
+        s.push_str(&format!("    w: [{}],\n}}", row(&w.w)));
+        s
+    }
 }
 
 /// How a new network gets its weights.
 enum Init<'a> {
     Random(u64),
     Given(&'a [f64]),
+    /// A weight blob (its configuration replaces the one passed to `build`).
+    Blob(&'a [u8], Dtype),
 }
 
 fn build<const NI: usize, const NW: usize>(
     init: Init<'_>,
     cfg: SrwnnConfig<f64>,
 ) -> Result<Box<dyn DynNet>> {
-    let w = match init {
-        Init::Random(seed) => *Srwnn::<f64, NI, NW>::random(seed).weights(),
-        Init::Given(v) => Weights::from_slice(v).map_err(|e| net_err("weights", e))?,
+    let (w, cfg) = match init {
+        Init::Random(seed) => (*Srwnn::<f64, NI, NW>::random(seed).weights(), cfg),
+        Init::Given(v) => (
+            Weights::from_slice(v).map_err(|e| net_err("weights", e))?,
+            cfg,
+        ),
+        Init::Blob(bytes, Dtype::F64) => decode::<f64, NI, NW>(bytes).map_err(blob_err)?,
+        Init::Blob(bytes, Dtype::F32) => {
+            let (w, c) = decode::<f32, NI, NW>(bytes).map_err(blob_err)?;
+            let flat: Vec<f64> = w.iter().map(f64::from).collect();
+            (
+                Weights::from_slice(&flat).map_err(|e| net_err("data", e))?,
+                SrwnnConfig {
+                    d_min: f64::from(c.d_min),
+                    sensitivity_limit: f64::from(c.sensitivity_limit),
+                },
+            )
+        }
     };
     let net = Srwnn::<f64, NI, NW>::new(w, cfg).map_err(|e| match e {
         SrwnnError::InvalidConfig(n) => Error::value(n, "must be finite and > 0"),
@@ -342,6 +458,17 @@ pub(crate) struct PySrwnn {
 }
 
 impl PySrwnn {
+    /// The blob in `dt`, with the error of `to_bytes` (for the checks `to_rust` shares).
+    fn to_bytes_checked(&self, dt: Dtype, dtype: &str) -> Result<Vec<u8>> {
+        self.inner.to_blob(dt).map_err(|e| match e {
+            BlobError::NonFiniteWeight { index } => Error::value(
+                "dtype",
+                format!("{dtype:?} cannot hold weight {index} (outside the {dtype} range)"),
+            ),
+            other => Error::value("dtype", format!("{dtype:?}: the blob {other}")),
+        })
+    }
+
     fn read_weights(&self, name: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<f64>> {
         let (shape, data) = read_array(name, obj)?;
         let n = self.inner.n_weights();
@@ -396,6 +523,100 @@ impl PySrwnn {
         Self {
             inner: Box::new(Srwnn::<f64, 2, 2>::paper()),
         }
+    }
+
+    /// The network the tuned hybrid controller starts from: its offline-trained weights and
+    /// network configuration (inputs: the tuned hybrid's input spec; output: times the tuned
+    /// output scale, N).
+    #[staticmethod]
+    fn tuned() -> Result<Self> {
+        let cfg = tuned_hybrid_config();
+        let net = Srwnn::new(cfg.weights, cfg.net)
+            .map_err(|e| Error::Runtime(format!("the tuned preset's network is invalid: {e}")))?;
+        Ok(Self {
+            inner: Box::new(net),
+        })
+    }
+
+    /// The little-endian weight blob (weights and configuration, no memory) in `dtype`
+    /// ("f64" or "f32"); layout in docs/srwnn.md. Loaded by `from_bytes` here and by
+    /// `Srwnn::from_le_bytes` in the firmware crate.
+    #[pyo3(signature = (dtype="f64"))]
+    fn to_bytes<'py>(&self, py: Python<'py>, dtype: &str) -> Result<Bound<'py, PyBytes>> {
+        let blob = self.to_bytes_checked(parse_dtype(dtype)?, dtype)?;
+        Ok(PyBytes::new(py, &blob))
+    }
+
+    /// The network of a weight blob written by `to_bytes` (any supported size, f32 or f64;
+    /// f32 weights are widened exactly). Memory reset.
+    #[staticmethod]
+    fn from_bytes(data: &Bound<'_, PyAny>) -> Result<Self> {
+        let bytes: Vec<u8> = if let Ok(b) = data.cast::<PyBytes>() {
+            b.as_bytes().to_vec()
+        } else if let Ok(b) = data.cast::<pyo3::types::PyByteArray>() {
+            b.to_vec()
+        } else if data.is_instance_of::<pyo3::types::PyMemoryView>() {
+            // bytes(memoryview) copies the viewed bytes (any contiguity).
+            let b = data
+                .py()
+                .get_type::<PyBytes>()
+                .call1((data,))?
+                .cast_into::<PyBytes>()
+                .map_err(|_| Error::type_("data", "must be bytes-like"))?;
+            b.as_bytes().to_vec()
+        } else {
+            return Err(Error::type_(
+                "data",
+                format!(
+                    "must be bytes, bytearray or memoryview, got {}",
+                    data.get_type().name()?
+                ),
+            ));
+        };
+        let h = BlobHeader::parse(&bytes).map_err(blob_err)?;
+        let init = Init::Blob(&bytes, h.dtype);
+        Ok(Self {
+            inner: build_dyn(h.n_inputs, h.n_wavelons, init, SrwnnConfig::default()).map_err(
+                |e| match e {
+                    Error::Value(m) if m.starts_with("n_") => Error::value(
+                        "data",
+                        format!("holds a network of a size this build does not support: {m}"),
+                    ),
+                    other => other,
+                },
+            )?,
+        })
+    }
+
+    /// Rust source declaring the weights as `pub const {name}:
+    /// slidercrank_control::srwnn::Weights<{dtype}, NI, NW>` and the network configuration
+    /// as `pub const {name}_CONFIG: slidercrank_control::srwnn::SrwnnConfig<{dtype}>`.
+    #[pyo3(signature = (name, dtype="f64"))]
+    fn to_rust(&self, name: &str, dtype: &str) -> Result<String> {
+        check_rust_name(name)?;
+        let dt = parse_dtype(dtype)?;
+        // The same checks as the blob (finite, in range of the dtype).
+        self.to_bytes_checked(dt, dtype)?;
+        let (ni, nw) = (self.inner.n_inputs(), self.inner.n_wavelons());
+        let ty = dt.name();
+        let cfg = self.inner.config();
+        let num = |v: f64| match dt {
+            Dtype::F64 => format!("{v:?}"),
+            Dtype::F32 => format!("{:?}", v as f32),
+        };
+        Ok(format!(
+            "// SRWNN weights exported by slidercrank (SRWNN.to_rust): n_inputs = {ni}, n_wavelons = {nw}, {ty}.\n\
+             // Flat order [a_k, m_jk, d_jk, theta_jk, w_j], j major; the values are bit-exact.\n\
+             \n\
+             /// Weights of the exported SRWNN ({ni} inputs, {nw} product nodes).\n\
+             pub const {name}: slidercrank_control::srwnn::Weights<{ty}, {ni}, {nw}> =\n    slidercrank_control::srwnn::{body};\n\
+             \n\
+             /// Network configuration of the exported SRWNN.\n\
+             pub const {name}_CONFIG: slidercrank_control::srwnn::SrwnnConfig<{ty}> =\n    slidercrank_control::srwnn::SrwnnConfig {{\n        d_min: {dmin},\n        sensitivity_limit: {lim},\n    }};\n",
+            body = self.inner.rust_literal(dt).replace('\n', "\n    "),
+            dmin = num(cfg.d_min),
+            lim = num(cfg.sensitivity_limit),
+        ))
     }
 
     /// Number of inputs N_i.
@@ -897,11 +1118,174 @@ fn srwnn_teacher_data<'py>(
     Ok(d)
 }
 
+/// The named input specs of `hybrid_teacher_data`: what the hybrid preset of that name feeds
+/// its network (input spec, output scale, sliding-surface slope, observer).
+const INPUT_SPECS: &str = "'tuned' (the tuned hybrid: 5 scaled inputs e4, de4, a_d, da_d, dda_d; \
+output scale 10 N) or 'paper' (the paper's hybrid: e4, de4 in SI units; output scale 1 N)";
+
+/// The inputs and targets of teacher runs as the hybrid of a preset sees them: rows of
+/// `(runs * N * NI)` inputs and `(runs * N)` targets (force / output scale).
+fn hybrid_xy<const NI: usize>(
+    runs: &[train::TeacherRun],
+    spec: &slidercrank_control::hybrid::InputSpec<f64, NI>,
+    lambda: f64,
+    output_scale: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let n: usize = runs.iter().map(|r| r.samples.len()).sum();
+    let mut x = Vec::with_capacity(n * NI);
+    let mut y = Vec::with_capacity(n);
+    for r in runs {
+        for s in &r.samples {
+            x.extend_from_slice(&train::hybrid_inputs(spec, lambda, s));
+            y.push(s.force / output_scale);
+        }
+    }
+    (x, y)
+}
+
+/// `(x, y, inertia_scale)` of [`hybrid_teacher_data`].
+type TeacherArrays<'py> = (
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// Closed-loop data of a mechanism under the model-based teacher, as network inputs of a hybrid
+/// preset (see `slidercrank.teacher_data`): returns `(x, y, inertia_scale)` with x of shape
+/// (runs, N, n_inputs), y (runs, N) in units of the preset's output scale, and the plant's
+/// inertia factor of every run.
+#[pyfunction]
+#[pyo3(signature = (*, mech=None, inputs="tuned", runs=8, t_final=5.0, dt=1e-3,
+    inertia_range=(0.7, 1.3), noise_std=None, observer=true, theta0_offset=0.1,
+    omega0_offset=0.5, kp=400.0, kv=40.0, delta=0.02, force_limit=200.0, seed=0))]
+#[allow(clippy::too_many_arguments)]
+fn hybrid_teacher_data<'py>(
+    py: Python<'py>,
+    mech: Option<PyRef<'py, PySliderCrank>>,
+    inputs: &str,
+    runs: usize,
+    t_final: f64,
+    dt: f64,
+    inertia_range: (f64, f64),
+    noise_std: Option<&Bound<'py, PyAny>>,
+    observer: bool,
+    theta0_offset: f64,
+    omega0_offset: f64,
+    kp: f64,
+    kv: f64,
+    delta: f64,
+    force_limit: f64,
+    seed: u64,
+) -> Result<TeacherArrays<'py>> {
+    let nominal = mech.map(|m| m.inner).unwrap_or_else(SliderCrank::paper);
+    let noise = match noise_std {
+        None => [0.0; 4],
+        Some(v) if v.is_none() => [0.0; 4],
+        Some(v) => {
+            let (shape, d) = read_array("noise_std", v)?;
+            let four = match (shape.as_slice(), d.as_slice()) {
+                ([], [s]) | ([1], [s]) => [*s; 4],
+                ([4], _) => [d[0], d[1], d[2], d[3]],
+                _ => {
+                    return Err(Error::value(
+                        "noise_std",
+                        format!(
+                            "must be one value or four (rad, rad, rad, m), got shape {}",
+                            shape_str(&shape)
+                        ),
+                    ))
+                }
+            };
+            if let Some(sd) = four.iter().find(|v| **v < 0.0) {
+                return Err(Error::value("noise_std", format!("must be >= 0, got {sd}")));
+            }
+            four
+        }
+    };
+    let (lambda, output_scale, mut obs_cfg) = match inputs {
+        "tuned" => {
+            let c = tuned_hybrid_config();
+            (c.smc.lambda, c.output_scale, c.observer)
+        }
+        "paper" => {
+            let c = slidercrank_control::hybrid::HybridConfig::<f64, 2, 2>::paper();
+            (c.smc.lambda, c.output_scale, c.observer)
+        }
+        other => {
+            return Err(Error::value(
+                "inputs",
+                format!("must be {INPUT_SPECS}, got {other:?}"),
+            ))
+        }
+    };
+    obs_cfg.model = nominal;
+    // The paper's sine on this mechanism: full stroke (offset = amplitude = stroke / 2, which
+    // is the paper's 0.3 sin(2.5133 t) + 0.3 m on the paper's mechanism) at 2.5133 rad/s.
+    let half = 0.5 * nominal.stroke();
+    let reference = slidercrank_control::reference::SineReference {
+        offset: half,
+        amplitude: half,
+        ..slidercrank_control::reference::SineReference::paper()
+    };
+    let mut cfg = TeacherDataConfig {
+        nominal,
+        reference,
+        runs,
+        t_final,
+        dt,
+        inertia_scale: inertia_range,
+        theta0_offset,
+        omega0_offset,
+        seed,
+        noise_std: noise,
+        observer: observer.then_some(obs_cfg),
+        ..TeacherDataConfig::default()
+    };
+    cfg.teacher.kp = kp;
+    cfg.teacher.kv = kv;
+    cfg.teacher.delta = delta;
+    cfg.teacher.force_limit = force_limit;
+    let name = inputs.to_owned();
+    let (out, (x, y), ni) = py
+        .detach(|| -> core::result::Result<_, TrainError> {
+            let out = train::generate_teacher_runs(&cfg)?;
+            let (xy, ni) = if name == "tuned" {
+                let spec = slidercrank_control::hybrid::InputSpec::<f64, 5>::extended();
+                (hybrid_xy(&out, &spec, lambda, output_scale), 5)
+            } else {
+                let spec = slidercrank_control::hybrid::InputSpec::<f64, 2>::paper();
+                (hybrid_xy(&out, &spec, lambda, output_scale), 2)
+            };
+            Ok((out, xy, ni))
+        })
+        .map_err(|e| match e {
+            TrainError::InvalidConfig(n) => {
+                let n = match n.trim_start_matches("teacher.") {
+                    "inertia_scale" => "inertia_range",
+                    other => other,
+                };
+                Error::value(n, expected(n))
+            }
+            other => train_err(other),
+        })?;
+    let n = out.first().map_or(0, |r| r.samples.len());
+    let xa = numpy::ndarray::Array3::from_shape_vec((out.len(), n, ni), x)
+        .map_err(|e| Error::Runtime(format!("internal shape error: {e}")))?;
+    let ya = numpy::ndarray::Array2::from_shape_vec((out.len(), n), y)
+        .map_err(|e| Error::Runtime(format!("internal shape error: {e}")))?;
+    Ok((
+        numpy::IntoPyArray::into_pyarray(xa, py),
+        numpy::IntoPyArray::into_pyarray(ya, py),
+        vec_to_py1(py, out.iter().map(|r| r.inertia_scale).collect()),
+    ))
+}
+
 /// Adds this part's classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySrwnn>()?;
     m.add_function(wrap_pyfunction!(train_srwnn, m)?)?;
     m.add_function(wrap_pyfunction!(srwnn_teacher_data, m)?)?;
+    m.add_function(wrap_pyfunction!(hybrid_teacher_data, m)?)?;
     m.add("SRWNN_SUPPORTED_N_INPUTS", SUPPORTED_NI)?;
     m.add("SRWNN_SUPPORTED_N_WAVELONS", SUPPORTED_NW)?;
     Ok(())

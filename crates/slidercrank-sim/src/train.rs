@@ -25,12 +25,17 @@
 
 use core::fmt;
 
+use nalgebra::Vector4;
+use slidercrank_control::control::Measurement;
+use slidercrank_control::hybrid::InputSpec;
 use slidercrank_control::model::{ModelError, SliderCrank};
+use slidercrank_control::observer::{Observer, ObserverConfig};
 use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::srwnn::{
     Adam, GradientMode, LearningRates, Momentum, Optimizer, SplitMix64, Srwnn, SrwnnError,
 };
 
+use crate::closed_loop::Gaussian;
 use crate::plant::{Plant, PlantConfig, PlantError};
 
 /// Errors of the training loops and of the data generation.
@@ -466,15 +471,26 @@ pub struct TeacherDataConfig {
     pub theta0_offset: f64,
     /// Largest initial crank-speed offset, rad/s (uniform in +-).
     pub omega0_offset: f64,
-    /// Seed of the random run conditions.
+    /// Seed of the random run conditions (and of the measurement noise).
     pub seed: u64,
     /// Plant settings (friction, load, tolerances).
     pub plant: PlantConfig<f64>,
+    /// Standard deviation of the Gaussian noise on the measured positions (rad, rad, rad, m),
+    /// as in the closed-loop runner. The teacher acts on the true state (its force is the
+    /// target); the noise is in what a controller would measure (`q_meas`, and through the
+    /// observer `qd_hat`), from which the network inputs are computed.
+    pub noise_std: [f64; 4],
+    /// The velocity observer whose estimates `qd_hat` are recorded (fed the measured positions
+    /// and the force held over the last interval, started at the true initial state), as the
+    /// hybrid controller gets its velocities in the loop; `None`: `qd_hat` is the true
+    /// velocity. Its model should be the nominal one.
+    pub observer: Option<ObserverConfig<f64>>,
 }
 
 impl Default for TeacherDataConfig {
     /// Paper model and reference, default teacher, 1 kHz, 8 runs of 5 s, true inertia
-    /// 0.7–1.3 times nominal, initial offsets up to 0.1 rad and 0.5 rad/s, seed 0.
+    /// 0.7–1.3 times nominal, initial offsets up to 0.1 rad and 0.5 rad/s, seed 0, no noise,
+    /// no observer (true velocities).
     fn default() -> Self {
         Self {
             nominal: SliderCrank::paper(),
@@ -488,6 +504,8 @@ impl Default for TeacherDataConfig {
             omega0_offset: 0.5,
             seed: 0,
             plant: PlantConfig::default(),
+            noise_std: [0.0; 4],
+            observer: None,
         }
     }
 }
@@ -519,6 +537,37 @@ pub struct TeacherSample {
     pub phase: f64,
     /// The teacher's force, N (the training target).
     pub force: f64,
+    /// The whole reference sample (slider and crank reference) at `t`.
+    pub reference: ReferenceSample<f64>,
+    /// Measured positions (true positions plus the configured noise).
+    pub q_meas: Vector4<f64>,
+    /// Velocities a controller would use: the observer's estimate, or the true velocities
+    /// without an observer.
+    pub qd_hat: Vector4<f64>,
+}
+
+impl TeacherSample {
+    /// What a controller sees at this sample: measured positions, estimated velocities.
+    pub fn measurement(&self) -> Measurement<f64> {
+        Measurement {
+            q: self.q_meas,
+            qd: self.qd_hat,
+        }
+    }
+}
+
+/// The network inputs of a teacher sample exactly as the hybrid controller computes them in the
+/// loop: [`InputSpec::evaluate`] on [`TeacherSample::measurement`] and the reference sample,
+/// with `e4 = a_d - q_meas[3]`, `de4 = da_d - qd_hat[3]` and `s4 = de4 + lambda e4` (the
+/// controller's sliding variable, `lambda` of its sliding-mode part, 1/s).
+pub fn hybrid_inputs<const NI: usize>(
+    spec: &InputSpec<f64, NI>,
+    lambda: f64,
+    s: &TeacherSample,
+) -> [f64; NI] {
+    let m = s.measurement();
+    let (e4, de4) = slidercrank_control::smc::slider_errors(&m, &s.reference);
+    spec.evaluate(&m, &s.reference, e4, de4, de4 + lambda * e4)
 }
 
 /// A recorded teacher run.
@@ -539,7 +588,7 @@ impl TeacherRun {
 }
 
 /// Largest data set [`generate_teacher_runs`] accepts, `runs * t_final / dt` samples.
-pub const MAX_TEACHER_SAMPLES: f64 = 5e7;
+pub const MAX_TEACHER_SAMPLES: f64 = 1e7;
 
 /// Runs the plant under the teacher `cfg.runs` times (random model mismatch and initial
 /// offsets, seeded) and records every sample. More than [`MAX_TEACHER_SAMPLES`] samples in
@@ -565,8 +614,17 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
     if !(cfg.omega0_offset.is_finite() && cfg.omega0_offset >= 0.0) {
         return Err(TrainError::InvalidConfig("omega0_offset"));
     }
+    for &sd in &cfg.noise_std {
+        if !(sd.is_finite() && sd >= 0.0) {
+            return Err(TrainError::InvalidConfig("noise_std"));
+        }
+    }
+    if let Some(o) = &cfg.observer {
+        o.validate()
+            .map_err(|_| TrainError::InvalidConfig("observer"))?;
+    }
     let steps_f = (cfg.t_final / cfg.dt).round();
-    // Each sample is ~100 bytes: refuse data sets above 5e7 samples (~5 GB).
+    // Each sample is about 250 bytes: refuse data sets above 1e7 samples (about 2.5 GB).
     if steps_f * cfg.runs as f64 > MAX_TEACHER_SAMPLES {
         return Err(TrainError::InvalidConfig("t_final"));
     }
@@ -574,7 +632,17 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
     let mut rng = SplitMix64::new(cfg.seed);
     let two_pi = 2.0 * core::f64::consts::PI;
     let mut runs = Vec::with_capacity(cfg.runs.min(1024));
-    for _ in 0..cfg.runs {
+    let noisy = cfg.noise_std.iter().any(|&sd| sd > 0.0);
+    for run in 0..cfg.runs {
+        // The noise has a stream of its own per run, so that switching it on leaves the run
+        // conditions (drawn from `rng`) as they were.
+        let mut noise =
+            Gaussian::new(cfg.seed ^ (run as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut observer = match &cfg.observer {
+            Some(o) => Some(Observer::new(*o).map_err(|_| TrainError::InvalidConfig("observer"))?),
+            None => None,
+        };
+        let mut last_force = 0.0;
         let scale = rng.uniform(lo, hi);
         let dth = rng.uniform(-cfg.theta0_offset, cfg.theta0_offset);
         let dom = rng.uniform(-cfg.omega0_offset, cfg.omega0_offset);
@@ -589,6 +657,27 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
             let (theta, omega) = (plant.theta(), plant.omega());
             let (q, qd) = (plant.q(), plant.qd());
             let force = cfg.teacher.force(&cfg.nominal, &r, theta, omega);
+            let mut q_meas = q;
+            if noisy {
+                for i in 0..4 {
+                    if cfg.noise_std[i] > 0.0 {
+                        q_meas[i] += cfg.noise_std[i] * noise.sample();
+                    }
+                }
+            }
+            let qd_hat = match observer.as_mut() {
+                Some(obs) if n == 0 => {
+                    obs.reset(&q_meas, &qd)
+                        .map_err(|_| TrainError::InvalidConfig("observer"))?;
+                    // The first update after a reset returns the reset state without
+                    // propagating (as in the closed-loop runner's adapter): take it now.
+                    let _ = obs.update(&q_meas, 0.0, cfg.dt);
+                    qd
+                }
+                Some(obs) => obs.update(&q_meas, last_force, cfg.dt).qd_hat,
+                None => qd,
+            };
+            last_force = force;
             samples.push(TeacherSample {
                 t,
                 a_d: r.a,
@@ -602,6 +691,9 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
                 omega,
                 phase: (cfg.reference.omega * t).rem_euclid(two_pi),
                 force,
+                reference: r,
+                q_meas,
+                qd_hat,
             });
             plant.step(force, cfg.dt)?;
         }

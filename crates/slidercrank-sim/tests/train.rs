@@ -339,3 +339,65 @@ fn same_seed_same_result_on_plant_data() {
     assert!(loss_a.iter().all(|l| l.is_finite()) && loss_a.len() == 5);
     assert!(loss_a[4] < loss_a[0], "{loss_a:?}");
 }
+
+/// The recorded measurement and the hybrid's inputs: without noise and observer they are the
+/// true state through `InputSpec::evaluate`; noise and the observer change what is measured,
+/// not the run (the teacher acts on the true state, the run conditions keep their seed).
+#[test]
+fn hybrid_inputs_are_the_controllers_view_of_the_run() {
+    use nalgebra::Vector4;
+    use slidercrank_control::control::Measurement;
+    use slidercrank_control::hybrid::InputSpec;
+    use slidercrank_control::observer::ObserverConfig;
+    use slidercrank_sim::train::hybrid_inputs;
+
+    let base = TeacherDataConfig {
+        runs: 2,
+        t_final: 2.0,
+        ..TeacherDataConfig::default()
+    };
+    let spec = InputSpec::<f64, 5>::extended();
+    let clean = generate_teacher_runs(&base).unwrap();
+    for s in &clean[0].samples {
+        assert_eq!(s.q_meas[3], s.a);
+        assert_eq!(s.qd_hat[3], s.da);
+        let m = Measurement {
+            q: Vector4::new(s.theta, 0.0, 0.0, s.a),
+            qd: Vector4::new(s.omega, 0.0, 0.0, s.da),
+        };
+        let want = spec.evaluate(&m, &s.reference, s.e4, s.de4, s.de4 + 20.0 * s.e4);
+        assert_eq!(hybrid_inputs(&spec, 20.0, s), want);
+    }
+    let noisy_cfg = TeacherDataConfig {
+        noise_std: [1e-4, 0.0, 0.0, 1e-5],
+        observer: Some(ObserverConfig::tuned()),
+        ..base
+    };
+    let noisy = generate_teacher_runs(&noisy_cfg).unwrap();
+    for (a, b) in clean.iter().zip(&noisy) {
+        assert_eq!(a.inertia_scale, b.inertia_scale);
+        for (sa, sb) in a.samples.iter().zip(&b.samples) {
+            // Same run: same true state and force; only the measurement differs.
+            assert_eq!((sa.a, sa.theta, sa.force), (sb.a, sb.theta, sb.force));
+        }
+        let n = b.samples.len() as f64;
+        let rms = |f: &dyn Fn(&slidercrank_sim::train::TeacherSample) -> f64| {
+            (b.samples.iter().map(|s| f(s).powi(2)).sum::<f64>() / n).sqrt()
+        };
+        let pos = rms(&|s| s.q_meas[3] - s.a);
+        let vel = rms(&|s| s.qd_hat[3] - s.da);
+        let peak = b.samples.iter().map(|s| s.da.abs()).fold(0.0, f64::max);
+        println!("slider noise rms {pos:.3e} m, observer velocity error rms {vel:.3e} m/s");
+        assert!((pos / 1e-5 - 1.0).abs() < 0.1, "noise rms {pos}");
+        // The observer's estimate, not the true velocity, and a useful one.
+        assert!(vel > 0.0 && vel < 0.05 * peak, "velocity error {vel}");
+    }
+    let bad = TeacherDataConfig {
+        noise_std: [0.0, 0.0, 0.0, -1.0],
+        ..base
+    };
+    assert_eq!(
+        generate_teacher_runs(&bad),
+        Err(TrainError::InvalidConfig("noise_std"))
+    );
+}
