@@ -133,7 +133,6 @@ __all__ += [
     "SRWNN_SUPPORTED_N_INPUTS",
     "SRWNN_SUPPORTED_N_WAVELONS",
     "hybrid_teacher_data",
-    "srwnn_teacher_data",
     "train_srwnn",
 ]
 
@@ -210,20 +209,6 @@ def train_srwnn(
     seed: int = 0,
     callback: Any | None = None,
 ) -> NDArray[np.float64]: ...
-def srwnn_teacher_data(
-    *,
-    runs: int = 8,
-    t_final: float = 5.0,
-    dt: float = 0.001,
-    inertia_scale: tuple[float, float] = ...,
-    theta0_offset: float = 0.1,
-    omega0_offset: float = 0.5,
-    kp: float = 400.0,
-    kv: float = 40.0,
-    delta: float = 0.02,
-    force_limit: float = 200.0,
-    seed: int = 0,
-) -> dict[str, Any]: ...
 def hybrid_teacher_data(
     *,
     mech: SliderCrank | None = None,

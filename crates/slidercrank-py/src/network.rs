@@ -1,6 +1,7 @@
 //! Bindings of the self-recurrent wavelet neural network: the `SRWNN` class, the training
 //! loop `train_srwnn` (releases the GIL, reports every epoch to a Python callback) and the
-//! plant teacher data `srwnn_teacher_data`.
+//! plant teacher data as a hybrid controller's network sees it, `hybrid_teacher_data`; the
+//! weight blob and Rust-source export.
 //!
 //! The Rust network has its sizes as const generics; Python chooses them at run time, so this
 //! file instantiates a fixed set of sizes ([`SUPPORTED`]) behind one object-safe trait
@@ -1044,80 +1045,6 @@ fn train_srwnn<'py>(
     Ok(vec_to_py1(py, report.loss))
 }
 
-/// Runs the plant under the model-based teacher (crank-space computed torque on the nominal
-/// model) and returns a dict of per-run arrays: `t, e4, de4, a_d, da_d, dda_d, a, da, theta,
-/// omega, phase, force` (lists of 1-D arrays, one per run) and `inertia_scale` (1-D).
-#[pyfunction]
-#[pyo3(signature = (*, runs=8, t_final=5.0, dt=1e-3, inertia_scale=(0.7, 1.3), theta0_offset=0.1,
-    omega0_offset=0.5, kp=400.0, kv=40.0, delta=0.02, force_limit=200.0, seed=0))]
-#[allow(clippy::too_many_arguments)]
-fn srwnn_teacher_data<'py>(
-    py: Python<'py>,
-    runs: usize,
-    t_final: f64,
-    dt: f64,
-    inertia_scale: (f64, f64),
-    theta0_offset: f64,
-    omega0_offset: f64,
-    kp: f64,
-    kv: f64,
-    delta: f64,
-    force_limit: f64,
-    seed: u64,
-) -> Result<Bound<'py, PyDict>> {
-    let mut cfg = TeacherDataConfig {
-        runs,
-        t_final,
-        dt,
-        inertia_scale,
-        theta0_offset,
-        omega0_offset,
-        seed,
-        ..TeacherDataConfig::default()
-    };
-    cfg.teacher.kp = kp;
-    cfg.teacher.kv = kv;
-    cfg.teacher.delta = delta;
-    cfg.teacher.force_limit = force_limit;
-    let out = py
-        .detach(|| train::generate_teacher_runs(&cfg))
-        .map_err(|e| match e {
-            TrainError::InvalidConfig(n) => {
-                let n = n.trim_start_matches("teacher.");
-                Error::value(n, expected(n))
-            }
-            other => train_err(other),
-        })?;
-    let d = PyDict::new(py);
-    type Field = fn(&train::TeacherSample) -> f64;
-    let fields: [(&str, Field); 12] = [
-        ("t", |s| s.t),
-        ("e4", |s| s.e4),
-        ("de4", |s| s.de4),
-        ("a_d", |s| s.a_d),
-        ("da_d", |s| s.da_d),
-        ("dda_d", |s| s.dda_d),
-        ("a", |s| s.a),
-        ("da", |s| s.da),
-        ("theta", |s| s.theta),
-        ("omega", |s| s.omega),
-        ("phase", |s| s.phase),
-        ("force", |s| s.force),
-    ];
-    for (name, f) in fields {
-        let l = PyList::empty(py);
-        for r in &out {
-            l.append(vec_to_py1(py, r.samples.iter().map(f).collect()))?;
-        }
-        d.set_item(name, l)?;
-    }
-    d.set_item(
-        "inertia_scale",
-        vec_to_py1(py, out.iter().map(|r| r.inertia_scale).collect()),
-    )?;
-    Ok(d)
-}
-
 /// The named input specs of `hybrid_teacher_data`: what the hybrid preset of that name feeds
 /// its network (input spec, output scale, sliding-surface slope, observer).
 const INPUT_SPECS: &str = "'tuned' (the tuned hybrid: 5 scaled inputs e4, de4, a_d, da_d, dda_d; \
@@ -1284,7 +1211,6 @@ fn hybrid_teacher_data<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySrwnn>()?;
     m.add_function(wrap_pyfunction!(train_srwnn, m)?)?;
-    m.add_function(wrap_pyfunction!(srwnn_teacher_data, m)?)?;
     m.add_function(wrap_pyfunction!(hybrid_teacher_data, m)?)?;
     m.add("SRWNN_SUPPORTED_N_INPUTS", SUPPORTED_NI)?;
     m.add("SRWNN_SUPPORTED_N_WAVELONS", SUPPORTED_NW)?;
