@@ -6,7 +6,8 @@
 #
 # Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.11) with pip and venv.
 # Network: crates.io and PyPI only (cargo fetches crates, pip fetches a current pip, numpy,
-# matplotlib, maturin, pytest, ruff, mypy). Everything Python goes into .venv; nothing is
+# matplotlib, maturin, pytest, ruff, mypy and the optional extras the tests use:
+# dask[distributed], control, pandas). Everything Python goes into .venv; nothing is
 # installed system-wide.
 
 SHELL := /bin/bash
@@ -24,6 +25,9 @@ EXT := python/slidercrank/_native.abi3.so
 RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
 	$(shell find crates -path '*/src/*.rs' -o -name Cargo.toml 2>/dev/null)
 PIP := $(VPY) -m pip --disable-pip-version-check
+# The optional extras the tests use: dask (the LocalCluster sweep test), control (interop),
+# pandas (the sweep table).
+EXTRAS := dev,cluster,control,sweep
 
 .PHONY: help setup demo test rust-test embedded-check python-check clean
 
@@ -41,7 +45,7 @@ $(VPY):
 # what maturin's editable installs and the dependencies' wheels need.
 $(EXT): $(VPY) $(RUST_SOURCES)
 	$(PIP) install --quiet --upgrade pip
-	$(PIP) install --quiet --editable '.[dev]'
+	$(PIP) install --quiet --editable '.[$(EXTRAS)]'
 	@test -f $@ || { echo "expected the extension at $@ after the install" >&2; exit 1; }
 	@touch $@
 

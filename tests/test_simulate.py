@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 import slidercrank as sc
+from slidercrank.batch import simulate_many
 from slidercrank.simulate import (
     CONTROLLERS,
     ControllerLike,
     HybridConfig,
     PidConfig,
     SmcConfig,
-    simulate_many,
 )
 
 SHORT = {"t_final": 4.0, "window": (2.0, 4.0)}
@@ -26,6 +26,7 @@ SHORT = {"t_final": 4.0, "window": (2.0, 4.0)}
 # submodules of the same name: the modules come from importlib.)
 _SIM = importlib.import_module("slidercrank.simulate")
 _REP = importlib.import_module("slidercrank.reproduce")
+_BATCH = importlib.import_module("slidercrank.batch")
 
 
 @pytest.mark.parametrize(
@@ -40,7 +41,7 @@ _REP = importlib.import_module("slidercrank.reproduce")
         ("PidConfig", _SIM),
         ("SimulationResult", _SIM),
         ("simulate", _SIM),
-        ("simulate_many", _SIM),
+        ("simulate_many", _BATCH),
         ("reproduce", _REP),
         ("Reproduction", _REP),
     ],
@@ -244,7 +245,7 @@ def test_preset_argument_contradicting_the_own_preset_is_an_error(
 ) -> None:
     with pytest.raises(ValueError, match=r"^preset="):
         sc.simulate(controller, preset=other, t_final=0.1)
-    with pytest.raises(ValueError, match=r"^preset="):
+    with pytest.raises(ValueError, match=r"^scenarios\[0\]: preset="):
         simulate_many([{"controller": controller, "preset": other, "t_final": 0.1}])
 
 

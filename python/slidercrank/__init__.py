@@ -13,11 +13,14 @@ time-first; coordinates are the paper's q = (theta1, theta2, theta3, a); units a
 (101, 4)
 
 Closed loop: ``sc.simulate("hybrid", preset="tuned")`` with a controller name or a config
-object (``sc.SmcConfig(kb=300.0)``, ...), several runs in parallel with ``sc.simulate_many``,
-and the paper's numerical example with ``sc.reproduce(out_dir, preset)`` (``docs/python.md``).
+object (``sc.SmcConfig(kb=300.0)``, ...), several runs in parallel with ``sc.simulate_many``
+(on this machine or on any executor, a Dask cluster included), grids and Monte Carlo draws
+with ``sc.sweep``, and the paper's numerical example with ``sc.reproduce(out_dir, preset)``
+(``docs/python.md``).
 """
 
 from slidercrank._native import SliderCrank, __version__
+from slidercrank.batch import BatchError, SweepResult, simulate_many, sweep
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, train
 from slidercrank.reproduce import Reproduction, reproduce
@@ -31,11 +34,11 @@ from slidercrank.simulate import (
     SmcConfig,
     WnnConfig,
     simulate,
-    simulate_many,
 )
 
 __all__ = [
     "SRWNN",
+    "BatchError",
     "ComputedTorqueConfig",
     "ComputedTorqueFullConfig",
     "ControllerConfig",
@@ -46,6 +49,7 @@ __all__ = [
     "SimulationResult",
     "SliderCrank",
     "SmcConfig",
+    "SweepResult",
     "WnnConfig",
     "__version__",
     "default_initial_state",
@@ -53,5 +57,6 @@ __all__ = [
     "reproduce",
     "simulate",
     "simulate_many",
+    "sweep",
     "train",
 ]

@@ -2,6 +2,7 @@
 # Checked against the built module by `python -m mypy.stubtest slidercrank._native` (make test).
 # One section per binding file (mechanism.rs, simulation.rs, network.rs): keep them apart.
 
+from collections.abc import Callable
 from typing import Any, final
 
 import numpy as np
@@ -100,6 +101,7 @@ class SliderCrank:
     def reduced_acceleration(
         self, theta1: float, omega: float, force: float, tau: float = 0.0
     ) -> float: ...
+    def as_iosys(self, name: str | None = None) -> Any: ...
 
 def _slider_crank_from_params(values: list[float]) -> SliderCrank: ...
 
@@ -226,3 +228,18 @@ __all__ += ["closed_loop_batch", "closed_loop_options"]
 
 def closed_loop_batch(scenarios: list[dict[str, Any]]) -> list[dict[str, Any]]: ...
 def closed_loop_options() -> dict[str, Any]: ...
+
+# ---------------------------------------------------------------------------------------------
+# batch.rs: batches of closed loops (threads, progress, Ctrl-C, per-scenario failures)
+# ---------------------------------------------------------------------------------------------
+
+__all__ += ["closed_loop_batch_run", "closed_loop_check"]
+
+def closed_loop_batch_run(
+    scenarios: list[dict[str, Any]],
+    *,
+    threads: int | None = None,
+    progress: Callable[[int], object] | None = None,
+    first_index: int = 0,
+) -> list[dict[str, Any] | BaseException]: ...
+def closed_loop_check(scenarios: list[dict[str, Any]], first_index: int = 0) -> None: ...

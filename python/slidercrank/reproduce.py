@@ -14,7 +14,7 @@ above nominal, and writes
   :data:`POOR_TRACKING_RMS_E4` (10 mm), runs that hit the force limit;
 * the verdict on the targets of the project's issue 4 (in ``metrics.md`` and on stdout).
 
-All runs go to Rust in one parallel batch (:func:`slidercrank.simulate.simulate_many`).
+All runs go to Rust in one parallel batch (:func:`slidercrank.batch.simulate_many`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 
 from slidercrank._native import SliderCrank
-from slidercrank.simulate import SimulationResult, simulate_many
+from slidercrank.batch import simulate_many
+from slidercrank.simulate import SimulationResult
 
 __all__ = [
     "CONTROLLERS",

@@ -44,7 +44,6 @@ __all__ = [
     "SmcConfig",
     "WnnConfig",
     "simulate",
-    "simulate_many",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -281,6 +280,13 @@ class SimulationResult:
             f"rms_e4={m.get('rms_e4', math.nan):.3e} m, "
             f"max_force={m.get('max_force', math.nan):.3g} N)"
         )
+
+    def to_time_response(self) -> Any:
+        """The record as a python-control ``TimeResponseData`` with named signals (needs
+        ``control``; see :func:`slidercrank.interop.time_response`)."""
+        from slidercrank.interop import time_response
+
+        return time_response(self)
 
     def plot(self, ax: Sequence[Axes] | None = None) -> list[Line2D]:
         """Plots e4 (mm), the slider position with its reference, and F1 on three axes
@@ -522,16 +528,3 @@ def simulate(
         true_velocity, **options,
     )  # fmt: skip
     return _result(_native.closed_loop_batch([sc])[0])
-
-
-def simulate_many(scenarios: Sequence[Mapping[str, Any]]) -> list[SimulationResult]:
-    """Runs several closed loops in parallel (Rust threads, GIL released); each item holds
-    the keyword arguments of :func:`simulate`. Results come in the order of ``scenarios``."""
-    if not isinstance(scenarios, (list, tuple)):
-        raise TypeError("scenarios must be a list of dicts")
-    specs = []
-    for i, s in enumerate(scenarios):
-        if not isinstance(s, Mapping):
-            raise TypeError(f"scenarios[{i}] must be a dict, got {type(s).__name__}")
-        specs.append(_scenario(**dict(s)))
-    return [_result(d) for d in _native.closed_loop_batch(specs)]

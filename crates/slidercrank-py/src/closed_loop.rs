@@ -122,7 +122,7 @@ fn mech(d: &Bound<'_, PyDict>, key: &str) -> Result<Option<Params<f64>>> {
 }
 
 /// Reads one scenario dict.
-fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
+pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
     for k in d.keys() {
         let k: String = k
             .extract()
@@ -301,7 +301,7 @@ fn status_str(s: &RunStatus) -> &'static str {
 }
 
 /// Converts a run (and its metrics) into a dict of NumPy arrays.
-fn run_to_dict<'py>(
+pub(crate) fn run_to_dict<'py>(
     py: Python<'py>,
     s: &Scenario,
     run: ClosedLoopRun,

@@ -6,6 +6,7 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod batch;
 mod closed_loop;
 mod errors;
 mod mechanism;
@@ -20,5 +21,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     network::register(m)?;
     simulation::register(m)?;
     closed_loop::register(m)?;
+    batch::register(m)?;
     Ok(())
 }

@@ -425,6 +425,19 @@ impl PySliderCrank {
             finite("tau", tau)?,
         ))
     }
+
+    /// The plant as a python-control `NonlinearIOSystem` (input F1; outputs a, da, theta1;
+    /// states theta1, omega), built by `slidercrank.interop.as_iosys` (needs `control`).
+    #[pyo3(signature = (name=None))]
+    // (`name` is checked in Python, where the message names it like every other argument's.)
+    fn as_iosys<'py>(
+        slf: &Bound<'py, Self>,
+        name: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        slf.py()
+            .import("slidercrank.interop")?
+            .call_method1("as_iosys", (slf, name))
+    }
 }
 
 /// Rebuilds a `SliderCrank` from its 11 parameter values in the order of `PARAM_NAMES`

@@ -1,0 +1,289 @@
+"""Batches of closed loops: order, equality with single runs, threads, executors, failures
+reported by index without losing the others, progress, Ctrl-C; and sweeps."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+import slidercrank as sc
+from slidercrank import _native
+from slidercrank.batch import BatchError, simulate_many, sweep
+from slidercrank.simulate import _scenario
+
+FIELDS = ("t", "q", "qd", "q_meas", "q_hat", "qd_hat", "reference", "force", "e4", "u_nn")
+
+
+def assert_same_run(a: sc.SimulationResult, b: sc.SimulationResult) -> None:
+    """Bit for bit: every array and every metric (NaN equal to NaN)."""
+    assert (a.controller, a.preset, a.label, a.status) == (
+        b.controller,
+        b.preset,
+        b.label,
+        b.status,
+    )
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    assert a.metrics.keys() == b.metrics.keys()
+    for k in a.metrics:
+        x, y = a.metrics[k], b.metrics[k]
+        assert x == y or (math.isnan(x) and math.isnan(y)), k
+
+
+def scenarios(n: int, t_final: float = 0.5) -> list[dict[str, Any]]:
+    """Different runs (controllers, noise seeds, plants), so that a mix-up shows."""
+    kinds = ("hybrid", "smc", "pid")
+    return [
+        {
+            "controller": kinds[i % 3],
+            "t_final": t_final,
+            "window": (0.0, t_final),
+            "noise_std": 1e-5,
+            "seed": i,
+            "plant": sc.SliderCrank().scaled_inertia(1.0 + 0.05 * (i % 4)),
+            "label": f"run {i}",
+        }
+        for i in range(n)
+    ]
+
+
+def test_results_come_in_order_and_equal_single_runs() -> None:
+    scen = scenarios(7)
+    many = simulate_many(scen)
+    assert [r.label for r in many] == [s["label"] for s in scen]
+    for s, r in zip(scen, many, strict=True):
+        assert_same_run(r, sc.simulate(**s))
+    # Different seeds and plants give different records (the comparison can fail).
+    assert not np.array_equal(many[0].q_meas, many[3].q_meas)
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_thread_count_and_chunks_do_not_change_results(threads: int) -> None:
+    scen = scenarios(5)
+    ref = simulate_many(scen)
+    for r, x in zip(ref, simulate_many(scen, threads=threads, chunk_size=2), strict=True):
+        assert_same_run(r, x)
+
+
+def test_empty_batch() -> None:
+    assert simulate_many([]) == []
+
+
+def test_a_bad_scenario_is_named_by_index_before_anything_runs() -> None:
+    scen = scenarios(4)
+    scen[2] = {**scen[2], "dt": -1.0}
+    with pytest.raises(ValueError, match=r"^scenarios\[2\]: dt must be positive"):
+        simulate_many(scen)
+    with pytest.raises(TypeError, match=r"^scenarios\[1\]: .*t_fnal"):
+        simulate_many([{}, {"t_fnal": 1.0}])
+    with pytest.raises(TypeError, match=r"^scenarios\[0\] must be a dict"):
+        simulate_many(["hybrid"])  # type: ignore[list-item]
+    with pytest.raises(TypeError, match=r"^scenarios must be a list"):
+        simulate_many({"controller": "pid"})  # type: ignore[arg-type]
+    # The native check names the index too (a key only the native parser refuses).
+    spec = _scenario(t_final=0.1)
+    with pytest.raises(ValueError, match=r"^scenarios\[5\]: bogus is not a known argument"):
+        _native.closed_loop_check([spec, {**spec, "bogus": 1.0}], first_index=4)
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "exc"),
+    [("threads", 0, ValueError), ("chunk_size", 0, ValueError), ("threads", 1.5, TypeError),
+     ("chunk_size", True, TypeError), ("progress", "yes", TypeError), ("executor", 3, TypeError)],
+)  # fmt: skip
+def test_bad_batch_arguments(name: str, value: Any, exc: type[Exception]) -> None:
+    with pytest.raises(exc, match=f"^{name}"):
+        simulate_many(scenarios(1), **{name: value})
+
+
+def test_a_run_that_fails_while_running_keeps_the_others() -> None:
+    # A negative switching gain passes the scenario parser (a finite number) and is refused
+    # when the controller is built, inside the batch.
+    scen = scenarios(5)
+    scen[3] = {**scen[3], "controller": {"kind": "smc", "ka": -5.0}}
+    with pytest.raises(BatchError) as info:
+        simulate_many(scen)
+    err = info.value
+    assert err.index == 3 and list(err.errors) == [3]
+    assert isinstance(err.errors[3], ValueError) and "ka" in str(err.errors[3])
+    assert "scenarios[3]" in str(err)
+    assert err.results[3] is None
+    for i in (0, 1, 2, 4):
+        r = err.results[i]
+        assert r is not None
+        assert_same_run(r, sc.simulate(**scen[i]))
+
+
+class FlakyExecutor(cf.ThreadPoolExecutor):
+    """A thread pool whose chunk starting at ``fail_at`` fails as a lost worker would."""
+
+    def __init__(self, fail_at: int) -> None:
+        super().__init__(max_workers=2)
+        self.fail_at = fail_at
+        self.ran: list[int] = []
+        self.lock = threading.Lock()
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+        start = args[2]
+
+        def run() -> Any:
+            with self.lock:
+                self.ran.append(start)
+            if start == self.fail_at:
+                raise ConnectionError("worker lost")
+            return fn(*args, **kwargs)
+
+        return super().submit(run)
+
+
+def test_executor_runs_chunks_in_order_and_reports_a_lost_chunk() -> None:
+    scen = scenarios(9)
+    ref = simulate_many(scen)
+    with cf.ThreadPoolExecutor(max_workers=2) as ex:
+        got = simulate_many(scen, executor=ex, chunk_size=2)
+    for r, x in zip(ref, got, strict=True):
+        assert_same_run(r, x)
+    with FlakyExecutor(fail_at=4) as ex, pytest.raises(BatchError) as info:
+        simulate_many(scen, executor=ex, chunk_size=2)
+    err = info.value
+    assert list(err.errors) == [4, 5] and err.index == 4
+    assert all(isinstance(e, ConnectionError) for e in err.errors.values())
+    for i, r in enumerate(err.results):
+        if i in (4, 5):
+            assert r is None
+        else:
+            assert r is not None
+            assert_same_run(r, ref[i])
+
+
+def test_executor_validates_before_submitting() -> None:
+    scen = scenarios(4)
+    scen[3] = {**scen[3], "window": (1.0, 0.5)}
+    with FlakyExecutor(fail_at=-1) as ex:
+        with pytest.raises(ValueError, match=r"^scenarios\[3\]: window"):
+            simulate_many(scen, executor=ex, chunk_size=1)
+        assert ex.ran == []
+
+
+def test_progress_bar(capsys: pytest.CaptureFixture[str]) -> None:
+    simulate_many(scenarios(3), progress=True)
+    err = capsys.readouterr().err
+    assert "simulate_many" in err and "3/3" in err
+    with cf.ThreadPoolExecutor(max_workers=2) as ex:
+        simulate_many(scenarios(3), executor=ex, chunk_size=2, progress=True)
+    assert "3/3" in capsys.readouterr().err
+    simulate_many(scenarios(2))
+    assert capsys.readouterr().err == ""
+
+
+def test_native_progress_counts_every_run() -> None:
+    specs = [_scenario(**s) for s in scenarios(6)]
+    seen: list[int] = []
+    out = _native.closed_loop_batch_run(specs, threads=2, progress=seen.append)
+    assert len(out) == 6 and sum(seen) == 6
+
+
+def interrupt_after(seconds: float) -> threading.Timer:
+    """Sends SIGINT to this process (the main thread gets KeyboardInterrupt) after a delay."""
+    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    return timer
+
+
+def test_ctrl_c_stops_a_local_batch_promptly() -> None:
+    # 400 runs of 2 s each are several seconds of work on 2 cores; Ctrl-C after 0.3 s.
+    specs = [_scenario(**s) for s in scenarios(400, t_final=2.0)]
+    done: list[int] = []
+    timer = interrupt_after(0.3)
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        _native.closed_loop_batch_run(specs, threads=2, progress=done.append)
+    elapsed = time.perf_counter() - t0
+    timer.join()
+    assert 0 < sum(done) < 400, sum(done)
+    # Prompt: the runs in flight (milliseconds each) finish, no new one starts. (A loose bound:
+    # the whole batch takes well over this even on a quiet machine.)
+    assert elapsed < 0.3 + 2.0, elapsed
+    # Nothing is left half done: the next batch runs normally.
+    assert len(simulate_many(scenarios(2))) == 2
+
+
+def test_ctrl_c_cancels_the_chunks_not_started() -> None:
+    scen = scenarios(60, t_final=2.0)
+    with FlakyExecutor(fail_at=-1) as ex:
+        timer = interrupt_after(0.3)
+        with pytest.raises(KeyboardInterrupt):
+            simulate_many(scen, executor=ex, chunk_size=1)
+        timer.join()
+        ex.shutdown(wait=True)
+        assert 0 < len(ex.ran) < 60, len(ex.ran)
+
+
+# ---------------------------------------------------------------------------------------------
+# Sweeps
+# ---------------------------------------------------------------------------------------------
+
+BASE = {"controller": "smc", "t_final": 1.0, "window": (0.5, 1.0)}
+
+
+def test_sweep_grid_is_the_product_in_order() -> None:
+    table, runs, scen = sweep(
+        BASE, grid={"controller.kb": [200.0, 400.0], "noise_std": [0.0, 1e-5, 1e-4]}
+    )
+    assert len(table) == len(runs) == len(scen) == 6
+    assert list(table.columns[:3]) == ["controller.kb", "noise_std", "status"]
+    assert list(table["controller.kb"]) == [200.0] * 3 + [400.0] * 3
+    assert list(table["noise_std"]) == [0.0, 1e-5, 1e-4] * 2
+    assert {"rms_e4", "max_force"} <= set(table.columns)
+    # Each row is the run of its settings.
+    one = sc.simulate(**{**BASE, "controller": {"kind": "smc", "kb": 400.0}, "noise_std": 1e-5})
+    assert_same_run(runs[4], one)
+    assert table["rms_e4"][4] == one.metrics["rms_e4"]
+    assert table["rms_e4"][0] != table["rms_e4"][3]
+
+
+def test_sweep_draws_are_reproducible_and_shared_across_the_grid() -> None:
+    kw: dict[str, Any] = {
+        "grid": {"controller": ["smc", "pid"]},
+        "samples": {"plant.m3": (0.8, 1.2), "seed": (0, 1000), "noise_std": [0.0, 1e-5]},
+        "n_samples": 4,
+    }
+    t1, _, scen = sweep({"t_final": 0.5}, seed=7, keep_results=False, **kw)
+    t2, runs2, _ = sweep({"t_final": 0.5}, seed=7, **kw)
+    t3, _, _ = sweep({"t_final": 0.5}, seed=8, keep_results=False, **kw)
+    assert len(t1) == 8
+    assert t1.equals(t2) and len(runs2) == 8
+    assert not t1["plant.m3"].equals(t3["plant.m3"])
+    m3 = t1["plant.m3"].to_numpy()
+    assert np.all((m3 >= 0.8) & (m3 <= 1.2)) and len(set(m3[:4])) == 4
+    # Common random numbers: both controllers see the same four plants and seeds.
+    np.testing.assert_array_equal(m3[:4], m3[4:])
+    assert list(t1["seed"][:4]) == list(t1["seed"][4:])
+    assert all(isinstance(s, int) for s in t1["seed"])
+    assert set(t1["noise_std"]) <= {0.0, 1e-5}
+    # The drawn value is the one the run used.
+    assert scen[5]["plant"].m3 == m3[5] and scen[5]["controller"] == "pid"
+
+
+def test_sweep_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="grid=, samples="):
+        sweep(BASE)
+    with pytest.raises(ValueError, match="n_samples"):
+        sweep(BASE, samples={"seed": (0, 9)})
+    with pytest.raises(ValueError, match="dotted setting"):
+        sweep(BASE, grid={"plnt.m3": [1.0]})
+    with pytest.raises(ValueError, match=r"grid\['seed'\] is empty"):
+        sweep(BASE, grid={"seed": []})
+    with pytest.raises(TypeError, match=r"samples\['kb'\]"):
+        sweep(BASE, samples={"kb": "wide"}, n_samples=2)
+    with pytest.raises(ValueError, match=r"^scenarios\[1\]: dt"):
+        sweep(BASE, grid={"dt": [1e-3, -1.0]})

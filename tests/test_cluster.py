@@ -1,0 +1,55 @@
+"""Sweeps on a real Dask cluster: a LocalCluster of two worker processes on the loopback
+interface runs 40 scenarios, bit for bit equal to the local run."""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Iterator
+
+import pytest
+from distributed import Client, LocalCluster, get_task_stream
+
+import slidercrank as sc
+from test_batch import assert_same_run, scenarios
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[Client]:
+    with (
+        LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as c,
+    ):
+        yield c
+
+
+def test_dask_cluster_runs_equal_the_local_run(client: Client) -> None:
+    scen = scenarios(40, t_final=1.0)
+    local = sc.simulate_many(scen)
+    with get_task_stream(client) as stream:
+        remote = sc.simulate_many(scen, executor=client.get_executor(), chunk_size=3)
+    assert len(remote) == 40
+    for a, b in zip(local, remote, strict=True):
+        assert_same_run(a, b)
+    # The 14 chunks ran in both workers, processes other than this one.
+    assert len({task["worker"] for task in stream.data}) == 2
+    pids = client.run(os.getpid)
+    assert len(set(pids.values())) == 2 and os.getpid() not in pids.values()
+
+
+def test_dask_sweep_metrics_only(client: Client) -> None:
+    kw = {"grid": {"controller": ["smc", "pid"]}, "samples": {"seed": (0, 99)}, "n_samples": 3}
+    base = {"t_final": 0.5, "noise_std": 1e-5}
+    local, _, _ = sc.sweep(base, seed=3, **kw)
+    remote, runs, _ = sc.sweep(
+        base, seed=3, executor=client.get_executor(), keep_results=False, **kw
+    )
+    assert runs == []
+    assert local.equals(remote)
