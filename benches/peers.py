@@ -23,8 +23,9 @@ the ratios hold even while the shared machine drifts):
   the epoch one ``jit``-compiled ``lax.scan``); all three are checked to reach the same
   weights after one epoch before timing;
 * the hybrid step against its arithmetic: instructions per step under valgrind's callgrind
-  (collection switched on only inside the controller's and the observer's update functions)
-  beside the floating-point operation count of the SRWNN step's formulas (see ``op_count``).
+  (inclusive counts of the controller's update and of the whole closed-loop run, per sample,
+  from the difference between a 1 s and a 2 s run) beside the floating-point operation count
+  of the SRWNN step's formulas (see ``op_count``).
 
 The peers' right-hand sides call our model (``SliderCrank.reduced_acceleration``, one Rust
 call), which is faster than the same equation written in Python: the ratios are lower bounds.
@@ -443,16 +444,21 @@ import slidercrank as sc
 sc.simulate("hybrid", t_final={t_final})
 """
 
+#: Functions whose inclusive instruction counts are read (symbols of the extension module):
+#: the hybrid controller's update (SRWNN forward, gradient, adaptation, sliding-mode law) and
+#: the whole closed-loop run (plus observer, plant integration between samples, record).
+CALLGRIND_FUNCTIONS = {
+    "hybrid controller update": re.compile(r"Hybrid<.*as slidercrank_control::control::Controller"),
+    "closed-loop sample (controller, observer, plant, record)": re.compile(r"run_scenario"),
+}
 
-def callgrind_counts(t_final: float) -> dict[str, tuple[int, int]]:
-    """Inclusive instructions and calls of the controller and observer updates in a closed
-    loop of ``t_final`` s, with collection on only inside them."""
+
+def callgrind_counts(t_final: float) -> dict[str, int]:
+    """Inclusive instructions of CALLGRIND_FUNCTIONS in one closed loop of ``t_final`` s."""
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "cg.out")
         cmd = [
             "valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
-            "--collect-atstart=no", "--toggle-collect=*Controller*update*",
-            "--toggle-collect=*Observer*observe*",
             sys.executable, "-c", CALLGRIND_SCRIPT.format(t_final=t_final),
         ]  # fmt: skip
         subprocess.run(cmd, check=True, capture_output=True)
@@ -462,18 +468,14 @@ def callgrind_counts(t_final: float) -> dict[str, tuple[int, int]]:
             capture_output=True,
             text=True,
         ).stdout
-    counts: dict[str, tuple[int, int]] = {}
+    counts: dict[str, int] = {}
     for line in ann.splitlines():
-        m = re.match(r"\s*([\d,]+)\s+\(.*?\)\s+\S*?:?(.*)$", line) or re.match(
-            r"\s*([\d,]+)\s+(.*)$", line
-        )
+        m = re.match(r"\s*([\d,]+)\s+\(\s*[\d.]+%\)\s+(.*)$", line)
         if not m:
             continue
-        name = m.group(2)
-        ir = int(m.group(1).replace(",", ""))
-        for key, pat in (("controller", "Controller"), ("observer", "Observer")):
-            if pat in name and ("update" in name or "observe" in name) and key not in counts:
-                counts[key] = (ir, 0)
+        for key, pat in CALLGRIND_FUNCTIONS.items():
+            if key not in counts and pat.search(m.group(2)):
+                counts[key] = int(m.group(1).replace(",", ""))
     return counts
 
 
@@ -488,22 +490,22 @@ def bench_callgrind(args: argparse.Namespace) -> None:
     b = callgrind_counts(long)
     steps = round((long - short) / DT)
     ops = op_count()["srwnn_flops"]
-    for key in ("controller", "observer"):
-        if key in a and key in b:
-            per = (b[key][0] - a[key][0]) / steps
-            extra = (
-                f"; SRWNN formulas {ops:,} flops: {per / ops:.1f} instructions per flop"
-                if key == "controller"
-                else ""
-            )
-            add(
-                f"hybrid step, {key} update (tuned 5x8, exact gradient), callgrind{extra}",
-                f"{per:,.0f} instructions/step",
-                "",
-                "",
-            )
-        else:
+    for key in CALLGRIND_FUNCTIONS:
+        if key not in a or key not in b:
             print(f"  {key}: no callgrind count found (symbols stripped?)")
+            continue
+        per = (b[key] - a[key]) / steps
+        extra = (
+            f"; the SRWNN step's formulas: {ops:,} flops, {per / ops:.1f} instructions per flop"
+            if key.startswith("hybrid")
+            else ""
+        )
+        add(
+            f"{key}, tuned 5x8 network, exact gradient, callgrind{extra}",
+            f"{per:,.0f} instructions/step",
+            "",
+            "",
+        )
 
 
 def machine() -> str:

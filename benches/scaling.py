@@ -6,8 +6,11 @@ Needs ``pip install 'slidercrank[cluster]'`` for the Dask row.
 
 Every configuration runs the same scenarios (noise seeds 0..runs-1); they are measured
 alternately ``--repeats`` times and each one's best rate is kept, so the ratios hold while the
-shared machine drifts. The load average before and after is printed: on a machine whose cores
-are busy with other work, two threads cannot run twice as fast, whatever the code does.
+shared machine drifts. The load average before and after is printed, and the cores this
+process used (CPU time over wall time): with the kernel's autogroup scheduling
+(``/proc/sys/kernel/sched_autogroup_enabled``), CPU time is shared between sessions, not
+threads, so while other sessions keep the cores busy two threads get no more CPU than one
+and cannot run faster, whatever the code does.
 """
 
 from __future__ import annotations
@@ -26,10 +29,13 @@ def scenarios(n: int) -> list[dict[str, Any]]:
     return [{"controller": "hybrid", "noise_std": 1e-6, "seed": i} for i in range(n)]
 
 
-def rate(fn: Callable[[], object], n: int) -> float:
-    t0 = time.perf_counter()
+def rate(fn: Callable[[], object], n: int) -> tuple[float, float]:
+    """Runs per second (wall clock) and the cores this process used meanwhile (its CPU time
+    over the wall time: the Dask workers are other processes, not counted)."""
+    w0, c0 = time.perf_counter(), time.process_time()
     fn()
-    return n / (time.perf_counter() - t0)
+    wall = time.perf_counter() - w0
+    return n / wall, (time.process_time() - c0) / wall
 
 
 def main() -> None:
@@ -64,26 +70,28 @@ def main() -> None:
         configs["Dask LocalCluster, 2 worker processes"] = lambda: sc.simulate_many(
             scen, executor=executor
         )
-    best: dict[str, float] = dict.fromkeys(configs, 0.0)
+    best: dict[str, tuple[float, float]] = dict.fromkeys(configs, (0.0, 0.0))
     try:
         for _ in range(args.repeats):
             for name, fn in configs.items():
-                best[name] = max(best[name], rate(fn, args.runs))
-                print(f"  {name}: {best[name]:.1f} runs/s (best so far)", flush=True)
+                r, cores = rate(fn, args.runs)
+                print(f"  {name}: {r:.1f} runs/s, {cores:.2f} cores used", flush=True)
+                best[name] = max(best[name], (r, cores))
     finally:
         if client is not None:
             client.close()
         if cluster is not None:
             cluster.close()
-    base = best["simulate_many, 1 thread"]
+    base = best["simulate_many, 1 thread"][0]
     print(f"load average after: {os.getloadavg()}")
     print()
     print(f"`python benches/scaling.py --runs {args.runs}`, {start}")
     print()
-    print("| configuration | runs/s | vs 1 thread |")
-    print("| --- | --- | --- |")
-    for name, r in best.items():
-        print(f"| {name} | {r:.1f} | {r / base:.2f}x |")
+    print("| configuration | runs/s | vs 1 thread | cores this process used |")
+    print("| --- | --- | --- | --- |")
+    for name, (r, cores) in best.items():
+        used = "(workers: other processes)" if name.startswith("Dask") else f"{cores:.2f}"
+        print(f"| {name} | {r:.1f} | {r / base:.2f}x | {used} |")
 
 
 if __name__ == "__main__":

@@ -192,40 +192,59 @@ def test_native_progress_counts_every_run() -> None:
     assert len(out) == 6 and sum(seen) == 6
 
 
-def interrupt_after(seconds: float) -> threading.Timer:
-    """Sends SIGINT to this process (the main thread gets KeyboardInterrupt) after a delay."""
-    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    return timer
+def ctrl_c() -> None:
+    """What Ctrl-C does: SIGINT to this process (Python's handler raises KeyboardInterrupt in
+    the main thread when the running code next checks for signals)."""
+    os.kill(os.getpid(), signal.SIGINT)
 
 
 def test_ctrl_c_stops_a_local_batch_promptly() -> None:
-    # 400 runs of 2 s each are several seconds of work on 2 cores; Ctrl-C after 0.3 s.
+    # Ctrl-C once the first runs are done, of 400: the batch stops, no further run starts.
     specs = [_scenario(**s) for s in scenarios(400, t_final=2.0)]
     done: list[int] = []
-    timer = interrupt_after(0.3)
-    t0 = time.perf_counter()
+    pressed: list[float] = []
+
+    def progress(k: int) -> None:
+        done.append(k)
+        if not pressed:
+            pressed.append(time.perf_counter())
+            ctrl_c()
+
     with pytest.raises(KeyboardInterrupt):
-        _native.closed_loop_batch_run(specs, threads=2, progress=done.append)
-    elapsed = time.perf_counter() - t0
-    timer.join()
+        _native.closed_loop_batch_run(specs, threads=2, progress=progress)
+    latency = time.perf_counter() - pressed[0]
     assert 0 < sum(done) < 400, sum(done)
-    # Prompt: the runs in flight (milliseconds each) finish, no new one starts. (A loose bound:
-    # the whole batch takes well over this even on a quiet machine.)
-    assert elapsed < 0.3 + 2.0, elapsed
+    # Prompt: the runs in flight (milliseconds each) finish, no new one starts; the whole
+    # batch takes well over this bound even on a quiet machine.
+    assert latency < 2.0, latency
     # Nothing is left half done: the next batch runs normally.
     assert len(simulate_many(scenarios(2))) == 2
 
 
+class InterruptingExecutor(FlakyExecutor):
+    """A thread pool that presses Ctrl-C when the chunk starting at ``press_at`` starts."""
+
+    def __init__(self, press_at: int) -> None:
+        super().__init__(fail_at=-1)
+        self.press_at = press_at
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+        def run(*a: Any) -> Any:
+            if a[2] == self.press_at:
+                ctrl_c()
+            return fn(*a)
+
+        return super().submit(run, *args, **kwargs)
+
+
 def test_ctrl_c_cancels_the_chunks_not_started() -> None:
     scen = scenarios(60, t_final=2.0)
-    with FlakyExecutor(fail_at=-1) as ex:
-        timer = interrupt_after(0.3)
+    with InterruptingExecutor(press_at=3) as ex:
         with pytest.raises(KeyboardInterrupt):
             simulate_many(scen, executor=ex, chunk_size=1)
-        timer.join()
         ex.shutdown(wait=True)
-        assert 0 < len(ex.ran) < 60, len(ex.ran)
+        # Chunks 0-3 started, perhaps a few more in flight: the rest were cancelled.
+        assert 4 <= len(ex.ran) < 20, len(ex.ran)
 
 
 # ---------------------------------------------------------------------------------------------

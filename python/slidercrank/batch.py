@@ -40,6 +40,9 @@ __all__ = ["BatchError", "SweepResult", "simulate_many", "sweep"]
 #: The largest chunk the default rule makes (about 0.2-0.6 s of work for 10 s runs: long
 #: against an executor's per-task overhead, short enough for balance and for progress).
 MAX_DEFAULT_CHUNK = 16
+#: Locally, a sweep that keeps only the metrics runs chunks of this many scenarios (about
+#: 160 MB of records at once for 10 s runs at 1 kHz), whatever its size.
+METRICS_ONLY_CHUNK = 64
 
 
 class BatchError(RuntimeError):
@@ -167,7 +170,9 @@ def _run_local(
     metrics_only: bool,
 ) -> list[Outcome]:
     out: list[Outcome] = []
-    for start, stop in _chunks(len(specs), chunk_size or max(1, len(specs))):
+    # Metrics only: chunks, so that the records of one chunk at a time are held.
+    default = METRICS_ONLY_CHUNK if metrics_only else max(1, len(specs))
+    for start, stop in _chunks(len(specs), chunk_size or default):
         raw = _native.closed_loop_batch_run(
             specs[start:stop], threads=threads, progress=on_progress, first_index=start
         )
