@@ -118,7 +118,7 @@ def python_control_closed_loop(mech: sc.SliderCrank, g: dict[str, float]) -> Any
         return [f]
 
     pid = ct.nlsys(ctrl_upd, ctrl_out, inputs=["a", "da"], outputs=["F1"], states=["i"], name="pid")
-    loop = ct.interconnect([plant, pid], inputs=[], outputs=["a", "F1"], name="loop")
+    loop = ct.interconnect([plant, pid], inputs=[], outputs=["a", "theta1", "F1"], name="loop")
     t = np.arange(round(T_FINAL / DT) + 1) * DT
     x0 = [*sc.default_initial_state(mech), 0.0]
 
@@ -247,7 +247,7 @@ def bench_open_loop(args: argparse.Namespace) -> None:
         err = float(np.max(np.abs(a - ours.a)))
         t_sp = best_time(run, 1 if args.quick else max(1, args.repeats - 1))
         add(
-            f"open loop 10 s, SciPy solve_ivp {method} rtol 1e-9 (max |a - ours| {err:.1e} m)",
+            f"open loop 10 s, SciPy solve_ivp {method} rtol 1e-9 (a within {err:.1e} m of ours)",
             fmt_t(t_ours),
             fmt_t(t_sp),
             f"{t_sp / t_ours:,.0f}x",
@@ -385,7 +385,7 @@ def bench_training(args: argparse.Namespace) -> None:
     r_ours = ours_epochs * n / best_time(lambda: ours(ours_epochs), args.repeats)
     r_np = n / best_time(lambda: numpy_train(w0, xs, ys, 1), max(1, args.repeats - 1))
     add(
-        f"SRWNN training (5, 8) truncated, NumPy (max |dW| {err_np:.0e})",
+        f"SRWNN training (5, 8) truncated, NumPy (weights within {err_np:.0e} of ours)",
         f"{r_ours:,.0f} samples/s",
         f"{r_np:,.0f} samples/s",
         f"{r_ours / r_np:,.0f}x",
@@ -405,8 +405,8 @@ def bench_training(args: argparse.Namespace) -> None:
     jax_epochs = 5 if args.quick else 20
     r_jax = jax_epochs * n / best_time(lambda: train(w0, jax_epochs), args.repeats)
     add(
-        f"SRWNN training (5, 8) truncated, JAX jit+lax.scan f64 (max |dW| {err_jax:.0e}, "
-        f"first call with compilation {compile_s:.1f} s)",
+        f"SRWNN training (5, 8) truncated, JAX jit+lax.scan f64 (weights within "
+        f"{err_jax:.0e} of ours, first call with compilation {compile_s:.1f} s)",
         f"{r_ours:,.0f} samples/s",
         f"{r_jax:,.0f} samples/s",
         f"{r_ours / r_jax:,.1f}x",
