@@ -268,6 +268,11 @@ def test_sweep_grid_is_the_product_in_order() -> None:
     assert_same_run(runs[4], one)
     assert table["rms_e4"][4] == one.metrics["rms_e4"]
     assert table["rms_e4"][0] != table["rms_e4"][3]
+    # NumPy arrays are lists of values too.
+    t2, _, _ = sweep(
+        BASE, grid={"controller.kb": np.array([200.0, 400.0]), "noise_std": [0.0, 1e-5, 1e-4]}
+    )
+    assert t2.equals(table)
 
 
 def test_sweep_draws_are_reproducible_and_shared_across_the_grid() -> None:

@@ -403,6 +403,8 @@ def _draw(samples: Mapping[str, Any], n: int, seed: int) -> tuple[list[str], lis
                 col = [int(v) for v in rng.integers(int(lo), int(hi), size=n, endpoint=True)]
             else:
                 col = [float(v) for v in rng.uniform(float(lo), float(hi), size=n)]
+        elif isinstance(spec, np.ndarray) and spec.ndim == 1 and len(spec) > 0:
+            col = [spec[int(i)].item() for i in rng.integers(0, len(spec), size=n)]
         elif isinstance(spec, Sequence) and not isinstance(spec, str) and len(spec) > 0:
             col = [spec[int(i)] for i in rng.integers(0, len(spec), size=n)]
         else:
@@ -491,13 +493,18 @@ def sweep(
     if grid is not None:
         if not isinstance(grid, Mapping):
             raise TypeError(f"grid must be a dict of setting: values, got {type(grid).__name__}")
-        for key, values in grid.items():
-            if isinstance(values, (str, bytes)) or not isinstance(values, Sequence | range):
+        axes: dict[str, Sequence[Any]] = {}
+        for key, given in grid.items():
+            values: Any = given
+            if isinstance(values, np.ndarray) and values.ndim == 1:
+                values = values.tolist()  # np.linspace(...) and the like
+            if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
                 raise TypeError(f"grid[{key!r}] must be a list of values, got {values!r}")
             if len(values) == 0:
                 raise ValueError(f"grid[{key!r}] is empty")
-        names += list(grid)
-        points = list(itertools.product(*grid.values()))
+            axes[key] = values
+        names += list(axes)
+        points = list(itertools.product(*axes.values()))
     draws: list[tuple[Any, ...]] = [()]
     if samples is not None:
         if not isinstance(samples, Mapping):
