@@ -53,3 +53,19 @@ def test_dask_sweep_metrics_only(client: Client) -> None:
     )
     assert runs == []
     assert local.equals(remote)
+
+
+def test_dask_failure_keeps_the_others(client: Client) -> None:
+    # A setting refused when the controller is built, on a worker: the exception travels back
+    # with its index, the other runs are kept.
+    scen = scenarios(6, t_final=0.5)
+    scen[4] = {**scen[4], "controller": {"kind": "smc", "ka": -5.0}}
+    with pytest.raises(sc.BatchError) as info:
+        sc.simulate_many(scen, executor=client.get_executor(), chunk_size=2)
+    err = info.value
+    assert list(err.errors) == [4] and isinstance(err.errors[4], ValueError)
+    assert err.results[4] is None
+    for i in (0, 1, 2, 3, 5):
+        r = err.results[i]
+        assert r is not None
+        assert_same_run(r, sc.simulate(**scen[i]))
