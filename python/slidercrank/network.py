@@ -140,10 +140,23 @@ class SRWNN:
 
     @classmethod
     def tuned(cls) -> SRWNN:
-        """The network the tuned hybrid controller ships with (its offline weights, before any
-        online adaptation): 5 inputs (the tuned input spec, see :func:`teacher_data` with
-        ``inputs="tuned"``), 8 product nodes, output in units of the tuned output scale
-        (10 N)."""
+        """The network the tuned hybrid controller ships with.
+
+        Its offline weights, before any online adaptation: 5 inputs (the tuned input spec,
+        see :func:`teacher_data` with ``inputs="tuned"``), 8 product nodes, output in units of
+        the tuned output scale (10 N).
+
+        Returns
+        -------
+        SRWNN
+            A new network with the tuned weights and configuration, memory reset.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN.tuned()
+        SRWNN(n_inputs=5, n_wavelons=8, n_weights=96)
+        """
         return cls._wrap(_native.SRWNN.tuned())
 
     # -- sizes and configuration ----------------------------------------------------------
@@ -599,13 +612,33 @@ class SRWNN:
     # -- export for firmware ---------------------------------------------------------------
 
     def to_bytes(self, dtype: str = "f64") -> bytes:
-        """The weight blob for firmware: a 16-byte header (magic ``b"SRWN"``, format version,
-        dtype, sizes), ``d_min``, ``sensitivity_limit`` and the flat weights as little-endian
-        ``dtype`` (``"f64"`` or ``"f32"``, rounded to nearest), then a CRC-32. Layout:
-        docs/srwnn.md. The firmware crate loads it with ``Srwnn::<f32 | f64, NI, NW>::
-        from_le_bytes`` (or ``Weights::from_le_bytes``), Python with :meth:`from_bytes`. The
-        recurrent state is not included. ``ValueError`` if a weight does not fit in ``dtype``.
+        """The weight blob for firmware.
 
+        A 16-byte header (magic ``b"SRWN"``, format version, dtype, sizes), ``d_min``,
+        ``sensitivity_limit`` and the flat weights as little-endian ``dtype``, then a CRC-32
+        (layout: docs/srwnn.md). The firmware crate loads it with ``Srwnn::<f32 | f64, NI,
+        NW>::from_le_bytes`` (or ``Weights::from_le_bytes``), Python with :meth:`from_bytes`.
+        The recurrent state is not included.
+
+        Parameters
+        ----------
+        dtype : {"f64", "f32"}
+            The float type of the values in the blob (f32: rounded to nearest).
+
+        Returns
+        -------
+        bytes
+            The blob.
+
+        Raises
+        ------
+        ValueError
+            For an unknown ``dtype``, or a weight that does not fit in ``dtype``.
+        TypeError
+            If ``dtype`` is not a str.
+
+        Examples
+        --------
         >>> import slidercrank as sc
         >>> net = sc.SRWNN.paper()
         >>> blob = net.to_bytes()
@@ -619,20 +652,64 @@ class SRWNN:
 
     @classmethod
     def from_bytes(cls, data: bytes | bytearray | memoryview) -> SRWNN:
-        """The network of a blob written by :meth:`to_bytes` (either dtype; f32 values are
-        widened exactly), memory reset. ``ValueError`` for a blob with the wrong magic,
-        version, dtype code, sizes, length or checksum, or non-finite values; ``TypeError`` if
-        ``data`` is not bytes-like."""
+        """The network of a blob written by :meth:`to_bytes`.
+
+        Parameters
+        ----------
+        data : bytes-like
+            A blob of either dtype (f32 values are widened exactly).
+
+        Returns
+        -------
+        SRWNN
+            The network, memory reset.
+
+        Raises
+        ------
+        ValueError
+            For a blob with the wrong magic, version, dtype code, sizes, length or checksum,
+            or non-finite values (the message says which).
+        TypeError
+            If ``data`` is not bytes-like.
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> net = sc.SRWNN.from_bytes(sc.SRWNN.paper().to_bytes("f32"))
+        >>> net.n_inputs, net.n_wavelons
+        (2, 2)
+        """
         return cls._wrap(_native.SRWNN.from_bytes(data))
 
     def to_rust(self, name: str, dtype: str = "f64") -> str:
-        """Rust source declaring the weights as ``pub const {name}:
-        slidercrank_control::srwnn::Weights<{dtype}, NI, NW>`` and the network configuration
-        as ``pub const {name}_CONFIG: slidercrank_control::srwnn::SrwnnConfig<{dtype}>``, for a
-        firmware crate to ``include!`` or paste (the literals are the shortest decimals that
-        read back to the same values, so the constant is bit-exact). ``name`` must be a Rust
-        identifier (``ValueError`` otherwise).
+        """Rust source declaring the weights and configuration as constants.
 
+        ``pub const {name}: slidercrank_control::srwnn::Weights<{dtype}, NI, NW>`` and
+        ``pub const {name}_CONFIG: slidercrank_control::srwnn::SrwnnConfig<{dtype}>``, for a
+        firmware crate to ``include!`` or paste. The literals are the shortest decimals that
+        read back to the same values, so the constants are bit-exact.
+
+        Parameters
+        ----------
+        name : str
+            The constant's name, a Rust identifier.
+        dtype : {"f64", "f32"}
+            The float type of the constants.
+
+        Returns
+        -------
+        str
+            The Rust source.
+
+        Raises
+        ------
+        ValueError
+            If ``name`` is not a Rust identifier, or for an unknown ``dtype``.
+        TypeError
+            If ``name`` or ``dtype`` is not a str.
+
+        Examples
+        --------
         >>> import slidercrank as sc
         >>> src = sc.SRWNN.paper().to_rust("PAPER")
         >>> "pub const PAPER: slidercrank_control::srwnn::Weights<f64, 2, 2>" in src
