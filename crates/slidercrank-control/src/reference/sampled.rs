@@ -96,7 +96,7 @@ impl<T: Real> Reference<T> for Sampled<'_, T> {
             return (self.values[n - 1], zero, zero);
         }
         // Before the table, and a NaN time (every comparison with it is false).
-        if !(x > zero) {
+        if x.partial_cmp(&zero) != Some(core::cmp::Ordering::Greater) {
             return (self.values[0], zero, zero);
         }
         let kf = x.floor();

@@ -177,8 +177,8 @@ fn sampled_interpolates_and_is_c2() {
     let q = |t: f64| 0.2 + 0.05 * t + 0.01 * t * t;
     let table: [f64; 21] = core::array::from_fn(|k| q(0.25 * k as f64));
     let r = Sampled::new(0.0, 0.25, &table).unwrap();
-    for k in 0..21 {
-        assert_eq!(r.slider(0.25 * k as f64).0, table[k]);
+    for (k, &v) in table.iter().enumerate() {
+        assert_eq!(r.slider(0.25 * k as f64).0, v);
     }
     // Inside the table (outside it the reference holds at rest).
     for i in 1..500 {
