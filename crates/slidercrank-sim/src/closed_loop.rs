@@ -49,14 +49,19 @@ use std::fmt;
 use nalgebra::Vector4;
 use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
 use slidercrank_control::model::{Params, SliderCrank};
-use slidercrank_control::reference::{ReferenceSample, SineReference};
+use slidercrank_control::reference::{Reference, ReferenceError, ReferenceSample};
 use slidercrank_control::srwnn::SplitMix64;
 
 use crate::integrate::Stats;
 use crate::plant::{Plant, PlantConfig, PlantError};
 
 pub mod presets;
+pub mod reference;
 pub mod tuned_weights;
+
+pub use reference::{Held, ReferenceSpec, MULTISINE_MAX};
+
+pub use crate::plant::MAX_SAMPLES;
 
 /// A velocity observer as the runner drives it: it sees only the measured positions and the
 /// force that was held over the last sample interval.
@@ -89,7 +94,13 @@ pub enum VelocitySource {
 }
 
 /// Settings of one closed-loop run (SI units).
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Disturbances act on the true plant only (the controller and the observer are never told):
+/// viscous and Coulomb friction on the crank through [`ClosedLoopConfig::plant_config`]
+/// (`friction_viscous`, `friction_coulomb`, `coulomb_band`), a load torque on the crank and a
+/// disturbance force on the slider through [`ClosedLoopConfig::load_torque`] and
+/// [`ClosedLoopConfig::disturbance_force`], each held over a controller sample.
+#[derive(Clone, Debug, PartialEq)]
 pub struct ClosedLoopConfig {
     /// Controller sample time, s (> 0).
     pub dt: f64,
@@ -97,10 +108,15 @@ pub struct ClosedLoopConfig {
     pub t_final: f64,
     /// True parameters of the plant (the controller's nominal model is set separately).
     pub plant_params: Params<f64>,
-    /// Integrator and friction settings of the plant.
+    /// Integrator and friction settings of the plant (its `load_torque` must stay 0: the run's
+    /// [`ClosedLoopConfig::load_torque`] is the one place for it).
     pub plant_config: PlantConfig<f64>,
-    /// The slider reference.
-    pub reference: SineReference<f64>,
+    /// The slider reference (validated against the plant's and the nominal stroke).
+    pub reference: ReferenceSpec,
+    /// Load torque on the crank, N m, held over each sample (counter-clockwise positive).
+    pub load_torque: Held,
+    /// Disturbance force on the slider, N, held over each sample (adds to F1).
+    pub disturbance_force: Held,
     /// The model whose kinematics turn the slider reference into the crank reference
     /// (`theta1_d`, `omega1_d`, `alpha1_d`) handed to the controller: the controller's nominal
     /// model, which is all a real controller knows. `None`: the plant's own parameters. The
@@ -141,7 +157,9 @@ impl ClosedLoopConfig {
             t_final: 10.0,
             plant_params: Params::paper(),
             plant_config: PlantConfig::default(),
-            reference: SineReference::paper(),
+            reference: ReferenceSpec::default(),
+            load_torque: Held::default(),
+            disturbance_force: Held::default(),
             reference_params: None,
             initial_state: None,
             observer_qd0: [0.0; 4],
@@ -186,15 +204,28 @@ impl ClosedLoopConfig {
         if self.steps() == 0 {
             return Err(ClosedLoopError::OutOfRange("t_final"));
         }
-        if self.steps() > 100_000_000 {
-            return Err(ClosedLoopError::OutOfRange("t_final"));
+        if self.steps() > MAX_SAMPLES {
+            return Err(ClosedLoopError::TooManySamples(self.steps()));
         }
         self.plant_params.validate().map_err(PlantError::Model)?;
+        let plant = SliderCrank::new(self.plant_params).map_err(PlantError::Model)?;
+        self.reference
+            .validate(&plant)
+            .map_err(ClosedLoopError::Reference)?;
         if let Some(p) = &self.reference_params {
-            p.validate()
+            let nominal = SliderCrank::new(*p)
                 .map_err(|e| ClosedLoopError::Config("reference_params", e.into()))?;
+            self.reference
+                .validate(&nominal)
+                .map_err(ClosedLoopError::Reference)?;
         }
         self.plant_config.validate()?;
+        if self.plant_config.load_torque != 0.0 {
+            return Err(ClosedLoopError::Unsupported("plant_config.load_torque"));
+        }
+        self.load_torque.validate("load_torque", self.steps())?;
+        self.disturbance_force
+            .validate("disturbance_force", self.steps())?;
         if let Some((th, om)) = self.initial_state {
             if !th.is_finite() {
                 return Err(ClosedLoopError::NonFinite("theta0"));
@@ -244,6 +275,21 @@ pub enum ClosedLoopError {
     Config(&'static str, slidercrank_control::control::ConfigError),
     /// The preset layer does not know this combination.
     Unsupported(&'static str),
+    /// The reference was rejected (parameter or reference named).
+    Reference(ReferenceError),
+    /// A per-sample table has the wrong length.
+    Length {
+        /// The table.
+        name: &'static str,
+        /// One value per sample of the run.
+        expected: usize,
+        /// Its length.
+        got: usize,
+    },
+    /// The run would have more samples than [`MAX_SAMPLES`].
+    TooManySamples(usize),
+    /// The record of the run could not be reserved (bytes asked for).
+    OutOfMemory(usize),
 }
 
 impl ClosedLoopError {
@@ -255,6 +301,10 @@ impl ClosedLoopError {
             | ClosedLoopError::Unsupported(n) => Some(n),
             ClosedLoopError::Plant(p) => p.argument(),
             ClosedLoopError::Config(n, _) => Some(n),
+            ClosedLoopError::Reference(_) => Some("reference"),
+            ClosedLoopError::Length { name, .. } => Some(name),
+            ClosedLoopError::TooManySamples(_) => Some("t_final"),
+            ClosedLoopError::OutOfMemory(_) => None,
         }
     }
 }
@@ -267,6 +317,25 @@ impl fmt::Display for ClosedLoopError {
             ClosedLoopError::Plant(p) => write!(f, "{p}"),
             ClosedLoopError::Config(n, e) => write!(f, "{n}: {e}"),
             ClosedLoopError::Unsupported(n) => write!(f, "{n} is not supported"),
+            ClosedLoopError::Reference(e) => write!(f, "{e}"),
+            ClosedLoopError::Length {
+                name,
+                expected,
+                got,
+            } => write!(
+                f,
+                "{name} must be a number or hold one value per controller sample ({expected}), \
+                 got {got} values"
+            ),
+            ClosedLoopError::TooManySamples(n) => write!(
+                f,
+                "t_final / dt gives {n} samples, more than the limit of {MAX_SAMPLES}"
+            ),
+            ClosedLoopError::OutOfMemory(b) => write!(
+                f,
+                "the record of the run needs {:.1} GB, which could not be reserved",
+                *b as f64 / 1e9
+            ),
         }
     }
 }
@@ -363,6 +432,10 @@ pub struct Sample {
     pub force: f64,
     /// The norm of the adapted weights.
     pub weight_norm: f64,
+    /// Load torque on the crank held over the sample, N m.
+    pub load_torque: f64,
+    /// Disturbance force on the slider held over the sample, N.
+    pub disturbance_force: f64,
     /// Whether a force limit clipped the sample.
     pub saturated: bool,
     /// Fault code ([`fault_code`]).
@@ -385,13 +458,18 @@ pub struct ClosedLoopRun {
 }
 
 impl ClosedLoopRun {
-    fn with_capacity(n: usize, dt: f64) -> Self {
-        ClosedLoopRun {
+    /// An empty record with room for `n` samples, or a memory error (no abort).
+    fn with_capacity(n: usize, dt: f64) -> Result<Self, ClosedLoopError> {
+        let mut samples = Vec::new();
+        samples
+            .try_reserve_exact(n)
+            .map_err(|_| ClosedLoopError::OutOfMemory(n.saturating_mul(size_of::<Sample>())))?;
+        Ok(ClosedLoopRun {
             dt,
-            samples: Vec::with_capacity(n),
+            samples,
             status: RunStatus::Completed,
             stats: Stats::default(),
-        }
+        })
     }
 
     /// Number of recorded samples.
@@ -488,12 +566,14 @@ where
         _ => None,
     };
     let mut plant = Plant::new(model, cfg.plant_config)?;
-    if let Some((th, om)) = cfg.initial_state {
-        plant.set_state(th, om)?;
-    }
+    let (th, om) = match cfg.initial_state {
+        Some(s) => s,
+        None => cfg.reference.initial_state(plant.model()),
+    };
+    plant.set_state(th, om)?;
     let n = cfg.steps();
     let dt = cfg.dt;
-    let mut run = ClosedLoopRun::with_capacity(n, dt);
+    let mut run = ClosedLoopRun::with_capacity(n, dt)?;
     let mut noise = Gaussian::new(cfg.seed);
     let noisy = cfg.noise_std.iter().any(|&s| s > 0.0);
     let limit = cfg.force_limit.unwrap_or(f64::INFINITY);
@@ -559,6 +639,7 @@ where
             saturated = true;
         }
         let e4 = r_true.a - q[3];
+        let (load, dist) = (cfg.load_torque.at(k), cfg.disturbance_force.at(k));
         run.samples.push(Sample {
             t,
             q: arr(&q),
@@ -575,6 +656,8 @@ where
             u_nn: out.u_nn,
             force,
             weight_norm: out.weight_norm,
+            load_torque: load,
+            disturbance_force: dist,
             saturated,
             fault: fault_code(fault),
         });
@@ -584,7 +667,12 @@ where
             break;
         }
         // Step to the next sample time itself (not t + dt), so the plant's clock stays k dt.
-        if let Err(error) = plant.step_to(force, (k + 1) as f64 * dt) {
+        // The disturbances were validated finite, so setting them cannot fail.
+        let stepped = plant
+            .set_load_torque(load)
+            .and_then(|()| plant.set_held_disturbance(dist))
+            .and_then(|()| plant.step_to(force, (k + 1) as f64 * dt));
+        if let Err(error) = stepped {
             run.status = RunStatus::PlantFailed { t, error };
             break;
         }

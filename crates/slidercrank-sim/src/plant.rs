@@ -6,11 +6,14 @@
 //!
 //! ```text
 //! J(theta) theta'' + 1/2 J'(theta) theta'^2 + V'(theta)
-//!     = (F1 + d(t)) a'(theta) - b theta' + tau_load
+//!     = (F1 + d_h + d(t)) a'(theta) - b theta' - tau_c tanh(theta' / w_c) + tau_load
 //! ```
 //!
-//! with `F1` the held input force on the slider, `d(t)` an optional additive disturbance force,
-//! `b` viscous friction on the crank and `tau_load` a constant load torque on the crank. The
+//! with `F1` the held input force on the slider, `d_h` a held disturbance force on the slider
+//! ([`Plant::set_held_disturbance`]), `d(t)` an optional additive disturbance force of time,
+//! `b` viscous friction on the crank, `tau_c` Coulomb friction on the crank smoothed over the
+//! speed band `w_c`, and `tau_load` a load torque on the crank (held over a sample; it may
+//! change between samples, [`Plant::set_load_torque`]). The
 //! plant keeps the work of `F1` and of everything else that is not conservative, so that the
 //! energy balance `E(t) - E(t0) = w_F + w_o` can be checked: with the force held over a sample,
 //! `w_F' = F1 a'(theta) theta' = d/dt (F1 a(theta))`, so a sample adds exactly
@@ -53,6 +56,12 @@ fn c<T: RealField + Copy>(x: f64) -> T {
     nalgebra::convert(x)
 }
 
+/// Most samples of one run, open loop and closed loop alike (one number, defined once): a
+/// request beyond it is an error before any work. A closed-loop run records about 300 bytes
+/// per sample, so the cap is about 15 GB of record; a machine with less memory gets a memory
+/// error from the reservation instead of an abort.
+pub const MAX_SAMPLES: usize = 50_000_000;
+
 /// Why a plant could not be built or stepped.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlantError {
@@ -64,6 +73,10 @@ pub enum PlantError {
     OutOfRange(&'static str),
     /// The integrator failed (the plant keeps the state from before the failed step).
     Integrate(IntegrateError),
+    /// The run asks for more than [`MAX_SAMPLES`] samples (the number asked for).
+    TooManySamples(usize),
+    /// The record of a run could not be reserved (bytes asked for).
+    OutOfMemory(usize),
 }
 
 impl PlantError {
@@ -73,7 +86,8 @@ impl PlantError {
             PlantError::Model(e) => e.argument(),
             PlantError::NonFinite(n) | PlantError::OutOfRange(n) => Some(n),
             PlantError::Integrate(IntegrateError::InvalidConfig(n)) => Some(n),
-            PlantError::Integrate(_) => None,
+            PlantError::Integrate(_) | PlantError::OutOfMemory(_) => None,
+            PlantError::TooManySamples(_) => Some("force"),
         }
     }
 }
@@ -85,6 +99,17 @@ impl fmt::Display for PlantError {
             PlantError::NonFinite(n) => write!(f, "{n} must be finite (got NaN or infinity)"),
             PlantError::OutOfRange(n) => write!(f, "{n} is out of range"),
             PlantError::Integrate(e) => write!(f, "plant integration failed: {e}"),
+            PlantError::TooManySamples(n) => {
+                write!(
+                    f,
+                    "force holds {n} samples, more than the limit of {MAX_SAMPLES}"
+                )
+            }
+            PlantError::OutOfMemory(b) => write!(
+                f,
+                "the record of the run needs {:.1} GB, which could not be reserved",
+                *b as f64 / 1e9
+            ),
         }
     }
 }
@@ -103,6 +128,12 @@ impl From<IntegrateError> for PlantError {
     }
 }
 
+/// Default speed band of the smoothed Coulomb friction, rad/s: `tau_c tanh(omega / 0.05)`
+/// reaches 76 % of `tau_c` at 0.05 rad/s and 99.9 % at 0.2 rad/s (the paper's crank turns at
+/// 1.7-4 rad/s), while the slope `tau_c / 0.05` stays mild enough that the integrator needs no
+/// tiny steps at speed reversals.
+pub const DEFAULT_COULOMB_BAND: f64 = 0.05;
+
 /// Settings of the plant (SI units). `Default`: no friction, no load, `rtol = 1e-9`,
 /// `atol = 1e-12`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +143,11 @@ pub struct PlantConfig<T> {
     /// Constant load torque on the crank, N m (counter-clockwise positive; a load that brakes
     /// the clockwise rotation of the paper's scenario is positive).
     pub load_torque: T,
+    /// Coulomb friction on the crank, N m (>= 0): torque `-tau_c tanh(theta' / coulomb_band)`.
+    pub friction_coulomb: T,
+    /// Speed band of the smoothed Coulomb friction, rad/s (> 0; default
+    /// [`DEFAULT_COULOMB_BAND`]).
+    pub coulomb_band: T,
     /// Relative tolerance of the integrator (> 0).
     pub rtol: T,
     /// Absolute tolerance of the integrator (>= 0).
@@ -127,6 +163,8 @@ impl<T: RealField + Copy> Default for PlantConfig<T> {
         Self {
             friction_viscous: T::zero(),
             load_torque: T::zero(),
+            friction_coulomb: T::zero(),
+            coulomb_band: c(DEFAULT_COULOMB_BAND),
             rtol: c(1e-9),
             atol: c(1e-12),
             h_max: c(f64::INFINITY),
@@ -156,6 +194,18 @@ impl<T: RealField + Copy> PlantConfig<T> {
         if !self.load_torque.is_finite() {
             return Err(PlantError::NonFinite("load_torque"));
         }
+        if !self.friction_coulomb.is_finite() {
+            return Err(PlantError::NonFinite("coulomb"));
+        }
+        if self.friction_coulomb < T::zero() {
+            return Err(PlantError::OutOfRange("coulomb"));
+        }
+        if !self.coulomb_band.is_finite() {
+            return Err(PlantError::NonFinite("coulomb_band"));
+        }
+        if self.coulomb_band <= T::zero() {
+            return Err(PlantError::OutOfRange("coulomb_band"));
+        }
         self.integrator_config().validate().map_err(|e| match e {
             IntegrateError::InvalidConfig(n) => PlantError::OutOfRange(n),
             other => PlantError::Integrate(other),
@@ -182,7 +232,10 @@ struct ReducedRhs<'a, T: RealField + Copy> {
     model: &'a SliderCrank<T>,
     force: T,
     friction: T,
+    coulomb: T,
+    inv_band: T,
     load: T,
+    held: T,
     disturbance: Option<&'a (dyn Fn(T) -> T + Send + Sync)>,
     last_theta: T,
     last_da: T,
@@ -197,12 +250,16 @@ impl<'a, T: RealField + Copy> ReducedRhs<'a, T> {
         config: &PlantConfig<T>,
         disturbance: Option<&'a (dyn Fn(T) -> T + Send + Sync)>,
         force: T,
+        held: T,
     ) -> Self {
         ReducedRhs {
             model,
             force,
             friction: config.friction_viscous,
+            coulomb: config.friction_coulomb,
+            inv_band: T::one() / config.coulomb_band,
             load: config.load_torque,
+            held,
             disturbance,
             last_theta: c(f64::NAN),
             last_da: T::zero(),
@@ -220,7 +277,10 @@ impl<'a, T: RealField + Copy> ReducedRhs<'a, T> {
             Some(f) => f(t),
             None => T::zero(),
         };
-        let other = d * r.da - self.friction * omega + self.load;
+        let mut other = (d + self.held) * r.da - self.friction * omega + self.load;
+        if self.coulomb != T::zero() {
+            other -= self.coulomb * (omega * self.inv_band).tanh();
+        }
         // 1/J is ready before J' (multiplying keeps the division off the critical path).
         let inv_j = T::one() / r.j;
         let acc = (self.force * r.da + other - c::<T>(0.5) * r.dj * omega * omega - r.dv) * inv_j;
@@ -268,6 +328,10 @@ struct Fsal<T> {
     /// non-conservative terms.
     dy: [T; 6],
     force: T,
+    held: T,
+    load: T,
+    /// Whether the step integrated the work of the other terms (`dy[5]` is valid).
+    quadrature: bool,
     da: T,
     inv_j: T,
 }
@@ -292,6 +356,8 @@ pub struct Plant<T: RealField + Copy> {
     config: PlantConfig<T>,
     solver: DormandPrince<T>,
     disturbance: Option<Disturbance<T>>,
+    /// Held disturbance force on the slider, N.
+    held: T,
     t: T,
     /// theta, omega, sin theta, cos theta, sec eps.
     y: [T; 5],
@@ -364,6 +430,7 @@ impl<T: RealField + Copy> Plant<T> {
             config,
             solver,
             disturbance: None,
+            held: T::zero(),
             t: T::zero(),
             y: [T::zero(); 5],
             a: T::zero(),
@@ -387,6 +454,26 @@ impl<T: RealField + Copy> Plant<T> {
     pub fn set_disturbance(&mut self, d: Option<Disturbance<T>>) {
         self.disturbance = d;
         self.fsal = None;
+    }
+
+    /// Sets the disturbance force on the slider held from now on, N (adds to the input force;
+    /// its work counts in [`Plant::work_other`]).
+    pub fn set_held_disturbance(&mut self, d: T) -> Result<(), PlantError> {
+        if !d.is_finite() {
+            return Err(PlantError::NonFinite("disturbance_force"));
+        }
+        self.held = d;
+        Ok(())
+    }
+
+    /// Sets the load torque on the crank held from now on, N m (as
+    /// [`PlantConfig::load_torque`]).
+    pub fn set_load_torque(&mut self, tau: T) -> Result<(), PlantError> {
+        if !tau.is_finite() {
+            return Err(PlantError::NonFinite("load_torque"));
+        }
+        self.config.load_torque = tau;
+        Ok(())
     }
 
     /// Sets the crank angle (rad) and speed (rad/s), sets both work integrals to zero and
@@ -451,13 +538,22 @@ impl<T: RealField + Copy> Plant<T> {
             &self.config,
             self.disturbance.as_deref(),
             force,
+            self.held,
         );
         let y0 = self.y;
-        let mut dy = match self.fsal {
+        let quadrature = self.disturbance.is_some()
+            || self.config.friction_viscous != T::zero()
+            || self.config.friction_coulomb != T::zero()
+            || self.held != T::zero();
+        let mut dy = match self.fsal.filter(|f| f.quadrature == quadrature) {
             // The right-hand side is affine in the held force: switch it without evaluating.
             Some(f) => {
                 let mut dy = f.dy;
-                dy[1] += (force - f.force) * f.da * f.inv_j;
+                // Held force, disturbance and load enter affinely too.
+                let dforce = force - f.force + self.held - f.held;
+                let dload = self.config.load_torque - f.load;
+                dy[1] += (dforce * f.da + dload) * f.inv_j;
+                dy[5] += ((self.held - f.held) * f.da + dload) * y0[1];
                 // sin, cos and sec were re-projected onto theta after the last sample.
                 dy[2] = y0[3] * y0[1];
                 dy[3] = -y0[2] * y0[1];
@@ -471,7 +567,6 @@ impl<T: RealField + Copy> Plant<T> {
             }
         };
         // Friction and disturbance: their work rides along as an extra state.
-        let quadrature = self.disturbance.is_some() || self.config.friction_viscous != T::zero();
         let (mut y, work_other) = if quadrature {
             let mut y6 = [y0[0], y0[1], y0[2], y0[3], y0[4], self.work_other];
             self.solver
@@ -514,6 +609,9 @@ impl<T: RealField + Copy> Plant<T> {
             Some(Fsal {
                 dy,
                 force,
+                held: self.held,
+                load: self.config.load_torque,
+                quadrature,
                 da: sys.last_da,
                 inv_j: sys.last_inv_j,
             })
@@ -599,6 +697,7 @@ impl<T: RealField + Copy> Plant<T> {
             &self.config,
             self.disturbance.as_deref(),
             force,
+            self.held,
         );
         sys.eval(self.t, &self.y).0[1]
     }
@@ -698,10 +797,17 @@ impl<T: RealField + Copy> OpenLoopRun<T> {
         self.stats = Stats::default();
     }
 
-    /// Room for a run of `n` held forces (`n + 1` samples) without reallocating.
-    fn reserve(&mut self, n: usize) {
-        self.samples.reserve(n + 1);
-        self.force.reserve(n);
+    /// Room for a run of `n` held forces (`n + 1` samples) without reallocating, or a memory
+    /// error (never an abort).
+    fn reserve(&mut self, n: usize) -> Result<(), PlantError> {
+        if n > MAX_SAMPLES {
+            return Err(PlantError::TooManySamples(n));
+        }
+        let bytes = (n + 1) * (size_of::<OpenLoopSample<T>>() + size_of::<T>());
+        self.samples
+            .try_reserve(n + 1)
+            .and_then(|()| self.force.try_reserve(n))
+            .map_err(|_| PlantError::OutOfMemory(bytes))
     }
 
     fn record(&mut self, plant: &Plant<T>) {
@@ -755,7 +861,46 @@ pub fn run_open_loop_into<T: RealField + Copy>(
     dt: T,
     out: &mut OpenLoopRun<T>,
 ) -> Result<(), PlantError> {
+    let none = HeldInputs {
+        load_torque: None,
+        disturbance_force: None,
+    };
+    run_open_loop_disturbed_into(plant, force, &none, dt, out)
+}
+
+/// Per-sample disturbances of an open-loop run, each held over its sample like the force:
+/// `None` leaves the plant's own (its configured load torque, no held disturbance force).
+#[derive(Clone, Copy, Debug)]
+pub struct HeldInputs<'a, T> {
+    /// Load torque on the crank over sample `k`, N m (one value per force).
+    pub load_torque: Option<&'a [T]>,
+    /// Disturbance force on the slider over sample `k`, N (one value per force).
+    pub disturbance_force: Option<&'a [T]>,
+}
+
+/// [`run_open_loop_into`] with per-sample load torques and disturbance forces (the replay of a
+/// disturbed closed loop). Both tables, when given, hold one value per force.
+pub fn run_open_loop_disturbed_into<T: RealField + Copy>(
+    plant: &mut Plant<T>,
+    force: &[T],
+    held: &HeldInputs<'_, T>,
+    dt: T,
+    out: &mut OpenLoopRun<T>,
+) -> Result<(), PlantError> {
     out.clear();
+    for (table, name) in [
+        (held.load_torque, "load_torque"),
+        (held.disturbance_force, "disturbance_force"),
+    ] {
+        if let Some(v) = table {
+            if v.len() != force.len() {
+                return Err(PlantError::OutOfRange(name));
+            }
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(PlantError::NonFinite(name));
+            }
+        }
+    }
     if !dt.is_finite() {
         return Err(PlantError::NonFinite("dt"));
     }
@@ -765,7 +910,7 @@ pub fn run_open_loop_into<T: RealField + Copy>(
     if !force.iter().all(|f| f.is_finite()) {
         return Err(PlantError::NonFinite("force"));
     }
-    out.reserve(force.len());
+    out.reserve(force.len())?;
     let stats0 = plant.stats();
     let t_start = plant.time();
     out.record(plant);
@@ -775,6 +920,12 @@ pub fn run_open_loop_into<T: RealField + Copy>(
         if t1 <= plant.time() {
             // dt below the resolution of the time at this t_start.
             return Err(PlantError::OutOfRange("dt"));
+        }
+        if let Some(v) = held.load_torque {
+            plant.set_load_torque(v[k])?;
+        }
+        if let Some(v) = held.disturbance_force {
+            plant.set_held_disturbance(v[k])?;
         }
         plant.step_to(f, t1)?;
         out.force.push(f);

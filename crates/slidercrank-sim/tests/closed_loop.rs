@@ -5,7 +5,7 @@
 use nalgebra::Vector4;
 use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
 use slidercrank_control::model::{Params, SliderCrank};
-use slidercrank_control::reference::ReferenceSample;
+use slidercrank_control::reference::{Reference, ReferenceSample};
 use slidercrank_sim::closed_loop::{
     run_closed_loop, ClosedLoopConfig, ClosedLoopError, Observer, RunStatus, VelocitySource,
 };

@@ -595,7 +595,7 @@ pub struct Scenario {
 /// the crank reference taken from the nominal model (`run.reference_params` is set to
 /// `nominal`).
 pub fn run_scenario(s: &Scenario) -> Result<ClosedLoopRun, ClosedLoopError> {
-    let mut run = s.run;
+    let mut run = s.run.clone();
     run.reference_params = Some(s.nominal);
     run.validate()?;
     let mut ctrl = build_controller(&s.controller, &s.nominal, run.force_limit)?;
