@@ -17,7 +17,14 @@ object (``sc.SmcConfig(kb=300.0)``, ...), several runs in parallel with ``sc.sim
 and the paper's numerical example with ``sc.reproduce(out_dir, preset)`` (``docs/python.md``).
 """
 
-from slidercrank._native import SliderCrank, __version__
+from slidercrank._native import (
+    MultiSine,
+    PointToPoint,
+    SampledReference,
+    Sine,
+    SliderCrank,
+    __version__,
+)
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, train
 from slidercrank.reproduce import Reproduction, reproduce
@@ -28,8 +35,11 @@ from slidercrank.simulate import (
     HybridConfig,
     PidConfig,
     SimulationResult,
+    Setting,
     SmcConfig,
     WnnConfig,
+    observer_settings,
+    settings,
     simulate,
     simulate_many,
 )
@@ -40,17 +50,24 @@ __all__ = [
     "ComputedTorqueFullConfig",
     "ControllerConfig",
     "HybridConfig",
+    "MultiSine",
     "OpenLoopResult",
     "PidConfig",
+    "PointToPoint",
     "Reproduction",
+    "SampledReference",
+    "Setting",
     "SimulationResult",
+    "Sine",
     "SliderCrank",
     "SmcConfig",
     "WnnConfig",
     "__version__",
     "default_initial_state",
+    "observer_settings",
     "open_loop",
     "reproduce",
+    "settings",
     "simulate",
     "simulate_many",
     "train",

@@ -14,22 +14,30 @@ and encoder quantization, the controller's velocities from the sliding-mode obse
 true ones with ``true_velocity=True``), the controller and observer built on the ``nominal``
 model while the plant uses ``plant`` (model mismatch). Arrays are time-first: ``res.q[:, 3]``
 is the slider displacement. ``res.force[k]`` is held over ``[t_k, t_k + dt)``.
+
+The reference is the user's (``reference=sc.Sine(...)``, ``sc.PointToPoint(...)``,
+``sc.MultiSine(...)``, ``sc.SampledReference(t, a)``), and the true plant may carry friction,
+Coulomb friction, a load torque and a disturbance force that the controller is not told of.
+The controller settings and the run's defaults are those of the Rust schema
+(``sc.settings(kind)``); this module holds no copy of them.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slidercrank import _native
-from slidercrank._native import SliderCrank
+from slidercrank._native import MultiSine, PointToPoint, SampledReference, Sine, SliderCrank
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.axes import Axes
     from matplotlib.lines import Line2D
 
@@ -39,172 +47,219 @@ __all__ = [
     "ComputedTorqueFullConfig",
     "ControllerConfig",
     "HybridConfig",
+    "MultiSine",
     "PidConfig",
+    "PointToPoint",
+    "SampledReference",
+    "Setting",
     "SimulationResult",
+    "Sine",
     "SmcConfig",
     "WnnConfig",
+    "observer_settings",
+    "settings",
     "simulate",
     "simulate_many",
 ]
 
 FloatArray = NDArray[np.float64]
 
-#: The controller kinds, by name.
-CONTROLLERS = (
-    "hybrid",
-    "smc",
-    "computed_torque",
-    "computed_torque_full",
-    "wnn",
-    "pid",
-)
-PRESETS = ("paper", "tuned")
-#: The observer's model terms, in the order of their codes in Rust (`MODEL_TERM_CODES`).
-MODEL_TERMS = ("closed_chain", "paper", "none")
+#: A slider reference: one of the classes of the native module.
+Reference = Sine | PointToPoint | MultiSine | SampledReference
+
+# The schema and the defaults come from Rust (the one place they are named and defaulted);
+# nothing below repeats a setting name or a default value.
+_SCHEMA: dict[str, Any] = _native.closed_loop_schema()
+_DEFAULTS: dict[str, Any] = _native.closed_loop_defaults()
+
+#: The controller kinds, by name (from Rust).
+CONTROLLERS: tuple[str, ...] = tuple(_SCHEMA["controllers"])
+PRESETS: tuple[str, ...] = tuple(_SCHEMA["presets"])
 
 
 @dataclass(frozen=True)
+class Setting:
+    """One setting of a controller kind or of the observer, as the Rust schema declares it."""
+
+    name: str
+    unit: str
+    doc: str
+    type: str
+    choices: tuple[str, ...] = ()
+
+    def line(self) -> str:
+        """A one-line description: ``name [unit] (type): doc``."""
+        unit = f" [{self.unit}]" if self.unit else ""
+        return f"{self.name}{unit} ({self.type}): {self.doc}"
+
+
+def _settings_of(raw: Sequence[Mapping[str, Any]]) -> tuple[Setting, ...]:
+    return tuple(
+        Setting(s["name"], s["unit"], s["doc"], s["type"], tuple(s["choices"])) for s in raw
+    )
+
+
+def settings(kind: str) -> tuple[Setting, ...]:
+    """The settings of the controller ``kind`` (name, unit, doc, type), from the Rust schema."""
+    if kind not in CONTROLLERS:
+        raise ValueError(f"kind must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
+    return _settings_of(_SCHEMA["controllers"][kind])
+
+
+def observer_settings() -> tuple[Setting, ...]:
+    """The settings of the observer paired with every controller, from the Rust schema."""
+    return _settings_of(_SCHEMA["observer"])
+
+
 class ControllerConfig:
-    """Base of the controller configurations: a preset and overrides of its settings.
+    """A controller kind, a preset and settings that override the preset's values.
 
     ``preset`` is ``"paper"``, ``"tuned"`` or ``None`` (the default: the config carries no
     preset of its own, and :func:`simulate`'s ``preset=`` argument applies, else
     ``"tuned"``). A config that carries a preset always runs with it; passing a different
     ``preset=`` to :func:`simulate` with it is a ``ValueError``.
 
-    Every field left at ``None`` keeps the preset's value; the others override it (the Rust
-    configs of ``slidercrank-control`` are the reference for their meaning and units).
-    ``observer`` overrides the paired observer: ``wn`` (rad/s) and ``zeta`` set the linear
-    error dynamics, ``k0`` the switching gain, ``boundary_layer`` (0: sign), ``project``,
-    ``ki`` the integral (disturbance) injection gain, ``model_term`` the model term of eq. (7):
-    ``"closed_chain"`` (the default of both presets), ``"paper"`` (the paper-literal open
-    chain ``D^-1 (tau - C qd - g)``) or ``"none"``.
+    The keyword settings are those of the kind's Rust schema (:func:`settings`; a trailing
+    underscore is dropped, so ``lambda_=60.0`` sets ``lambda``); ``observer`` holds settings of
+    the paired observer (:func:`observer_settings`). Every setting is checked when the config
+    is made: an unknown name is a ``ValueError`` listing the valid ones, a wrong type a
+    ``TypeError``, a value out of range a ``ValueError``, each naming the setting.
     """
 
-    preset: str | None = None
-    observer: Mapping[str, float | str] = field(default_factory=dict)
-
     #: The controller kind (set by each subclass).
-    kind = ""
+    kind: ClassVar[str] = ""
 
-    def overrides(self) -> dict[str, float]:
-        """The ``name: value`` overrides passed to Rust."""
-        out: dict[str, float] = {}
-        for f in fields(self):
-            if f.name in ("preset", "observer"):
-                continue
-            v = getattr(self, f.name)
-            if v is not None:
-                out[f.name] = float(v)
-        for k, v in dict(self.observer).items():
-            if k == "model_term":
-                if v not in MODEL_TERMS:
-                    raise ValueError(
-                        f"observer model_term must be one of {', '.join(MODEL_TERMS)}, got {v!r}"
-                    )
-                out["observer.model_term"] = float(MODEL_TERMS.index(v))
-            else:
-                out[f"observer.{k}"] = float(v)
+    def __init__(
+        self,
+        preset: str | None = None,
+        observer: Mapping[str, float | bool | str] | None = None,
+        **settings: float | bool | str,
+    ) -> None:
+        if not self.kind:
+            raise TypeError("ControllerConfig is abstract: use SmcConfig, HybridConfig, ...")
+        if preset is not None and not isinstance(preset, str):
+            raise TypeError(f"preset must be a string or None, got {type(preset).__name__}")
+        if observer is not None and not isinstance(observer, Mapping):
+            raise TypeError(f"observer must be a dict of settings, got {type(observer).__name__}")
+        own = {k[:-1] if k.endswith("_") else k: v for k, v in settings.items()}
+        obs = dict(observer or {})
+        self._preset = preset
+        self._settings = own
+        self._observer = obs
+        _native.closed_loop_check(self.kind, self.overrides())
+
+    @property
+    def preset(self) -> str | None:
+        """The config's own preset (``None``: the one of :func:`simulate`)."""
+        return self._preset
+
+    @property
+    def observer(self) -> dict[str, float | bool | str]:
+        """The observer's settings."""
+        return dict(self._observer)
+
+    def settings(self) -> dict[str, float | bool | str]:
+        """The controller's settings given (by their schema names)."""
+        return dict(self._settings)
+
+    def __getattr__(self, name: str) -> Any:
+        # A setting of the kind reads as an attribute (None: the preset's value).
+        if name.startswith("_"):
+            raise AttributeError(name)
+        key = name[:-1] if name.endswith("_") else name
+        if any(s.name == key for s in settings(self.kind)):
+            return self._settings.get(key)
+        raise AttributeError(f"{type(self).__name__} has no setting {name!r}")
+
+    def overrides(self) -> dict[str, float | bool | str]:
+        """The ``name: value`` overrides passed to Rust (observer ones as ``observer.name``)."""
+        out: dict[str, float | bool | str] = dict(self._settings)
+        for k, v in self._observer.items():
+            out[f"observer.{k}"] = v
         return out
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ControllerConfig):
+            return NotImplemented
+        return (self.kind, self._preset, self._settings, self._observer) == (
+            other.kind,
+            other._preset,
+            other._settings,
+            other._observer,
+        )
 
-@dataclass(frozen=True)
+    def __hash__(self) -> int:
+        return hash(
+            (self.kind, self._preset, tuple(sorted(self._settings.items())),
+             tuple(sorted(self._observer.items())))
+        )  # fmt: skip
+
+    def __repr__(self) -> str:
+        parts = [f"preset={self._preset!r}"] if self._preset is not None else []
+        parts += [f"{k}={v!r}" for k, v in self._settings.items()]
+        if self._observer:
+            parts.append(f"observer={self._observer!r}")
+        return f"{type(self).__name__}({', '.join(parts)})"
+
+
+_C = TypeVar("_C", bound=ControllerConfig)
+
+
+def _document(cls: type[_C]) -> type[_C]:
+    """Appends the kind's settings (from the Rust schema) to the class docstring."""
+    lines = [f"    {s.line()}" for s in settings(cls.kind)]
+    obs = [f"    {s.line()}" for s in observer_settings()]
+    cls.__doc__ = (
+        (cls.__doc__ or "")
+        + "\n\nSettings (from the Rust schema)::\n\n"
+        + "\n".join(lines)
+        + "\n\nObserver settings (``observer={...}``)::\n\n"
+        + "\n".join(obs)
+        + "\n"
+    )
+    return cls
+
+
+@_document
 class SmcConfig(ControllerConfig):
-    """Sliding-mode controller, eq. (36): ``U = ka sw(sigma) + kb s4``, ``s4 = de4 + lambda e4``."""
+    """Sliding-mode controller, eq. (36): ``U = ka sw(s4) + kb s4``, ``s4 = de4 + lambda e4``."""
 
     kind = "smc"
-    lambda_: float | None = None
-    ka: float | None = None
-    kb: float | None = None
-    boundary_layer: float | None = None
-    paper_literal: bool | None = None
-    ds4_filter: float | None = None
-
-    def overrides(self) -> dict[str, float]:
-        out = super().overrides()
-        if "lambda_" in out:
-            out["lambda"] = out.pop("lambda_")
-        return out
 
 
-@dataclass(frozen=True)
-class HybridConfig(SmcConfig):
-    """The hybrid SRWNN + SMC controller, eq. (35), with online adaptation (rates per weight
-    group, sigma leak, projection radius, dead zone on ``|s4|``, ...)."""
+@_document
+class HybridConfig(ControllerConfig):
+    """The hybrid SRWNN + SMC controller, eq. (35), with online adaptation."""
 
     kind = "hybrid"
-    adapt: bool | None = None
-    rate_a: float | None = None
-    rate_m: float | None = None
-    rate_d: float | None = None
-    rate_theta: float | None = None
-    rate_w: float | None = None
-    sigma: float | None = None
-    radius: float | None = None
-    dead_zone: float | None = None
-    normalize: bool | None = None
-    authority_weighting: bool | None = None
-    freeze_when_saturated: bool | None = None
-    exact_gradient: bool | None = None
-    output_scale: float | None = None
-    smc_force_limit: float | None = None
 
 
-@dataclass(frozen=True)
+@_document
 class ComputedTorqueConfig(ControllerConfig):
-    """Computed torque in the paper's form (slider row of the model): gains ``kp``, ``kv``."""
+    """Computed torque in the paper's form (slider row of the model)."""
 
     kind = "computed_torque"
-    kp: float | None = None
-    kv: float | None = None
 
 
-@dataclass(frozen=True)
+@_document
 class ComputedTorqueFullConfig(ControllerConfig):
     """Full model-based computed torque on the closed chain (slider and crank gains, blend)."""
 
     kind = "computed_torque_full"
-    kp: float | None = None
-    kv: float | None = None
-    kp_crank: float | None = None
-    kv_crank: float | None = None
-    blend_lo: float | None = None
-    blend_hi: float | None = None
-    delta: float | None = None
 
 
-@dataclass(frozen=True)
+@_document
 class WnnConfig(ControllerConfig):
     """Wai's (2003) wavelet-neural-network controller (online learning, robust term)."""
 
     kind = "wnn"
-    lambda_: float | None = None
-    eta_w: float | None = None
-    eta_m: float | None = None
-    eta_d: float | None = None
-    k_rb: float | None = None
-    eta_rb: float | None = None
-    k_rb_max: float | None = None
-    boundary_layer: float | None = None
-    kp: float | None = None
-    kd: float | None = None
-    adapt: bool | None = None
-
-    def overrides(self) -> dict[str, float]:
-        out = super().overrides()
-        if "lambda_" in out:
-            out["lambda"] = out.pop("lambda_")
-        return out
 
 
-@dataclass(frozen=True)
+@_document
 class PidConfig(ControllerConfig):
     """PID with anti-windup on the slider error."""
 
     kind = "pid"
-    kp: float | None = None
-    ki: float | None = None
-    kd: float | None = None
 
 
 _CONFIG_TYPES: dict[str, type[ControllerConfig]] = {
@@ -222,16 +277,51 @@ _CONFIG_TYPES: dict[str, type[ControllerConfig]] = {
 ControllerLike = str | ControllerConfig | Mapping[str, Any]
 
 
-@dataclass
+#: Columns of :meth:`SimulationResult.to_dict` / ``to_pandas``: (column, attribute, index or
+#: None for a 1-D array), units in the names.
+_COLUMNS: tuple[tuple[str, str, int | None], ...] = (
+    ("t_s", "t", None),
+    ("theta1_rad", "q", 0),
+    ("theta2_rad", "q", 1),
+    ("theta3_rad", "q", 2),
+    ("a_m", "q", 3),
+    ("omega1_rad_s", "qd", 0),
+    ("omega2_rad_s", "qd", 1),
+    ("omega3_rad_s", "qd", 2),
+    ("da_m_s", "qd", 3),
+    ("theta1_meas_rad", "q_meas", 0),
+    ("a_meas_m", "q_meas", 3),
+    ("theta1_hat_rad", "q_hat", 0),
+    ("a_hat_m", "q_hat", 3),
+    ("omega1_hat_rad_s", "qd_hat", 0),
+    ("da_hat_m_s", "qd_hat", 3),
+    ("a_d_m", "reference", 0),
+    ("da_d_m_s", "reference", 1),
+    ("theta1_d_rad", "reference", 2),
+    ("e4_m", "e4", None),
+    ("s4_m_s", "s4", None),
+    ("force_N", "force", None),
+    ("u_smc_N", "u_smc", None),
+    ("u_nn_N", "u_nn", None),
+    ("load_torque_Nm", "load_torque", None),
+    ("disturbance_force_N", "disturbance_force", None),
+    ("weight_norm", "weight_norm", None),
+    ("saturated", "saturated", None),
+    ("fault", "fault", None),
+)
+
+
+@dataclass(eq=False)
 class SimulationResult:
     """The record of a closed-loop run, one row per controller sample (time-first).
 
     ``reference`` has the columns ``(a_d, da_d, theta1_d)`` (m, m/s, rad); ``e4 = a_d - a`` is
-    the true slider error; ``saturated`` and ``fault`` are per-sample flags (fault codes: 0
-    none, 1 non-finite input, 2 non-finite output). ``metrics`` are taken over the window
-    ``[metrics['window_start'], metrics['window_end']]`` (the observer's error after 0.5 s).
-    ``status`` is ``'completed'``, ``'diverged'`` or ``'plant_failed'`` (the record then stops
-    early; ``message`` says when).
+    the true slider error; ``load_torque`` (N m) and ``disturbance_force`` (N) are the
+    disturbances held over each sample; ``saturated`` and ``fault`` are per-sample flags (fault
+    codes: 0 none, 1 non-finite input, 2 non-finite output). ``metrics`` are taken over the
+    window ``[metrics['window_start'], metrics['window_end']]``. ``status`` is
+    ``'completed'``, ``'diverged'`` or ``'plant_failed'`` (the record then stops early;
+    ``message`` says when). ``==`` compares every field (arrays elementwise, NaN equal to NaN).
     """
 
     controller: str
@@ -257,6 +347,8 @@ class SimulationResult:
     fault: NDArray[np.int64]
     metrics: dict[str, float]
     rhs_evals: int
+    load_torque: FloatArray
+    disturbance_force: FloatArray
 
     @property
     def completed(self) -> bool:
@@ -264,14 +356,95 @@ class SimulationResult:
         return self.status == "completed"
 
     @property
+    def a(self) -> FloatArray:
+        """Slider displacement, m."""
+        return self.q[:, 3]
+
+    @property
+    def theta1(self) -> FloatArray:
+        """Crank angle, rad (not wrapped)."""
+        return self.q[:, 0]
+
+    @property
+    def omega1(self) -> FloatArray:
+        """Crank speed, rad/s."""
+        return self.qd[:, 0]
+
+    @property
+    def da(self) -> FloatArray:
+        """Slider velocity, m/s."""
+        return self.qd[:, 3]
+
+    @property
+    def a_hat(self) -> FloatArray:
+        """Observer's slider position estimate, m."""
+        return self.q_hat[:, 3]
+
+    @property
+    def da_hat(self) -> FloatArray:
+        """Observer's slider velocity estimate, m/s."""
+        return self.qd_hat[:, 3]
+
+    @property
     def a_d(self) -> FloatArray:
         """Slider reference, m."""
         return self.reference[:, 0]
 
     @property
+    def da_d(self) -> FloatArray:
+        """Slider reference velocity, m/s."""
+        return self.reference[:, 1]
+
+    @property
     def theta1_d(self) -> FloatArray:
         """Crank-angle reference theta1_d(a_d), rad."""
         return self.reference[:, 2]
+
+    def to_dict(self) -> dict[str, NDArray[Any]]:
+        """One array per column, one row per sample, units in the names (``t_s``, ``a_m``,
+        ``force_N``, ``load_torque_Nm``, ...)."""
+        out: dict[str, NDArray[Any]] = {}
+        for col, attr, i in _COLUMNS:
+            v = getattr(self, attr)
+            out[col] = v if i is None else v[:, i]
+        return out
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The record as a ``pandas.DataFrame`` (columns of :meth:`to_dict`; the metadata and
+        metrics in ``df.attrs``). Needs pandas (``pip install pandas``)."""
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("to_pandas needs pandas: pip install pandas") from e
+        df = pd.DataFrame(self.to_dict())
+        df.attrs.update(
+            controller=self.controller, preset=self.preset, label=self.label,
+            status=self.status, message=self.message, dt=self.dt, metrics=dict(self.metrics),
+        )  # fmt: skip
+        return df
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SimulationResult):
+            return NotImplemented
+        for f in fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if isinstance(a, np.ndarray):
+                if not (isinstance(b, np.ndarray) and a.shape == b.shape):
+                    return False
+                if not np.array_equal(a, b, equal_nan=a.dtype.kind == "f"):
+                    return False
+            elif f.name == "metrics":
+                if a.keys() != b.keys():
+                    return False
+                for k in a:
+                    x, y = a[k], b[k]
+                    if not (x == y or (math.isnan(x) and math.isnan(y))):
+                        return False
+            elif a != b:
+                return False
+        return True
+
+    __hash__ = None  # type: ignore[assignment]
 
     def __repr__(self) -> str:
         m = self.metrics
@@ -324,7 +497,9 @@ def _resolve_preset(own: Any, preset: str | None) -> str:
     return own
 
 
-def _spec(controller: ControllerLike, preset: str | None) -> tuple[str, str, dict[str, float]]:
+def _spec(
+    controller: ControllerLike, preset: str | None
+) -> tuple[str, str, dict[str, float | bool | str]]:
     """(kind, preset, overrides) of the ``controller`` argument (preset rule: :func:`simulate`)."""
     if preset is not None and not isinstance(preset, str):
         raise TypeError(f"preset must be a string or None, got {type(preset).__name__}")
@@ -344,35 +519,19 @@ def _spec(controller: ControllerLike, preset: str | None) -> tuple[str, str, dic
                 f"controller dict must have 'kind' in {', '.join(CONTROLLERS)}, got {kind!r}"
             )
         p = _resolve_preset(d.pop("preset", None), preset)
-        obs = d.pop("observer", {})
-        try:
-            cfg = _CONFIG_TYPES[kind](preset=p, observer=obs, **d)
-        except TypeError as e:
-            raise ValueError(f"controller dict has a setting {kind} does not know: {e}") from None
+        obs = d.pop("observer", None)
+        cfg = _CONFIG_TYPES[kind](preset=p, observer=obs, **d)
         return kind, p, cfg.overrides()
     raise TypeError(
         f"controller must be a name, a ControllerConfig or a dict, got {type(controller).__name__}"
     )
 
 
-def _check_float(name: str, v: Any, *, positive: bool = False, allow_none: bool = False) -> Any:
-    if v is None and allow_none:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number, got {type(v).__name__}")
-    x = float(v)
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x}")
-    if positive and x <= 0:
-        raise ValueError(f"{name} must be positive, got {x}")
-    return x
-
-
 def _scenario(
     controller: ControllerLike = "hybrid",
     preset: str | None = None,
-    t_final: float = 10.0,
-    dt: float = 1e-3,
+    t_final: float | None = None,
+    dt: float | None = None,
     plant: SliderCrank | None = None,
     nominal: SliderCrank | None = None,
     noise_std: float | Sequence[float] = 0.0,
@@ -380,41 +539,35 @@ def _scenario(
     seed: int = 0,
     true_velocity: bool = False,
     *,
+    reference: Reference | None = None,
+    friction: float = 0.0,
+    coulomb: float = 0.0,
+    coulomb_band: float | None = None,
+    load_torque: float | ArrayLike = 0.0,
+    disturbance_force: float | ArrayLike = 0.0,
     quant_rad: float = 0.0,
     quant_m: float = 0.0,
     theta0: float | None = None,
     omega0: float | None = None,
     observer_qd0: Sequence[float] | None = None,
-    window: tuple[float, float] = (2.5, 10.0),
-    observer_after: float = 0.5,
-    rtol: float = 1e-9,
-    atol: float = 1e-12,
+    window: tuple[float, float] | None = None,
+    observer_after: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
     label: str = "",
 ) -> dict[str, Any]:
+    """The native scenario of :func:`simulate`'s keyword arguments (checked by Rust now, so
+    a bad argument raises here, before any run)."""
     kind, p, overrides = _spec(controller, preset)
     if p not in PRESETS:
-        raise ValueError(f"preset must be 'paper' or 'tuned', got {p!r}")
-    for name, mech in (("plant", plant), ("nominal", nominal)):
-        if mech is not None and not isinstance(mech, SliderCrank):
-            raise TypeError(f"{name} must be a SliderCrank, got {type(mech).__name__}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise TypeError(f"seed must be a non-negative integer, got {seed!r}")
-    if not isinstance(true_velocity, (bool, np.bool_)):
-        raise TypeError(f"true_velocity must be a bool, got {type(true_velocity).__name__}")
-    t_final = _check_float("t_final", t_final, positive=True)
-    dt = _check_float("dt", dt, positive=True)
-    if dt > t_final:
-        raise ValueError(f"dt must not exceed t_final, got dt={dt}, t_final={t_final}")
-    # math.inf: no limit at all (also not the preset's own); otherwise positive and finite.
-    no_limit = isinstance(force_limit, (int, float, np.floating)) and force_limit == math.inf
-    if force_limit is not None and not no_limit:
-        force_limit = _check_float("force_limit", force_limit, positive=True)
-    ns = np.asarray(noise_std, dtype=float)
-    if ns.shape not in ((), (4,)):
-        raise ValueError(f"noise_std must be a number or 4 numbers, got shape {ns.shape}")
-    if not np.all(np.isfinite(ns)) or np.any(ns < 0):
-        raise ValueError(f"noise_std must be finite and >= 0, got {noise_std}")
-    return {
+        raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {p!r}")
+    if not isinstance(label, str):
+        raise TypeError(f"label must be a string, got {type(label).__name__}")
+    if window is not None and (
+        isinstance(window, (str, bytes)) or not isinstance(window, Sequence) or len(window) != 2
+    ):
+        raise TypeError(f"window must be a pair (t_start, t_end) or None, got {window!r}")
+    sc: dict[str, Any] = {
         "controller": kind,
         "preset": p,
         "overrides": overrides,
@@ -422,25 +575,43 @@ def _scenario(
         "dt": dt,
         "plant": plant,
         "nominal": nominal,
-        "noise_std": ns.tolist(),
+        "noise_std": noise_std,
         "force_limit": force_limit,
-        "seed": int(seed),
-        "true_velocity": bool(true_velocity),
-        "quant_rad": _check_float("quant_rad", quant_rad),
-        "quant_m": _check_float("quant_m", quant_m),
-        "theta0": _check_float("theta0", theta0, allow_none=True),
-        "omega0": _check_float("omega0", omega0, allow_none=True),
-        "observer_qd0": None if observer_qd0 is None else list(observer_qd0),
-        "window": (float(window[0]), float(window[1])),
-        "observer_after": _check_float("observer_after", observer_after),
-        "rtol": _check_float("rtol", rtol, positive=True),
-        "atol": _check_float("atol", atol),
-        "label": str(label),
+        "seed": seed,
+        "true_velocity": true_velocity,
+        "reference": reference,
+        "friction": friction,
+        "coulomb": coulomb,
+        "coulomb_band": coulomb_band,
+        "load_torque": load_torque,
+        "disturbance_force": disturbance_force,
+        "quant_rad": quant_rad,
+        "quant_m": quant_m,
+        "theta0": theta0,
+        "omega0": omega0,
+        "observer_qd0": observer_qd0,
+        "window": None if window is None else tuple(window),
+        "observer_after": observer_after,
+        "rtol": rtol,
+        "atol": atol,
+        "label": label,
     }
+    # None: Rust's default (the keys are dropped so the one default applies).
+    sc = {k: v for k, v in sc.items() if v is not None}
+    _native.closed_loop_parse(sc)
+    return sc
 
 
 def _result(d: dict[str, Any]) -> SimulationResult:
     reference = np.column_stack([d["a_d"], d["da_d"], d["theta1_d"]])
+    m = dict(d["metrics"])
+    if m.get("samples", 0) == 0:
+        warnings.warn(
+            f"the metrics window [{m['window_start']}, {m['window_end']}] s holds no sample of "
+            f"the run ({len(d['t'])} samples from t = 0): its metrics are NaN",
+            UserWarning,
+            stacklevel=3,
+        )
     return SimulationResult(
         controller=d["controller"],
         preset=d["preset"],
@@ -463,65 +634,145 @@ def _result(d: dict[str, Any]) -> SimulationResult:
         weight_norm=d["weight_norm"],
         saturated=d["saturated"].astype(bool),
         fault=d["fault"].astype(np.int64),
-        metrics=dict(d["metrics"]),
+        metrics=m,
         rhs_evals=int(d["rhs_evals"]),
+        load_torque=d["load_torque"],
+        disturbance_force=d["disturbance_force"],
     )
 
 
 def simulate(
     controller: ControllerLike = "hybrid",
     preset: str | None = None,
-    t_final: float = 10.0,
-    dt: float = 1e-3,
+    t_final: float | None = None,
+    dt: float | None = None,
     plant: SliderCrank | None = None,
     nominal: SliderCrank | None = None,
     noise_std: float | Sequence[float] = 0.0,
     force_limit: float | None = None,
     seed: int = 0,
     true_velocity: bool = False,
-    **options: Any,
+    *,
+    reference: Reference | None = None,
+    friction: float = 0.0,
+    coulomb: float = 0.0,
+    coulomb_band: float | None = None,
+    load_torque: float | ArrayLike = 0.0,
+    disturbance_force: float | ArrayLike = 0.0,
+    quant_rad: float = 0.0,
+    quant_m: float = 0.0,
+    theta0: float | None = None,
+    omega0: float | None = None,
+    observer_qd0: Sequence[float] | None = None,
+    window: tuple[float, float] | None = None,
+    observer_after: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    label: str = "",
 ) -> SimulationResult:
     """Runs one closed loop and returns its record and metrics.
 
+    Arguments left at ``None`` take the defaults of the Rust runner (listed below from Rust).
+
     Parameters
     ----------
-    controller
-        A name (``"hybrid"``, ``"smc"``, ``"computed_torque"`` (paper form),
-        ``"computed_torque_full"``, ``"wnn"``, ``"pid"``), a :class:`ControllerConfig` (e.g.
-        ``SmcConfig(kb=300.0)``) or a dict ``{"kind": "smc", "kb": 300.0, ...}``.
-    preset
-        ``"paper"`` or ``"tuned"`` for a controller given by name, or by a config or dict
-        without a preset of its own (``None``, the default: ``"tuned"``). A config or dict
-        that carries its own preset (``SmcConfig(preset="paper")``, ``{"kind": "smc",
-        "preset": "paper"}``) runs with that preset; a ``preset=`` that contradicts it raises
-        ``ValueError`` (passing the same preset again is allowed).
-    t_final, dt
-        Duration and controller sample time, s.
-    plant, nominal
+    controller : str, ControllerConfig or dict
+        A name (one of :data:`CONTROLLERS`: ``"hybrid"``, ``"smc"``, ``"computed_torque"``
+        (paper form), ``"computed_torque_full"``, ``"wnn"``, ``"pid"``), a
+        :class:`ControllerConfig` (e.g. ``SmcConfig(kb=300.0)``) or a dict ``{"kind": "smc",
+        "kb": 300.0, ...}``.
+    preset : {"paper", "tuned"}, optional
+        For a controller given by name, or by a config or dict without a preset of its own
+        (default ``"tuned"``). A config or dict that carries its own preset runs with it; a
+        ``preset=`` that contradicts it raises ``ValueError``.
+    t_final, dt : float, optional
+        Duration and controller sample time, s (defaults {t_final} s and {dt} s).
+    plant, nominal : SliderCrank, optional
         True plant and the controller's/observer's nominal model (default: the paper's
-        mechanism for both; ``plant=sc.SliderCrank().scaled_inertia(1.3)`` is the 30%-heavier
-        plant).
-    noise_std
-        Gaussian measurement noise on q, one value for all four coordinates or four values
-        (rad, rad, rad, m).
-    force_limit
-        Actuator limit |F1| <= force_limit, N (``None``: the preset's own, if any, which is
-        40 N for the tuned presets; ``math.inf``: no limit at all).
-    seed
+        mechanism for both; ``sc.SliderCrank().scaled_inertia(1.3)`` is the 30%-heavier plant).
+    noise_std : float or sequence of 4 floats
+        Gaussian measurement noise on q (rad, rad, rad, m); one value for all four.
+    force_limit : float, optional
+        Actuator limit ``|F1| <= force_limit``, N (``None``: the preset's own, 40 N for every
+        tuned controller; ``math.inf``: no limit at all).
+    seed : int
         Seed of the measurement noise.
-    true_velocity
+    true_velocity : bool
         Give the controller the true velocities instead of the observer's (ablation).
-    **options
-        ``quant_rad``, ``quant_m`` (encoder resolutions), ``theta0``, ``omega0`` (initial plant
-        state), ``observer_qd0`` (initial velocity estimate, default 0), ``window`` (metrics
-        window, default (2.5, 10)), ``observer_after`` (default 0.5 s), ``rtol``, ``atol``,
-        ``label``.
+    reference : Sine, PointToPoint, MultiSine or SampledReference, optional
+        The slider reference (default ``Sine()``, the paper's ``0.3 sin(2.5133 t) + 0.3`` m).
+        It must fit the stroke of both mechanisms (``ValueError`` otherwise).
+    friction : float
+        Viscous friction on the crank of the true plant, N m s/rad.
+    coulomb : float
+        Coulomb friction on the crank of the true plant, N m, smoothed as
+        ``coulomb tanh(omega1 / coulomb_band)`` (``coulomb_band`` default {coulomb_band} rad/s).
+    load_torque : float or array of one value per controller sample
+        Load torque on the crank of the true plant, N m (counter-clockwise positive), held over
+        each sample like the force.
+    disturbance_force : float or array of one value per controller sample
+        Disturbance force on the slider of the true plant, N, adding to F1, held likewise.
+        The disturbances act on the true plant only; the controller and observer are not told.
+    quant_rad, quant_m : float
+        Encoder resolutions of the angles (rad) and of the slider (m); 0: none.
+    theta0, omega0 : float, optional
+        Initial crank angle (rad) and speed (rad/s) of the plant (default: on the reference at
+        t = 0, on the upper branch, with the slider velocity matched).
+    observer_qd0 : sequence of 4 floats, optional
+        Initial velocity estimate of the observer (default zeros).
+    window : (float, float), optional
+        Metrics window ``(t_start, t_end)``, s. Default rule: {window_rule}. A window that
+        holds no sample gives NaN metrics and a ``UserWarning``.
+    observer_after : float, optional
+        The observer's error is measured from this time on, s.
+    rtol, atol : float, optional
+        Tolerances of the plant's integrator (defaults {rtol} and {atol}).
+    label : str
+        A label carried into the result.
+
+    Returns
+    -------
+    SimulationResult
+        The record (one row per sample, :meth:`SimulationResult.to_pandas`) and its metrics.
+
+    Raises
+    ------
+    ValueError
+        A value out of range, NaN or infinite, a reference outside the stroke, an unknown
+        setting (the message lists the valid ones), a disturbance array of the wrong length,
+        more than {max_samples} samples; the message starts with the argument's name.
+    TypeError
+        An argument of the wrong type (named).
+    MemoryError
+        The record of the run cannot be allocated.
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> res = sc.simulate("hybrid", t_final=3.0, reference=sc.Sine(amplitude=0.1, omega=1.5))
+    >>> res.metrics["max_force"] <= 40.0
+    True
+    >>> res = sc.simulate(
+    ...     "smc", t_final=3.0, friction=0.02, coulomb=0.05, load_torque=0.1,
+    ...     reference=sc.PointToPoint(start=0.1, end=0.5, t_start=0.5, duration=1.5),
+    ... )
+    >>> df = res.to_pandas()
+    >>> list(df.columns[:5])
+    ['t_s', 'theta1_rad', 'theta2_rad', 'theta3_rad', 'a_m']
     """
     sc = _scenario(
         controller, preset, t_final, dt, plant, nominal, noise_std, force_limit, seed,
-        true_velocity, **options,
+        true_velocity, reference=reference, friction=friction, coulomb=coulomb,
+        coulomb_band=coulomb_band, load_torque=load_torque,
+        disturbance_force=disturbance_force, quant_rad=quant_rad, quant_m=quant_m,
+        theta0=theta0, omega0=omega0, observer_qd0=observer_qd0, window=window,
+        observer_after=observer_after, rtol=rtol, atol=atol, label=label,
     )  # fmt: skip
     return _result(_native.closed_loop_batch([sc])[0])
+
+
+if simulate.__doc__ is not None:
+    simulate.__doc__ = simulate.__doc__.format(**_DEFAULTS)
 
 
 def simulate_many(scenarios: Sequence[Mapping[str, Any]]) -> list[SimulationResult]:

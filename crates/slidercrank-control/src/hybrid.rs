@@ -702,3 +702,9 @@ impl<T: Real, C: Controller<T>> ObservedController<T, C> {
 
 #[cfg(test)]
 mod tests;
+mod tuned;
+mod tuned_weights;
+
+pub use tuned::{
+    tuned_weights, TUNED_FORCE_LIMIT, TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE, TUNED_WEIGHTS,
+};

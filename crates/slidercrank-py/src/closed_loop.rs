@@ -4,22 +4,23 @@
 //! the documented front): every key is checked here and an error names the key. The runs
 //! happen with the GIL released (`py.detach`); a batch runs on rayon's thread pool.
 
-use std::collections::HashMap;
-
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBool, PyDict, PyList, PyString};
 use slidercrank_control::model::Params;
+use slidercrank_control::reference::Reference;
 use slidercrank_sim::closed_loop::presets::{
-    override_names, run_batch, ControllerKind, ControllerSpec, Preset, Scenario, OBSERVER_OVERRIDES,
+    run_batch, ControllerKind, ControllerSpec, Preset, Scenario,
 };
+use slidercrank_sim::closed_loop::schema::{self, Setting, SettingType};
 use slidercrank_sim::closed_loop::{
-    ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, RunStatus, Sample, VelocitySource,
+    ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Held, RunStatus, Sample, VelocitySource,
 };
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
-use crate::arrays::{finite, positive, read_array, rows4, rows_to_py, vec_to_py1};
+use crate::arrays::{finite, positive, read_array, rows_to_py, vec_to_py1};
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
+use crate::reference::extract_reference;
 
 /// The keys a scenario dict may have.
 const KEYS: &[&str] = &[
@@ -44,6 +45,12 @@ const KEYS: &[&str] = &[
     "rtol",
     "atol",
     "label",
+    "reference",
+    "friction",
+    "coulomb",
+    "coulomb_band",
+    "load_torque",
+    "disturbance_force",
 ];
 
 impl From<ClosedLoopError> for Error {
@@ -55,6 +62,11 @@ impl From<ClosedLoopError> for Error {
                 Error::value(arg, format!("is invalid for {owner}: {c}"))
             }
             ClosedLoopError::Plant(p) => Error::value(name, format!("is invalid: {p}")),
+            ClosedLoopError::Reference(r) => Error::value("reference", format!("is invalid: {r}")),
+            ClosedLoopError::OutOfMemory(_) => Error::Memory(e.to_string()),
+            ClosedLoopError::Length { .. } | ClosedLoopError::TooManySamples(_) => {
+                Error::Value(e.to_string())
+            }
             other => Error::value(name, format!("is invalid: {other}")),
         }
     }
@@ -109,6 +121,22 @@ fn four(name: &str, obj: &Bound<'_, PyAny>, scalar_ok: bool) -> Result<[f64; 4]>
     }
 }
 
+/// A held signal: a number for the whole run or one value per controller sample.
+fn held(name: &str, obj: &Bound<'_, PyAny>, steps: usize) -> Result<Held> {
+    let (shape, data) = read_array(name, obj)?;
+    match shape.as_slice() {
+        [] => Ok(Held::Constant(data[0])),
+        [n] if *n == steps => Ok(Held::PerSample(data)),
+        _ => Err(Error::value(
+            name,
+            format!(
+                "must be a number or hold one value per controller sample ({steps}), got shape {}",
+                crate::arrays::shape_str(&shape)
+            ),
+        )),
+    }
+}
+
 fn mech(d: &Bound<'_, PyDict>, key: &str) -> Result<Option<Params<f64>>> {
     match get(d, key)? {
         None => Ok(None),
@@ -119,6 +147,95 @@ fn mech(d: &Bound<'_, PyDict>, key: &str) -> Result<Option<Params<f64>>> {
             Ok(Some(*m.inner.params()))
         }
     }
+}
+
+/// How a setting is named in messages: `observer wn`, `kb`.
+fn spelled(key: &str) -> String {
+    match key.strip_prefix("observer.") {
+        Some(rest) => format!("observer {rest}"),
+        None => key.to_owned(),
+    }
+}
+
+/// Reads one setting's value by its schema type; errors name the setting.
+fn setting_value(key: &str, s: &Setting, v: &Bound<'_, PyAny>) -> Result<f64> {
+    let name = spelled(key);
+    let is_bool = v.is_instance_of::<PyBool>() || v.get_type().name()?.to_string() == "bool_";
+    let x = match s.ty {
+        SettingType::Bool => {
+            if !is_bool {
+                return Err(Error::type_(
+                    &name,
+                    format!("must be a bool, got {}", v.repr()?),
+                ));
+            }
+            f64::from(u8::from(v.extract::<bool>()?))
+        }
+        SettingType::Float => {
+            if is_bool || v.is_instance_of::<PyString>() {
+                return Err(Error::type_(
+                    &name,
+                    format!("must be a number, got {}", v.repr()?),
+                ));
+            }
+            let shown = v.repr()?;
+            v.extract::<f64>()
+                .map_err(|_| Error::type_(&name, format!("must be a number, got {shown}")))?
+        }
+        SettingType::Choice(choices) => {
+            let choice: String = v.extract().map_err(|_| {
+                Error::type_(
+                    &name,
+                    format!("must be one of {}, got {}", choices.join(", "), v),
+                )
+            })?;
+            match choices.iter().position(|c| *c == choice) {
+                Some(i) => i as f64,
+                None => {
+                    return Err(Error::value(
+                        &name,
+                        format!("must be one of {}, got {choice:?}", choices.join(", ")),
+                    ))
+                }
+            }
+        }
+    };
+    s.check(x)
+        .map_err(|why| Error::value(&name, format!("{why}, got {x}")))?;
+    Ok(x)
+}
+
+/// Reads a dict of settings of `kind` (observer ones prefixed `observer.`) against the schema:
+/// an unknown name is a ValueError listing the valid ones, a wrong type a TypeError and a value
+/// out of range a ValueError, each naming the setting as spelled.
+fn parse_overrides(kind: ControllerKind, o: &Bound<'_, PyAny>) -> Result<Vec<(String, f64)>> {
+    let o = o
+        .cast::<PyDict>()
+        .map_err(|_| Error::type_("overrides", "must be a dict of name: value"))?;
+    let mut out = Vec::with_capacity(o.len());
+    for (k, v) in o.iter() {
+        let k: String = k
+            .extract()
+            .map_err(|_| Error::type_("overrides", "keys must be strings"))?;
+        let Some(s) = schema::find(kind, &k) else {
+            let (owner, names): (String, Vec<&str>) = match k.strip_prefix("observer.") {
+                Some(_) => (
+                    "the observer".to_owned(),
+                    schema::OBSERVER_SETTINGS.iter().map(|s| s.name).collect(),
+                ),
+                None => (
+                    kind.name().to_owned(),
+                    schema::settings(kind).iter().map(|s| s.name).collect(),
+                ),
+            };
+            return Err(Error::value(
+                &spelled(&k),
+                format!("is not a setting of {owner} (valid: {})", names.join(", ")),
+            ));
+        };
+        out.push((k.clone(), setting_value(&k, s, &v)?));
+    }
+    Ok(out)
 }
 
 /// Reads one scenario dict.
@@ -146,40 +263,10 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
             format!("must be 'paper' or 'tuned', got {preset_name:?}"),
         )
     })?;
-    let mut overrides = Vec::new();
-    if let Some(o) = get(d, "overrides")? {
-        let o = o
-            .cast_into::<PyDict>()
-            .map_err(|_| Error::type_("overrides", "must be a dict of name: number"))?;
-        for (k, v) in o.iter() {
-            let k: String = k
-                .extract()
-                .map_err(|_| Error::type_("overrides", "keys must be strings"))?;
-            let ok = match k.strip_prefix("observer.") {
-                Some(rest) => OBSERVER_OVERRIDES.contains(&rest),
-                None => override_names(kind).contains(&k.as_str()),
-            };
-            if !ok {
-                return Err(Error::value(
-                    &k,
-                    format!(
-                        "is not a setting of {} (known: {}; observer.{})",
-                        kind.name(),
-                        override_names(kind).join(", "),
-                        OBSERVER_OVERRIDES.join(", observer.")
-                    ),
-                ));
-            }
-            let x: f64 = if let Ok(b) = v.extract::<bool>() {
-                f64::from(u8::from(b))
-            } else {
-                v.extract()
-                    .map_err(|_| Error::type_(&k, format!("must be a number, got {v}")))?
-            };
-            finite(&k, x)?;
-            overrides.push((k, x));
-        }
-    }
+    let overrides = match get(d, "overrides")? {
+        Some(o) => parse_overrides(kind, &o)?,
+        None => Vec::new(),
+    };
 
     let mut run = ClosedLoopConfig::paper();
     if let Some(x) = get_f64(d, "t_final")? {
@@ -191,8 +278,8 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
     if run.dt > run.t_final {
         return Err(Error::value("dt", "must not exceed t_final"));
     }
-    if run.t_final / run.dt > 5e7 {
-        return Err(Error::value("t_final", "gives more than 5e7 samples"));
+    if run.t_final / run.dt > slidercrank_sim::closed_loop::MAX_SAMPLES as f64 {
+        return Err(ClosedLoopError::TooManySamples(run.steps()).into());
     }
     let plant = mech(d, "plant")?.unwrap_or_else(Params::paper);
     run.plant_params = plant;
@@ -235,6 +322,25 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
             VelocitySource::Observer
         };
     }
+    if let Some(v) = get(d, "reference")? {
+        run.reference = extract_reference("reference", &v)?;
+    }
+    if let Some(x) = get_f64(d, "friction")? {
+        run.plant_config.friction_viscous = nonneg("friction", x)?;
+    }
+    if let Some(x) = get_f64(d, "coulomb")? {
+        run.plant_config.friction_coulomb = nonneg("coulomb", x)?;
+    }
+    if let Some(x) = get_f64(d, "coulomb_band")? {
+        run.plant_config.coulomb_band = positive("coulomb_band", x)?;
+    }
+    let steps = run.steps();
+    if let Some(v) = get(d, "load_torque")? {
+        run.load_torque = held("load_torque", &v, steps)?;
+    }
+    if let Some(v) = get(d, "disturbance_force")? {
+        run.disturbance_force = held("disturbance_force", &v, steps)?;
+    }
     let theta0 = get_f64(d, "theta0")?
         .map(|x| finite("theta0", x))
         .transpose()?;
@@ -255,7 +361,7 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
     if let Some(x) = get_f64(d, "atol")? {
         run.plant_config.atol = nonneg("atol", x)?;
     }
-    let mut mcfg = MetricsConfig::default();
+    let mut mcfg = MetricsConfig::for_run(run.t_final, run.reference.peak_speed());
     if let Some(v) = get(d, "window")? {
         let (t0, t1): (f64, f64) = v.extract().map_err(|_| {
             Error::type_(
@@ -274,7 +380,6 @@ fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
     if let Some(x) = get_f64(d, "observer_after")? {
         mcfg.observer_after = nonneg("observer_after", x)?;
     }
-    mcfg.peak_speed = run.reference.amplitude * run.reference.omega;
     let label = get_str(d, "label", "")?;
     run.validate()?;
     Ok((
@@ -309,6 +414,27 @@ fn run_to_dict<'py>(
 ) -> Result<Bound<'py, PyDict>> {
     let metrics = Metrics::of_run(&run, mcfg);
     let n = run.len();
+    // The columns are reserved fallibly: a record that fit may still leave no room for its
+    // arrays, which is a MemoryError, not an abort.
+    let reserve = |len: usize| -> Result<Vec<f64>> {
+        let mut v = Vec::new();
+        v.try_reserve_exact(len).map_err(|_| {
+            Error::Memory(format!(
+                "the arrays of a run of {n} samples could not be allocated"
+            ))
+        })?;
+        Ok(v)
+    };
+    let col = |f: fn(&Sample) -> f64| -> Result<Vec<f64>> {
+        let mut v = reserve(n)?;
+        v.extend(run.samples.iter().map(f));
+        Ok(v)
+    };
+    let rows = |f: fn(&Sample) -> [f64; 4]| -> Result<Vec<f64>> {
+        let mut v = reserve(4 * n)?;
+        v.extend(run.samples.iter().flat_map(f));
+        Ok(v)
+    };
     let d = PyDict::new(py);
     d.set_item("controller", s.controller.kind.name())?;
     d.set_item("preset", s.controller.preset.name())?;
@@ -317,36 +443,31 @@ fn run_to_dict<'py>(
     d.set_item("message", run.status.to_string())?;
     d.set_item("completed", run.status.is_completed())?;
     d.set_item("dt", run.dt)?;
-    let col = |f: fn(&Sample) -> f64| -> Vec<f64> { run.signal(f).collect() };
-    d.set_item("t", vec_to_py1(py, col(|s| s.t)))?;
-    d.set_item("q", rows_to_py(py, n, 4, rows4(&run.samples, |s| s.q))?)?;
-    d.set_item("qd", rows_to_py(py, n, 4, rows4(&run.samples, |s| s.qd))?)?;
+    d.set_item("t", vec_to_py1(py, col(|s| s.t)?))?;
+    d.set_item("q", rows_to_py(py, n, 4, rows(|s| s.q)?)?)?;
+    d.set_item("qd", rows_to_py(py, n, 4, rows(|s| s.qd)?)?)?;
+    d.set_item("q_meas", rows_to_py(py, n, 4, rows(|s| s.q_meas)?)?)?;
+    d.set_item("q_hat", rows_to_py(py, n, 4, rows(|s| s.q_hat)?)?)?;
+    d.set_item("qd_hat", rows_to_py(py, n, 4, rows(|s| s.qd_hat)?)?)?;
+    d.set_item("a_d", vec_to_py1(py, col(|s| s.a_d)?))?;
+    d.set_item("da_d", vec_to_py1(py, col(|s| s.da_d)?))?;
+    d.set_item("theta1_d", vec_to_py1(py, col(|s| s.theta1_d)?))?;
+    d.set_item("e4", vec_to_py1(py, col(|s| s.e4)?))?;
+    d.set_item("s4", vec_to_py1(py, col(|s| s.s4)?))?;
+    d.set_item("u_smc", vec_to_py1(py, col(|s| s.u_smc)?))?;
+    d.set_item("u_nn", vec_to_py1(py, col(|s| s.u_nn)?))?;
+    d.set_item("force", vec_to_py1(py, col(|s| s.force)?))?;
+    d.set_item("load_torque", vec_to_py1(py, col(|s| s.load_torque)?))?;
     d.set_item(
-        "q_meas",
-        rows_to_py(py, n, 4, rows4(&run.samples, |s| s.q_meas))?,
+        "disturbance_force",
+        vec_to_py1(py, col(|s| s.disturbance_force)?),
     )?;
-    d.set_item(
-        "q_hat",
-        rows_to_py(py, n, 4, rows4(&run.samples, |s| s.q_hat))?,
-    )?;
-    d.set_item(
-        "qd_hat",
-        rows_to_py(py, n, 4, rows4(&run.samples, |s| s.qd_hat))?,
-    )?;
-    d.set_item("a_d", vec_to_py1(py, col(|s| s.a_d)))?;
-    d.set_item("da_d", vec_to_py1(py, col(|s| s.da_d)))?;
-    d.set_item("theta1_d", vec_to_py1(py, col(|s| s.theta1_d)))?;
-    d.set_item("e4", vec_to_py1(py, col(|s| s.e4)))?;
-    d.set_item("s4", vec_to_py1(py, col(|s| s.s4)))?;
-    d.set_item("u_smc", vec_to_py1(py, col(|s| s.u_smc)))?;
-    d.set_item("u_nn", vec_to_py1(py, col(|s| s.u_nn)))?;
-    d.set_item("force", vec_to_py1(py, col(|s| s.force)))?;
-    d.set_item("weight_norm", vec_to_py1(py, col(|s| s.weight_norm)))?;
+    d.set_item("weight_norm", vec_to_py1(py, col(|s| s.weight_norm)?))?;
     d.set_item(
         "saturated",
-        vec_to_py1(py, col(|s| f64::from(u8::from(s.saturated)))),
+        vec_to_py1(py, col(|s| f64::from(u8::from(s.saturated)))?),
     )?;
-    d.set_item("fault", vec_to_py1(py, col(|s| f64::from(s.fault))))?;
+    d.set_item("fault", vec_to_py1(py, col(|s| f64::from(s.fault))?))?;
     d.set_item("rhs_evals", run.stats.rhs_evals)?;
     let m = PyDict::new(py);
     for (k, v) in metrics.fields() {
@@ -388,23 +509,97 @@ fn closed_loop_batch<'py>(
     Ok(out)
 }
 
-/// The names of the controller kinds, presets and per-kind override names.
-#[pyfunction]
-fn closed_loop_options(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
+fn setting_dict<'py>(py: Python<'py>, s: &Setting) -> Result<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let kinds: HashMap<&str, Vec<&str>> = ControllerKind::ALL
-        .iter()
-        .map(|&k| (k.name(), override_names(k).to_vec()))
-        .collect();
+    d.set_item("name", s.name)?;
+    d.set_item("unit", s.unit)?;
+    d.set_item("doc", s.doc)?;
+    let (ty, choices): (&str, Vec<&str>) = match s.ty {
+        SettingType::Float => ("float", Vec::new()),
+        SettingType::Bool => ("bool", Vec::new()),
+        SettingType::Choice(c) => ("choice", c.to_vec()),
+    };
+    d.set_item("type", ty)?;
+    d.set_item("choices", choices)?;
+    Ok(d)
+}
+
+/// The schema of every setting, from the Rust tables: `{"controllers": {kind: [setting,
+/// ...]}, "observer": [setting, ...], "presets": [...]}`, each setting a dict `name`, `unit`,
+/// `doc`, `type` (`float`, `bool`, `choice`) and `choices`.
+#[pyfunction]
+fn closed_loop_schema(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    let kinds = PyDict::new(py);
+    for k in ControllerKind::ALL {
+        let list = PyList::empty(py);
+        for s in schema::settings(k) {
+            list.append(setting_dict(py, s)?)?;
+        }
+        kinds.set_item(k.name(), list)?;
+    }
     d.set_item("controllers", kinds)?;
-    d.set_item("presets", vec!["paper", "tuned"])?;
-    d.set_item("observer", OBSERVER_OVERRIDES.to_vec())?;
+    let obs = PyList::empty(py);
+    for s in schema::OBSERVER_SETTINGS {
+        obs.append(setting_dict(py, s)?)?;
+    }
+    d.set_item("observer", obs)?;
+    d.set_item("presets", vec![Preset::Paper.name(), Preset::Tuned.name()])?;
+    Ok(d)
+}
+
+/// Parses one scenario dict exactly as a run would, without running it: raises the
+/// ValueError/TypeError the run would raise (the front calls it so that a bad argument is
+/// reported before any work).
+#[pyfunction]
+fn closed_loop_parse(scenario_dict: &Bound<'_, PyDict>) -> Result<()> {
+    scenario(scenario_dict)?;
+    Ok(())
+}
+
+/// Checks a dict of settings of the controller `kind` (observer ones prefixed `observer.`)
+/// exactly as a run would; raises ValueError/TypeError naming the setting.
+#[pyfunction]
+fn closed_loop_check(kind: &str, settings: &Bound<'_, PyAny>) -> Result<()> {
+    let kind = ControllerKind::parse(kind).map_err(|_| {
+        let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+        Error::value(
+            "controller",
+            format!("must be one of {}, got {kind:?}", names.join(", ")),
+        )
+    })?;
+    parse_overrides(kind, settings)?;
+    Ok(())
+}
+
+/// The defaults of a run, from Rust: `t_final`, `dt` (s), `rtol`, `atol`, `coulomb_band`
+/// (rad/s), `max_samples`, and the rule of the metrics window (`window_rule`, text).
+#[pyfunction]
+fn closed_loop_defaults(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
+    let c = ClosedLoopConfig::paper();
+    let d = PyDict::new(py);
+    d.set_item("t_final", c.t_final)?;
+    d.set_item("dt", c.dt)?;
+    d.set_item("rtol", c.plant_config.rtol)?;
+    d.set_item("atol", c.plant_config.atol)?;
+    d.set_item("coulomb_band", c.plant_config.coulomb_band)?;
+    d.set_item("max_samples", slidercrank_sim::closed_loop::MAX_SAMPLES)?;
+    let w = MetricsConfig::for_run(c.t_final, 1.0);
+    d.set_item("window", (w.t_start, w.t_end))?;
+    d.set_item("observer_after", w.observer_after)?;
+    d.set_item(
+        "window_rule",
+        "(min(2.5, t_final / 4), t_final); observer error after min(0.5, t_final / 20)",
+    )?;
     Ok(d)
 }
 
 /// Adds this part's functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(closed_loop_batch, m)?)?;
-    m.add_function(wrap_pyfunction!(closed_loop_options, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop_check, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop_parse, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop_defaults, m)?)?;
     Ok(())
 }

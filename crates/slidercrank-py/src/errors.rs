@@ -6,7 +6,7 @@
 //! their message starts with the name of the offending argument. No Rust panic reaches Python:
 //! the bindings validate before they call code that could panic.
 
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::PyErr;
 use slidercrank_control::model::ModelError;
 use slidercrank_sim::integrate::IntegrateError;
@@ -25,6 +25,8 @@ pub(crate) enum Error {
     Type(String),
     /// A numerical failure that is not the caller's fault: `RuntimeError` with this message.
     Runtime(String),
+    /// An allocation the machine cannot satisfy: `MemoryError` with this message.
+    Memory(String),
     /// An exception raised by Python itself (passed through unchanged).
     Python(PyErr),
 }
@@ -78,10 +80,13 @@ impl From<Error> for PyErr {
                 }
                 // The integrator gave up (step size too small, step budget used up, ...).
                 PlantError::Integrate(_) => PyRuntimeError::new_err(p.to_string()),
+                PlantError::TooManySamples(_) => PyValueError::new_err(p.to_string()),
+                PlantError::OutOfMemory(_) => PyMemoryError::new_err(p.to_string()),
             },
             Error::Value(msg) => PyValueError::new_err(msg),
             Error::Type(msg) => PyTypeError::new_err(msg),
             Error::Runtime(msg) => PyRuntimeError::new_err(msg),
+            Error::Memory(msg) => PyMemoryError::new_err(msg),
             Error::Python(err) => err,
         }
     }

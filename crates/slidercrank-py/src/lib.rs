@@ -10,6 +10,7 @@ mod closed_loop;
 mod errors;
 mod mechanism;
 mod network;
+mod reference;
 mod simulation;
 
 /// The native module `slidercrank._native`.
@@ -20,5 +21,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     network::register(m)?;
     simulation::register(m)?;
     closed_loop::register(m)?;
+    reference::register(m)?;
     Ok(())
 }

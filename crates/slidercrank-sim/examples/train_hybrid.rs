@@ -1,5 +1,5 @@
 //! Offline training of the tuned hybrid controller's SRWNN (the documented generator of
-//! `crates/slidercrank-sim/src/closed_loop/tuned_weights.rs`).
+//! `crates/slidercrank-control/src/hybrid/tuned_weights.rs`).
 //!
 //! ```text
 //! cargo run --release -p slidercrank-sim --example train_hybrid -- [epochs] [--write]
@@ -18,11 +18,11 @@ use std::fmt::Write as _;
 use nalgebra::Vector4;
 use slidercrank_control::control::Measurement;
 use slidercrank_control::hybrid::InputSpec;
+use slidercrank_control::hybrid::{TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE};
 use slidercrank_control::reference::ReferenceSample;
 use slidercrank_control::srwnn::{
     GradientMode, InitRanges, LearningRates, Srwnn, SrwnnConfig, Weights,
 };
-use slidercrank_sim::closed_loop::presets::{TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE};
 use slidercrank_sim::train::{
     evaluate, generate_teacher_runs, train, OptimizerKind, Sequence, TeacherDataConfig, TeacherRun,
     TrainConfig,
@@ -162,7 +162,7 @@ fn main() {
              RMS fit error {:.3} N.\n",
             (2.0 * val_loss).sqrt() * TUNED_OUTPUT_SCALE
         );
-        let _ = writeln!(s, "use slidercrank_control::srwnn::Weights;\n");
+        let _ = writeln!(s, "use crate::srwnn::Weights;\n");
         let _ = writeln!(s, "/// The weights.");
         let _ = writeln!(
             s,
@@ -186,7 +186,7 @@ fn main() {
         let _ = writeln!(s, "}};");
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/src/closed_loop/tuned_weights.rs"
+            "/../slidercrank-control/src/hybrid/tuned_weights.rs"
         );
         std::fs::write(path, s).expect("write weights");
         println!("wrote {path}");

@@ -57,7 +57,7 @@ use crate::plant::{Plant, PlantConfig, PlantError};
 
 pub mod presets;
 pub mod reference;
-pub mod tuned_weights;
+pub mod schema;
 
 pub use reference::{Held, ReferenceSpec, MULTISINE_MAX};
 
@@ -277,6 +277,9 @@ pub enum ClosedLoopError {
     Unsupported(&'static str),
     /// The reference was rejected (parameter or reference named).
     Reference(ReferenceError),
+    /// A controller or observer setting is out of its range (setting as the user spells it,
+    /// and why).
+    Setting(&'static str, &'static str),
     /// A per-sample table has the wrong length.
     Length {
         /// The table.
@@ -302,6 +305,7 @@ impl ClosedLoopError {
             ClosedLoopError::Plant(p) => p.argument(),
             ClosedLoopError::Config(n, _) => Some(n),
             ClosedLoopError::Reference(_) => Some("reference"),
+            ClosedLoopError::Setting(n, _) => Some(n),
             ClosedLoopError::Length { name, .. } => Some(name),
             ClosedLoopError::TooManySamples(_) => Some("t_final"),
             ClosedLoopError::OutOfMemory(_) => None,
@@ -318,6 +322,7 @@ impl fmt::Display for ClosedLoopError {
             ClosedLoopError::Config(n, e) => write!(f, "{n}: {e}"),
             ClosedLoopError::Unsupported(n) => write!(f, "{n} is not supported"),
             ClosedLoopError::Reference(e) => write!(f, "{e}"),
+            ClosedLoopError::Setting(n, why) => write!(f, "{n} {why}"),
             ClosedLoopError::Length {
                 name,
                 expected,

@@ -34,6 +34,21 @@ pub struct MetricsConfig {
     pub peak_speed: f64,
 }
 
+impl MetricsConfig {
+    /// The default window of a run of `t_final` seconds: `[min(2.5, t_final / 4), t_final]`.
+    /// The paper's 10 s run gets `[2.5, 10]`, a short run keeps its last three quarters (never
+    /// an empty window), a long run is measured from 2.5 s to its end (never most of it
+    /// ignored). Observer after `min(0.5, t_final / 20)` s.
+    pub fn for_run(t_final: f64, peak_speed: f64) -> Self {
+        MetricsConfig {
+            t_start: (0.25 * t_final).min(2.5),
+            t_end: t_final,
+            observer_after: (0.05 * t_final).min(0.5),
+            peak_speed,
+        }
+    }
+}
+
 impl Default for MetricsConfig {
     /// The window `[2.5, 10] s`, observer after 0.5 s, peak speed `0.3 * 2.5133 m/s`.
     fn default() -> Self {

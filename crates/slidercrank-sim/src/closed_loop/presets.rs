@@ -14,7 +14,7 @@ use slidercrank_control::computed_torque::{
     SlaveRowComputedTorqueConfig,
 };
 use slidercrank_control::control::{ConfigError, Controller, ForceLimit};
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, InputSpec};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig};
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_control::observer::{
     ModelTerm, Observer as SmObserver, ObserverConfig, Switching, VelocityProjection,
@@ -23,18 +23,12 @@ use slidercrank_control::pid::{Pid, PidConfig};
 use slidercrank_control::smc::{SlidingLaw, Smc, SmcConfig};
 use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
 
-use super::{run_closed_loop, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Observer};
+use super::{run_closed_loop, schema, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Observer};
 use nalgebra::Vector4;
 
-pub use super::tuned_weights::TUNED_WEIGHTS;
-
-/// Number of inputs of the tuned hybrid's SRWNN (`InputSpec::extended()`).
-pub const TUNED_NI: usize = 5;
-/// Number of product nodes of the tuned hybrid's SRWNN.
-pub const TUNED_NW: usize = 8;
-/// Output scale of the tuned hybrid's SRWNN, N per network unit (the training target is the
-/// teacher's force divided by it).
-pub const TUNED_OUTPUT_SCALE: f64 = 10.0;
+pub use slidercrank_control::hybrid::{
+    TUNED_FORCE_LIMIT, TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE, TUNED_WEIGHTS,
+};
 /// Number of product nodes of the WNN baseline.
 pub const WNN_NW: usize = 5;
 
@@ -142,75 +136,17 @@ impl ControllerSpec {
 pub type BoxedController = Box<dyn Controller<f64> + Send>;
 
 /// The names [`ControllerSpec::overrides`] accepts for a kind (observer names are separate:
-/// [`OBSERVER_OVERRIDES`]).
-pub fn override_names(kind: ControllerKind) -> &'static [&'static str] {
-    match kind {
-        ControllerKind::Smc => &[
-            "lambda",
-            "ka",
-            "kb",
-            "boundary_layer",
-            "paper_literal",
-            "ds4_filter",
-        ],
-        ControllerKind::ComputedTorque => &["kp", "kv"],
-        ControllerKind::ComputedTorqueFull => &[
-            "kp", "kv", "kp_crank", "kv_crank", "blend_lo", "blend_hi", "delta",
-        ],
-        ControllerKind::Hybrid => &[
-            "lambda",
-            "ka",
-            "kb",
-            "boundary_layer",
-            "paper_literal",
-            "ds4_filter",
-            "adapt",
-            "rate_a",
-            "rate_m",
-            "rate_d",
-            "rate_theta",
-            "rate_w",
-            "sigma",
-            "radius",
-            "dead_zone",
-            "normalize",
-            "authority_weighting",
-            "freeze_when_saturated",
-            "exact_gradient",
-            "output_scale",
-            "smc_force_limit",
-        ],
-        ControllerKind::Wnn => &[
-            "lambda",
-            "eta_w",
-            "eta_m",
-            "eta_d",
-            "k_rb",
-            "eta_rb",
-            "k_rb_max",
-            "boundary_layer",
-            "kp",
-            "kd",
-            "adapt",
-        ],
-        ControllerKind::Pid => &["kp", "ki", "kd"],
-    }
+/// [`observer_override_names`]), from the one table of [`super::schema`].
+pub fn override_names(kind: ControllerKind) -> Vec<&'static str> {
+    schema::settings(kind).iter().map(|s| s.name).collect()
 }
 
-/// Observer overrides (prefix `observer.` in a [`ControllerSpec`]'s overrides): `wn` and `zeta`
-/// set `k1 = wn^2`, `lp = 2 zeta wn` on every coordinate; `k0` the switching gain;
-/// `boundary_layer` (0: sign); `project` (0/1) the tangent projection; `ki` the integral
-/// (disturbance) injection gain on every coordinate; `model_term` the model term `f` by its
-/// [`MODEL_TERM_CODES`] code (0: closed chain, 1: the paper-literal open chain, 2: none).
-pub const OBSERVER_OVERRIDES: &[&str] = &[
-    "wn",
-    "zeta",
-    "k0",
-    "boundary_layer",
-    "project",
-    "ki",
-    "model_term",
-];
+/// Observer overrides (prefix `observer.` in a [`ControllerSpec`]'s overrides), from
+/// [`schema::OBSERVER_SETTINGS`]: `wn` and `zeta` set `k1 = wn^2`, `lp = 2 zeta wn` on every
+/// coordinate, `model_term` is the index of its choice ([`MODEL_TERM_CODES`]).
+pub fn observer_override_names() -> Vec<&'static str> {
+    schema::OBSERVER_SETTINGS.iter().map(|s| s.name).collect()
+}
 
 /// The codes of the `observer.model_term` override, in order: 0 the closed-chain (KKT) model
 /// term, 1 the paper-literal `D^-1 (tau - C qd - g)` of eq. (5), 2 no model term.
@@ -231,13 +167,13 @@ fn limit_of(force_limit: Option<f64>) -> Result<ForceLimit<f64>, ClosedLoopError
     }
 }
 
-/// Finds the static name of an override (so errors can name it).
-fn known(kind: ControllerKind, key: &str) -> Result<&'static str, ClosedLoopError> {
-    override_names(kind)
-        .iter()
-        .copied()
-        .find(|n| *n == key)
-        .ok_or(ClosedLoopError::Unsupported("override"))
+/// Finds the static name of an override (so errors can name it) and checks its value against
+/// the schema's range, naming the setting as the user spelled it.
+fn known(kind: ControllerKind, key: &str, v: f64) -> Result<&'static str, ClosedLoopError> {
+    let s = schema::find(kind, key).ok_or(ClosedLoopError::Unsupported("override"))?;
+    s.check(v)
+        .map_err(|why| ClosedLoopError::Setting(s.name, why))?;
+    Ok(s.name)
 }
 
 fn switching_of(v: f64) -> Switching<f64> {
@@ -275,7 +211,8 @@ fn apply_smc(cfg: &mut SmcConfig<f64>, key: &'static str, v: f64) {
 }
 
 /// Builds the controller of `spec` on the nominal model `nominal`, with the actuator limit
-/// `force_limit` (`None`: the preset's own limit, if any).
+/// `force_limit` (`None`: the preset's own limit: [`TUNED_FORCE_LIMIT`] for every tuned
+/// controller, none for the paper's; `+inf`: no limit).
 pub fn build_controller(
     spec: &ControllerSpec,
     nominal: &Params<f64>,
@@ -283,15 +220,19 @@ pub fn build_controller(
 ) -> Result<BoxedController, ClosedLoopError> {
     let model =
         SliderCrank::new(*nominal).map_err(|e| ClosedLoopError::Config("nominal", e.into()))?;
+    // Every tuned controller carries the same actuator limit, so that the comparison is fair
+    // (an explicit limit, including +inf for none, replaces it).
+    let force_limit = match (force_limit, spec.preset) {
+        (Some(l), _) => Some(l),
+        (None, Preset::Tuned) => Some(TUNED_FORCE_LIMIT),
+        (None, Preset::Paper) => None,
+    };
     let mut ctrl_overrides: Vec<(&'static str, f64)> = Vec::new();
     for (k, v) in &spec.overrides {
         if k.starts_with("observer.") {
             continue;
         }
-        let name = known(spec.kind, k)?;
-        if !v.is_finite() {
-            return Err(ClosedLoopError::NonFinite(name));
-        }
+        let name = known(spec.kind, k, *v)?;
         ctrl_overrides.push((name, *v));
     }
     match spec.kind {
@@ -358,7 +299,7 @@ pub fn build_controller(
                 Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
             }
             Preset::Tuned => {
-                let mut cfg = tuned_hybrid_config();
+                let mut cfg = HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned_project();
                 cfg.observer = cfg.observer.with_model(model);
                 hybrid_common(&mut cfg, force_limit, &ctrl_overrides)?;
                 Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
@@ -411,26 +352,6 @@ pub fn build_controller(
             Ok(Box::new(Pid::new(cfg).map_err(cfg_err("pid"))?))
         }
     }
-}
-
-/// The tuned hybrid configuration: the offline-trained weights [`TUNED_WEIGHTS`] on
-/// `InputSpec::extended()`, with the project's gains (see `docs/tuning.md`).
-///
-/// On top of `HybridConfig::tuned` (the controller author's preset): sliding surface
-/// `lambda = 60 /s`, `kb = 1000 N s/m`, switching gain `ka = 1 N` (boundary layer 0.02 m/s
-/// as in `SmcConfig::tuned`, force limit 40 N), output scale 10 N, and the adaptation without
-/// the authority weighting (measured: it slowed the learning of the force near the dead
-/// centres and doubled the RMS error). Chosen by a scan under the criterion the tuned
-/// baselines share: peak force at most 40 N and chattering at most 1000 N/s with 10 um slider
-/// noise, then the smallest noise-free RMS e4 on the nominal plant.
-pub fn tuned_hybrid_config() -> HybridConfig<f64, TUNED_NI, TUNED_NW> {
-    let mut cfg = HybridConfig::tuned(TUNED_WEIGHTS, InputSpec::extended());
-    cfg.output_scale = TUNED_OUTPUT_SCALE;
-    cfg.smc.lambda = 60.0;
-    cfg.smc.kb = 1000.0;
-    cfg.smc.ka = 1.0;
-    cfg.adaptation.authority_weighting = false;
-    cfg
 }
 
 /// The force limit and the overrides shared by both hybrid presets.
@@ -521,14 +442,14 @@ pub fn observer_config(
         let Some(key) = k.strip_prefix("observer.") else {
             continue;
         };
-        let name = OBSERVER_OVERRIDES
+        let setting = schema::OBSERVER_SETTINGS
             .iter()
-            .copied()
-            .find(|n| *n == key)
+            .find(|s| s.name == key)
             .ok_or(ClosedLoopError::Unsupported("override"))?;
-        if !v.is_finite() {
-            return Err(ClosedLoopError::NonFinite(name));
-        }
+        setting
+            .check(v)
+            .map_err(|why| ClosedLoopError::Setting(setting.name, why))?;
+        let name = setting.name;
         match name {
             "wn" => wn = Some(v),
             "zeta" => zeta = Some(v),

@@ -2,7 +2,7 @@
 //! `cargo run --release -p slidercrank-sim --example train_hybrid -- 15 --write`.
 //! Inputs `InputSpec::extended()`, output scale 10 N; validation RMS fit error 1.609 N.
 
-use slidercrank_control::srwnn::Weights;
+use crate::srwnn::Weights;
 
 /// The weights.
 pub const TUNED_WEIGHTS: Weights<f64, 5, 8> = Weights {
