@@ -119,8 +119,11 @@ def open_loop(
     atol: float = 1e-12,
     *,
     friction: float = 0.0,
-    load_torque: float = 0.0,
+    load_torque: ArrayLike | None = None,
     max_steps: int = 100000,
+    coulomb: float = 0.0,
+    coulomb_band: float | None = None,
+    disturbance_force: ArrayLike | None = None,
 ) -> dict[str, Any]: ...
 def default_initial_state(mech: SliderCrank | None = None) -> tuple[float, float]: ...
 

@@ -154,8 +154,11 @@ def open_loop(
     atol: float = 1e-12,
     *,
     friction: float = 0.0,
-    load_torque: float = 0.0,
+    load_torque: ArrayLike | None = None,
     max_steps: int = 100_000,
+    coulomb: float = 0.0,
+    coulomb_band: float | None = None,
+    disturbance_force: ArrayLike | None = None,
 ) -> OpenLoopResult:
     """Runs the plant open loop: ``force[k]`` (N) on the slider, held for ``dt`` (s) each.
 
@@ -166,8 +169,12 @@ def open_loop(
     ``mech``: the mechanism (default ``SliderCrank()``). ``theta0`` (rad) and ``omega0``
     (rad/s) default to :func:`default_initial_state`, each on its own: with only ``theta0``
     given, the speed is still the default one (that of the reference at its default angle).
-    ``friction`` is viscous friction on the crank (N m s/rad, >= 0), ``load_torque`` a constant
-    crank torque (N m), ``max_steps`` the integration steps allowed per sample.
+    ``friction`` is viscous friction on the crank (N m s/rad, >= 0), ``coulomb`` Coulomb
+    friction on the crank (N m, >= 0, smoothed over ``coulomb_band`` rad/s as in
+    :func:`slidercrank.simulate`), ``load_torque`` a crank torque (N m) and
+    ``disturbance_force`` a slider force (N), each a number or one value per force, held like
+    it; ``max_steps`` the integration steps allowed per sample. The same sample cap as the
+    closed loop applies (``MemoryError`` when the record cannot be allocated).
 
     Raises ValueError naming the argument for bad shapes or values (``force`` must be 1-D,
     non-empty and finite; ``dt`` > 0; ...) and RuntimeError if the integrator fails.
@@ -183,6 +190,9 @@ def open_loop(
         friction=friction,
         load_torque=load_torque,
         max_steps=max_steps,
+        coulomb=coulomb,
+        coulomb_band=coulomb_band,
+        disturbance_force=disturbance_force,
     )
     return OpenLoopResult(
         t=raw["t"],

@@ -771,8 +771,15 @@ def simulate(
     return _result(_native.closed_loop_batch([sc])[0])
 
 
+def _with_defaults(doc: str) -> str:
+    """``doc`` with each ``{name}`` of a Rust default replaced by its value."""
+    for k, v in _DEFAULTS.items():
+        doc = doc.replace("{" + k + "}", f"{v:g}" if isinstance(v, float) else str(v))
+    return doc
+
+
 if simulate.__doc__ is not None:
-    simulate.__doc__ = simulate.__doc__.format(**_DEFAULTS)
+    simulate.__doc__ = _with_defaults(simulate.__doc__)
 
 
 def simulate_many(scenarios: Sequence[Mapping[str, Any]]) -> list[SimulationResult]:

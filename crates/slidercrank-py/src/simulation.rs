@@ -6,9 +6,13 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use slidercrank_control::model::SliderCrank;
-use slidercrank_sim::plant::{self, OpenLoopSample, PlantConfig};
+use slidercrank_sim::plant::{
+    self, HeldInputs, OpenLoopRun, OpenLoopSample, Plant, PlantConfig, PlantError, MAX_SAMPLES,
+};
 
-use crate::arrays::{finite, positive, rows4, rows_to_py, vec_to_py1, vector_dyn};
+use crate::arrays::{
+    finite, positive, read_array, rows4, rows_to_py, shape_str, vec_to_py1, vector_dyn,
+};
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
 
@@ -24,7 +28,8 @@ use crate::mechanism::PySliderCrank;
 /// and the integrator counts accepted, rejected, rhs_evals (ints).
 #[pyfunction]
 #[pyo3(signature = (force, dt, mech=None, theta0=None, omega0=None, rtol=1e-9, atol=1e-12,
-    *, friction=0.0, load_torque=0.0, max_steps=100_000))]
+    *, friction=0.0, load_torque=None, max_steps=100_000, coulomb=0.0, coulomb_band=None,
+    disturbance_force=None))]
 #[allow(clippy::too_many_arguments)]
 fn open_loop<'py>(
     py: Python<'py>,
@@ -36,10 +41,39 @@ fn open_loop<'py>(
     rtol: f64,
     atol: f64,
     friction: f64,
-    load_torque: f64,
+    load_torque: Option<&Bound<'py, PyAny>>,
     max_steps: usize,
+    coulomb: f64,
+    coulomb_band: Option<f64>,
+    disturbance_force: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyDict>> {
     let force = vector_dyn("force", force, 1)?;
+    if force.len() > MAX_SAMPLES {
+        return Err(PlantError::TooManySamples(force.len()).into());
+    }
+    // A number for the whole run, or one value per force (held like it).
+    let held = |name: &str, obj: Option<&Bound<'py, PyAny>>| -> Result<(f64, Option<Vec<f64>>)> {
+        match obj {
+            None => Ok((0.0, None)),
+            Some(o) => {
+                let (shape, data) = read_array(name, o)?;
+                match shape.as_slice() {
+                    [] => Ok((data[0], None)),
+                    [n] if *n == force.len() => Ok((0.0, Some(data))),
+                    _ => Err(Error::value(
+                        name,
+                        format!(
+                            "must be a number or hold one value per force ({}), got shape {}",
+                            force.len(),
+                            shape_str(&shape)
+                        ),
+                    )),
+                }
+            }
+        }
+    };
+    let (load_const, load_table) = held("load_torque", load_torque)?;
+    let (dist_const, dist_table) = held("disturbance_force", disturbance_force)?;
     let dt = positive("dt", dt)?;
     let theta0 = theta0.map(|v| finite("theta0", v)).transpose()?;
     let omega0 = omega0.map(|v| finite("omega0", v)).transpose()?;
@@ -56,17 +90,38 @@ fn open_loop<'py>(
             format!("must be finite and >= 0, got {friction}"),
         ));
     }
-    finite("load_torque", load_torque)?;
+    if !(coulomb.is_finite() && coulomb >= 0.0) {
+        return Err(Error::value(
+            "coulomb",
+            format!("must be finite and >= 0, got {coulomb}"),
+        ));
+    }
     if max_steps == 0 {
         return Err(Error::value("max_steps", "must be at least 1"));
     }
     let model: SliderCrank<f64> = mech.map(|m| m.inner).unwrap_or_default();
     let mut config = PlantConfig::with_tolerances(rtol, atol);
     config.friction_viscous = friction;
-    config.load_torque = load_torque;
+    config.load_torque = load_const;
+    config.friction_coulomb = coulomb;
+    if let Some(b) = coulomb_band {
+        config.coulomb_band = positive("coulomb_band", b)?;
+    }
     config.max_steps = max_steps;
 
-    let run = py.detach(|| plant::open_loop(model, config, &force, dt, theta0, omega0))?;
+    let run = py.detach(|| -> core::result::Result<_, PlantError> {
+        let mut plant = Plant::new(model, config)?;
+        let (th, om) = plant::default_initial_state(&model);
+        plant.set_state(theta0.unwrap_or(th), omega0.unwrap_or(om))?;
+        plant.set_held_disturbance(dist_const)?;
+        let inputs = HeldInputs {
+            load_torque: load_table.as_deref(),
+            disturbance_force: dist_table.as_deref(),
+        };
+        let mut out = OpenLoopRun::default();
+        plant::run_open_loop_disturbed_into(&mut plant, &force, &inputs, dt, &mut out)?;
+        Ok(out)
+    })?;
 
     let n1 = run.len();
     let col = |f: fn(&OpenLoopSample<f64>) -> f64| -> Vec<f64> { run.signal(f).collect() };

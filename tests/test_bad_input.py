@@ -1,0 +1,212 @@
+"""Bad input to the public API: wrong types, NaN/inf, huge sizes, empty arrays, out-of-range
+values. Each is a ValueError/TypeError (or MemoryError) naming the argument; nothing crashes,
+hangs or returns a silent NaN. Then a property-based test draws arguments at random and
+accepts only a result or one of those errors."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import slidercrank as sc
+
+NAN, INF = math.nan, math.inf
+
+SIMULATE_CASES: list[tuple[dict[str, Any], type[Exception], str]] = [
+    ({"t_final": NAN}, ValueError, "t_final"),
+    ({"t_final": INF}, ValueError, "t_final"),
+    ({"t_final": "10"}, TypeError, "t_final"),
+    ({"dt": -1e-3}, ValueError, "dt"),
+    ({"t_final": 1e9}, ValueError, "t_final"),
+    ({"reference": "sine"}, TypeError, "reference"),
+    ({"reference": sc.Sine(offset=0.5, amplitude=0.3)}, ValueError, "reference"),
+    ({"plant": sc.SliderCrank(l1=0.2)}, ValueError, "reference"),
+    ({"friction": -1.0}, ValueError, "friction"),
+    ({"friction": NAN}, ValueError, "friction"),
+    ({"coulomb": -0.1}, ValueError, "coulomb"),
+    ({"coulomb_band": 0.0}, ValueError, "coulomb_band"),
+    ({"load_torque": NAN}, ValueError, "load_torque"),
+    ({"load_torque": np.zeros(7)}, ValueError, "load_torque"),
+    ({"load_torque": []}, ValueError, "load_torque"),
+    ({"disturbance_force": [[1.0]]}, ValueError, "disturbance_force"),
+    ({"disturbance_force": "x"}, TypeError, "disturbance_force"),
+    ({"disturbance_force": np.full(100, INF)}, ValueError, "disturbance_force"),
+    ({"window": (1.0,)}, TypeError, "window"),
+    ({"window": (0.5, 0.2)}, ValueError, "window"),
+    ({"window": (NAN, 1.0)}, ValueError, "window"),
+    ({"observer_qd0": [0.0, 0.0]}, ValueError, "observer_qd0"),
+    ({"theta0": INF}, ValueError, "theta0"),
+    ({"rtol": 0.0}, ValueError, "rtol"),
+    ({"label": 3}, TypeError, "label"),
+    ({"controller": {"kind": "smc", "kb": "abc"}}, TypeError, "kb"),
+    ({"controller": {"kind": "hybrid", "adapt": 0.5}}, TypeError, "adapt"),
+    ({"controller": {"kind": "hybrid", "lamda": 60.0}}, ValueError, "lamda"),
+    ({"controller": {"kind": "smc", "observer": {"wn": -1.0}}}, ValueError, "observer wn"),
+    ({"controller": {"kind": "pid", "kp": INF}}, ValueError, "kp"),
+]
+
+
+@pytest.mark.parametrize(("kwargs", "exc", "name"), SIMULATE_CASES)
+def test_simulate_bad_input(kwargs: dict[str, Any], exc: type[Exception], name: str) -> None:
+    kw = {"t_final": 0.1, **kwargs}
+    with pytest.raises(exc, match=name):
+        sc.simulate(**kw)
+    # The same through a batch.
+    with pytest.raises(exc, match=name):
+        sc.simulate_many([kw])
+
+
+def test_unknown_setting_lists_the_valid_ones() -> None:
+    with pytest.raises(ValueError, match=r"^lamda is not a setting of hybrid \(valid: lambda"):
+        sc.HybridConfig(lamda=60.0)
+
+
+REFERENCE_CASES: list[tuple[Any, type[Exception], str]] = [
+    (lambda: sc.Sine(omega=0.0), ValueError, "omega"),
+    (lambda: sc.Sine(amplitude=-0.1), ValueError, "amplitude"),
+    (lambda: sc.Sine(offset=NAN), ValueError, "offset"),
+    (lambda: sc.PointToPoint(start=0.1, end=0.5, duration=0.0), ValueError, "duration"),
+    (lambda: sc.PointToPoint(start=0.1, end=INF, duration=1.0), ValueError, "end"),
+    (lambda: sc.MultiSine(offset=0.3, amplitudes=[], omegas=[]), ValueError, "amplitudes"),
+    (lambda: sc.MultiSine(offset=0.3, amplitudes=[0.1], omegas=[1, 2]), ValueError, "omegas"),
+    (lambda: sc.MultiSine(offset=0.3, amplitudes=[0.1] * 9, omegas=[1] * 9), ValueError, "amplitudes"),
+    (lambda: sc.SampledReference([0.0, 1.0, 3.0], [0.3, 0.3, 0.3]), ValueError, "uniform"),
+    (lambda: sc.SampledReference([0.0], [0.3]), ValueError, "t"),
+    (lambda: sc.SampledReference([0.0, 1.0], [0.3]), ValueError, "a"),
+    (lambda: sc.SampledReference([1.0, 0.0], [0.3, 0.3]), ValueError, "increasing"),
+    (lambda: sc.SampledReference([0.0, 1.0], [0.3, NAN]), ValueError, "a"),
+    (lambda: sc.PointToPoint(start=0.1, end=0.7, duration=1.0).validate(), ValueError, "point_to_point"),
+    (lambda: sc.PointToPoint(start=0.0, end=0.5, duration=1.0).validate(), ValueError, "dead centre"),
+    (lambda: sc.Sine().sample([[0.0]]), ValueError, "t"),
+]
+
+
+@pytest.mark.parametrize(("make", "exc", "name"), REFERENCE_CASES)
+def test_reference_bad_input(make: Any, exc: type[Exception], name: str) -> None:
+    with pytest.raises(exc, match=name):
+        make()
+
+
+OPEN_LOOP_CASES: list[tuple[dict[str, Any], type[Exception], str]] = [
+    ({"force": []}, ValueError, "force"),
+    ({"force": [NAN]}, ValueError, "force"),
+    ({"force": "abc"}, TypeError, "force"),
+    ({"coulomb": -1.0}, ValueError, "coulomb"),
+    ({"coulomb_band": -1.0}, ValueError, "coulomb_band"),
+    ({"load_torque": [1.0, 2.0]}, ValueError, "load_torque"),
+    ({"disturbance_force": [NAN] * 10}, ValueError, "disturbance_force"),
+]
+
+
+@pytest.mark.parametrize(("kwargs", "exc", "name"), OPEN_LOOP_CASES)
+def test_open_loop_bad_input(kwargs: dict[str, Any], exc: type[Exception], name: str) -> None:
+    kw: dict[str, Any] = {"force": np.zeros(10), "dt": 1e-3, **kwargs}
+    with pytest.raises(exc, match=name):
+        sc.open_loop(**kw)
+
+
+def test_open_loop_sample_cap_is_the_closed_loops() -> None:
+    cap = sc._native.closed_loop_defaults()["max_samples"]
+    force = np.zeros(cap + 1)
+    with pytest.raises(ValueError, match="more than the limit"):
+        sc.open_loop(force, 1e-3)
+
+
+def test_huge_run_is_an_error_before_any_work() -> None:
+    with pytest.raises((ValueError, MemoryError)):
+        sc.simulate("pid", t_final=5e4)
+
+
+finite = st.floats(allow_nan=True, allow_infinity=True, width=64)
+anything = st.one_of(
+    finite,
+    st.integers(-10, 10),
+    st.booleans(),
+    st.none(),
+    st.text(max_size=3),
+    st.lists(finite, max_size=5),
+)
+ERRORS = (ValueError, TypeError, MemoryError)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    t_final=st.one_of(st.floats(-1.0, 0.3), finite, st.none()),
+    dt=st.one_of(st.floats(-1e-3, 0.05), st.none()),
+    friction=anything,
+    coulomb=anything,
+    load_torque=anything,
+    disturbance_force=anything,
+    noise_std=anything,
+    window=st.one_of(st.none(), st.tuples(finite, finite)),
+    controller=st.sampled_from(["hybrid", "smc", "pid", "wnn", "nope", 3]),
+)
+def test_simulate_property(**kw: Any) -> None:
+    try:
+        res = sc.simulate(**kw)
+    except ERRORS:
+        return
+    assert np.all(np.isfinite(res.force))
+    assert len(res.t) > 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    kind=st.sampled_from(["sine", "p2p", "multi", "sampled"]),
+    a=finite,
+    b=finite,
+    c=finite,
+    t=st.one_of(finite, st.lists(finite, max_size=4)),
+)
+def test_reference_property(kind: str, a: float, b: float, c: float, t: Any) -> None:
+    try:
+        if kind == "sine":
+            r: Any = sc.Sine(offset=a, amplitude=b, omega=c)
+        elif kind == "p2p":
+            r = sc.PointToPoint(start=a, end=b, duration=c)
+        elif kind == "multi":
+            r = sc.MultiSine(offset=a, amplitudes=[b], omegas=[c])
+        else:
+            r = sc.SampledReference([0.0, 1.0, 2.0], [a, b, c])
+        out = r.sample(t)
+    except ERRORS:
+        return
+    for v in out.values():
+        assert np.all(np.isfinite(v))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    force=st.one_of(st.lists(finite, max_size=50), finite, st.text(max_size=2)),
+    dt=finite,
+    friction=finite,
+    coulomb=finite,
+)
+def test_open_loop_property(force: Any, dt: float, friction: float, coulomb: float) -> None:
+    try:
+        res = sc.open_loop(force, dt, friction=friction, coulomb=coulomb)
+    except (*ERRORS, RuntimeError):
+        # RuntimeError: the integrator gave up on a legal but extreme input (documented).
+        return
+    assert np.all(np.isfinite(res.q))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    params=st.dictionaries(
+        st.sampled_from(["m1", "m2", "m3", "l1", "l2", "lc1", "lc2", "izz1", "gravity", "bogus"]),
+        st.one_of(finite, st.text(max_size=2)),
+        max_size=3,
+    )
+)
+def test_slider_crank_property(params: dict[str, Any]) -> None:
+    try:
+        mech = sc.SliderCrank(**params)
+    except ERRORS:
+        return
+    assert mech.stroke() > 0
