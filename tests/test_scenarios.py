@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import slidercrank as sc
+from slidercrank.simulate import _CONFIG_TYPES, CONTROLLERS
 
 T_FINAL = 6.0
 PAPER = sc.SliderCrank()
@@ -54,7 +55,7 @@ def test_tuned_hybrid_tracks_every_scenario(name: str) -> None:
     assert m["max_e4"] < 5e-3, m
 
 
-@pytest.mark.parametrize("controller", sc.simulate.__globals__["CONTROLLERS"])
+@pytest.mark.parametrize("controller", CONTROLLERS)
 def test_every_tuned_controller_is_held_to_40_newton(controller: str) -> None:
     res = sc.simulate(controller, t_final=3.0)
     assert np.max(np.abs(res.force)) <= 40.0 + 1e-9
@@ -124,11 +125,11 @@ def test_window_rule_and_warning() -> None:
 
 def test_python_exposes_exactly_the_rust_schema() -> None:
     native = sc._native.closed_loop_schema()
-    assert tuple(native["controllers"]) == sc.simulate.__globals__["CONTROLLERS"]
+    assert tuple(native["controllers"]) == CONTROLLERS
     for kind, raw in native["controllers"].items():
         names = [s["name"] for s in raw]
         assert [s.name for s in sc.settings(kind)] == names
-        cls = sc.simulate.__globals__["_CONFIG_TYPES"][kind]
+        cls = _CONFIG_TYPES[kind]
         # Each setting of the schema is accepted under its name, and documented.
         for s in sc.settings(kind):
             value = True if s.type == "bool" else 1.0

@@ -304,7 +304,7 @@ def test_paper_preset_divergence_is_reported(controller: str, heavy: bool) -> No
         ({"true_velocity": "yes"}, TypeError, "true_velocity"),
         ({"controller": {"kind": "smc", "bogus": 1.0}}, ValueError, "controller"),
         ({"controller": {"kind": "smc", "kb": -1.0}}, ValueError, "kb"),
-        ({"controller": SmcConfig(observer={"nope": 1.0})}, ValueError, "observer.nope"),
+        ({"controller": {"kind": "smc", "observer": {"nope": 1.0}}}, ValueError, "observer nope"),
         ({"quant_m": -1.0}, ValueError, "quant_m"),
     ],
 )

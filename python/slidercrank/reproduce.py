@@ -3,8 +3,9 @@
 ``slidercrank reproduce --preset tuned --out results/`` (or ``python -m slidercrank reproduce``)
 runs the paper's three controllers -- the hybrid SRWNN + SMC, computed torque in the paper's
 form (Sawada and Itamiya 2012) and Wai's (2003) WNN -- plus the full model-based computed torque
-as the ideal reference, on the nominal plant and on a plant whose masses and inertias are 30%
-above nominal, and writes
+as the ideal reference, on the nominal plant, on a plant whose masses and inertias are 30%
+above nominal, and on the nominal plant with friction, Coulomb friction and a load torque
+(:data:`DISTURBANCES`), every tuned controller held to the same 40 N actuator limit, and writes
 
 * the paper's figures 4-7 (tracking error e4, slider displacement with its reference, input
   force F1, crank angle theta1 with its reference), one PNG per figure, plant and preset;
@@ -33,7 +34,9 @@ from slidercrank.simulate import SimulationResult, simulate_many
 
 __all__ = [
     "CONTROLLERS",
+    "DISTURBANCES",
     "PLANTS",
+    "PLANT_TEXT",
     "POOR_TRACKING_RMS_E4",
     "Reproduction",
     "Target",
@@ -48,7 +51,19 @@ CONTROLLERS: tuple[tuple[str, str], ...] = (
     ("computed_torque_full", "full computed torque (reference)"),
 )
 #: The plants: (name, factor on the true masses and inertias).
-PLANTS: tuple[tuple[str, float], ...] = (("nominal", 1.0), ("heavy", 1.3))
+PLANTS: tuple[tuple[str, float], ...] = (("nominal", 1.0), ("heavy", 1.3), ("disturbed", 1.0))
+#: Disturbances of the true plant per plant case (keyword arguments of ``simulate``): the
+#: disturbed case is the nominal plant with viscous and Coulomb friction and a load torque on
+#: the crank, of which the controllers are not told.
+DISTURBANCES: dict[str, dict[str, float]] = {
+    "disturbed": {"friction": 0.02, "coulomb": 0.05, "load_torque": 0.1},
+}
+#: How each plant case is described in figures and tables.
+PLANT_TEXT: dict[str, str] = {
+    "nominal": "nominal plant",
+    "heavy": "plant 1.3x heavier",
+    "disturbed": "nominal plant + friction 0.02 N m s/rad, Coulomb 0.05 N m, load 0.1 N m",
+}
 #: The peak slider reference speed 0.3 * 2.5133 m/s.
 PEAK_SPEED = 0.3 * 2.5133
 #: A completed run whose RMS e4 exceeds this, m (10 mm, 1/60 of the 0.6 m stroke; 20 times
@@ -151,7 +166,7 @@ def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
     for preset in presets:
         for plant, scale in PLANTS:
             runs = [(c, rep.results[(preset, plant, c)]) for c, _ in CONTROLLERS]
-            plant_txt = "nominal plant" if scale == 1.0 else f"plant {scale:g}x heavier"
+            plant_txt = PLANT_TEXT[plant]
             suffix = f"{preset}_{plant}"
 
             def title(what: str, plant_txt: str = plant_txt, preset: str = preset) -> str:
@@ -401,6 +416,7 @@ def reproduce(
                         "nominal": nominal,
                         "window": window,
                         "label": f"{p}/{plant}/{c}",
+                        **DISTURBANCES.get(plant, {}),
                     }
                 )
     results = simulate_many(scenarios)
@@ -421,8 +437,10 @@ def reproduce(
         "",
         f"Presets: {', '.join(presets)}. Horizon {t_final:g} s at dt = {dt:g} s; metrics over "
         f"t in [{window[0]:g}, {window[1]:g}] s (observer: after 0.5 s). Plants: nominal "
-        "(paper's Table 1, masses 1 kg) and 30% heavier (true masses and inertias x1.3, "
-        "controllers on the nominal model).",
+        "(paper's Table 1, masses 1 kg), 30% heavier (true masses and inertias x1.3, "
+        "controllers on the nominal model) and disturbed ("
+        + PLANT_TEXT["disturbed"]
+        + "; the controllers are not told). Every tuned controller is held to 40 N.",
         "",
         rep.table_md,
         "",

@@ -499,6 +499,19 @@ fn closed_loop_batch<'py>(
             .map_err(|_| Error::type_("scenarios", format!("item {i} must be a dict")))?;
         parsed.push(scenario(&d)?);
     }
+    // The whole batch is held at once: its records and, after, their arrays (36 columns of
+    // f64 per sample). A batch beyond the machine's memory is a MemoryError before any run.
+    let per_sample = size_of::<Sample>() + 36 * size_of::<f64>();
+    let bytes = parsed
+        .iter()
+        .map(|(s, _)| s.run.steps().saturating_mul(per_sample))
+        .fold(0usize, usize::saturating_add);
+    slidercrank_sim::plant::check_memory(bytes).map_err(|b| {
+        Error::Memory(format!(
+            "the runs need {:.2} GB of record and arrays, more than this machine can give",
+            b as f64 / 1e9
+        ))
+    })?;
     let specs: Vec<Scenario> = parsed.iter().map(|(s, _)| s.clone()).collect();
     let results = py.detach(|| run_batch(&specs));
     let out = PyList::empty(py);

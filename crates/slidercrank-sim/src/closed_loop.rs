@@ -338,7 +338,7 @@ impl fmt::Display for ClosedLoopError {
             ),
             ClosedLoopError::OutOfMemory(b) => write!(
                 f,
-                "the record of the run needs {:.1} GB, which could not be reserved",
+                "the record of the run needs {:.2} GB, more than this machine can give",
                 *b as f64 / 1e9
             ),
         }
@@ -465,6 +465,8 @@ pub struct ClosedLoopRun {
 impl ClosedLoopRun {
     /// An empty record with room for `n` samples, or a memory error (no abort).
     fn with_capacity(n: usize, dt: f64) -> Result<Self, ClosedLoopError> {
+        crate::plant::check_memory(n.saturating_mul(size_of::<Sample>()))
+            .map_err(ClosedLoopError::OutOfMemory)?;
         let mut samples = Vec::new();
         samples
             .try_reserve_exact(n)

@@ -62,6 +62,49 @@ fn c<T: RealField + Copy>(x: f64) -> T {
 /// error from the reservation instead of an abort.
 pub const MAX_SAMPLES: usize = 50_000_000;
 
+/// Memory this process may still take, bytes: the smaller of the kernel's `MemAvailable` and
+/// the room left under a cgroup limit (v2 or v1), or `None` where neither can be read (then
+/// only the fallible reservation guards an allocation).
+///
+/// With overcommit a reservation beyond the machine's memory succeeds and the process is
+/// killed later, while the record fills in; runs therefore compare their size with this first.
+pub fn available_memory() -> Option<u64> {
+    let read = |p: &str| std::fs::read_to_string(p).ok();
+    let num = |s: Option<String>| s.and_then(|s| s.trim().parse::<u64>().ok());
+    let mut best: Option<u64> = None;
+    let mut take = |v: u64| best = Some(best.map_or(v, |b| b.min(v)));
+    if let Some(info) = read("/proc/meminfo") {
+        if let Some(kb) = info
+            .lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse::<u64>().ok())
+        {
+            take(kb.saturating_mul(1024));
+        }
+    }
+    for (limit, used) in [
+        ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+        (
+            "/sys/fs/cgroup/memory/memory.limit_in_bytes",
+            "/sys/fs/cgroup/memory/memory.usage_in_bytes",
+        ),
+    ] {
+        if let (Some(l), Some(u)) = (num(read(limit)), num(read(used))) {
+            take(l.saturating_sub(u));
+        }
+    }
+    best
+}
+
+/// `Err(bytes)` when `bytes` exceed [`available_memory`].
+pub fn check_memory(bytes: usize) -> Result<(), usize> {
+    match available_memory() {
+        Some(avail) if bytes as u64 > avail => Err(bytes),
+        _ => Ok(()),
+    }
+}
+
 /// Why a plant could not be built or stepped.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlantError {
@@ -107,7 +150,7 @@ impl fmt::Display for PlantError {
             }
             PlantError::OutOfMemory(b) => write!(
                 f,
-                "the record of the run needs {:.1} GB, which could not be reserved",
+                "the record of the run needs {:.2} GB, more than this machine can give",
                 *b as f64 / 1e9
             ),
         }
@@ -804,6 +847,7 @@ impl<T: RealField + Copy> OpenLoopRun<T> {
             return Err(PlantError::TooManySamples(n));
         }
         let bytes = (n + 1) * (size_of::<OpenLoopSample<T>>() + size_of::<T>());
+        check_memory(bytes).map_err(PlantError::OutOfMemory)?;
         self.samples
             .try_reserve(n + 1)
             .and_then(|()| self.force.try_reserve(n))

@@ -74,11 +74,17 @@ fn bad_overrides_are_named() {
     let e = build_controller(&spec, &Params::paper(), None)
         .err()
         .unwrap();
-    assert_eq!(e.argument(), Some("smc"));
+    // Named as the user spells it, by the schema's range.
+    assert_eq!(e, ClosedLoopError::Setting("kb", "must be >= 0"));
+    assert_eq!(e.to_string(), "kb must be >= 0");
     spec.overrides = vec![("kb".into(), f64::NAN)];
     assert_eq!(
         build_controller(&spec, &Params::paper(), None).err(),
-        Some(ClosedLoopError::NonFinite("kb"))
+        Some(ClosedLoopError::Setting("kb", "must be finite"))
+    );
+    assert_eq!(
+        build_observer(Preset::Tuned, &Params::paper(), &[("observer.wn".into(), 0.0)]).err(),
+        Some(ClosedLoopError::Setting("wn", "must be > 0"))
     );
     assert_eq!(
         build_observer(
@@ -126,10 +132,11 @@ fn tuned_presets_track_the_nominal_plant() {
     for (k, rms, fmax) in [
         (ControllerKind::Hybrid, 1e-3, 40.0 + 1e-9),
         (ControllerKind::Smc, 5e-3, 40.0 + 1e-9),
-        (ControllerKind::ComputedTorque, 2e-2, 60.0),
-        (ControllerKind::ComputedTorqueFull, 1e-5, 40.0),
-        (ControllerKind::Wnn, 1e-3, 60.0),
-        (ControllerKind::Pid, 1e-3, 60.0),
+        // Every tuned controller carries the same 40 N limit.
+        (ControllerKind::ComputedTorque, 2e-2, 40.0 + 1e-9),
+        (ControllerKind::ComputedTorqueFull, 1e-5, 40.0 + 1e-9),
+        (ControllerKind::Wnn, 1e-3, 40.0 + 1e-9),
+        (ControllerKind::Pid, 1e-3, 40.0 + 1e-9),
     ] {
         let run = run_scenario(&scenario(k, Preset::Tuned, 4.0)).unwrap();
         assert!(run.status.is_completed(), "{k:?}: {}", run.status);
@@ -205,7 +212,7 @@ fn observer_model_term_and_ki_overrides() {
         .unwrap_err();
         assert_eq!(
             err,
-            ClosedLoopError::OutOfRange("observer.model_term"),
+            ClosedLoopError::Setting("model_term", "is not one of its choices"),
             "{bad}"
         );
     }
