@@ -42,9 +42,7 @@ SCENARIOS: dict[str, dict[str, object]] = {
 
 def main() -> None:
     controllers = CONTROLLERS
-    runs = [
-        {"controller": c, "t_final": T, **kw} for kw in SCENARIOS.values() for c in controllers
-    ]
+    runs = [{"controller": c, "t_final": T, **kw} for kw in SCENARIOS.values() for c in controllers]
     results = iter(sc.simulate_many(runs))
     print("| scenario | controller | status | RMS e4 [mm] | max e4 [mm] | max F1 [N] |")
     print("|---|---|---|---|---|---|")

@@ -74,14 +74,26 @@ REFERENCE_CASES: list[tuple[Any, type[Exception], str]] = [
     (lambda: sc.PointToPoint(start=0.1, end=INF, duration=1.0), ValueError, "end"),
     (lambda: sc.MultiSine(offset=0.3, amplitudes=[], omegas=[]), ValueError, "amplitudes"),
     (lambda: sc.MultiSine(offset=0.3, amplitudes=[0.1], omegas=[1, 2]), ValueError, "omegas"),
-    (lambda: sc.MultiSine(offset=0.3, amplitudes=[0.1] * 9, omegas=[1] * 9), ValueError, "amplitudes"),
+    (
+        lambda: sc.MultiSine(offset=0.3, amplitudes=[0.1] * 9, omegas=[1] * 9),
+        ValueError,
+        "amplitudes",
+    ),
     (lambda: sc.SampledReference([0.0, 1.0, 3.0], [0.3, 0.3, 0.3]), ValueError, "uniform"),
     (lambda: sc.SampledReference([0.0], [0.3]), ValueError, "t"),
     (lambda: sc.SampledReference([0.0, 1.0], [0.3]), ValueError, "a"),
     (lambda: sc.SampledReference([1.0, 0.0], [0.3, 0.3]), ValueError, "increasing"),
     (lambda: sc.SampledReference([0.0, 1.0], [0.3, NAN]), ValueError, "a"),
-    (lambda: sc.PointToPoint(start=0.1, end=0.7, duration=1.0).validate(), ValueError, "point_to_point"),
-    (lambda: sc.PointToPoint(start=0.0, end=0.5, duration=1.0).validate(), ValueError, "dead centre"),
+    (
+        lambda: sc.PointToPoint(start=0.1, end=0.7, duration=1.0).validate(),
+        ValueError,
+        "point_to_point",
+    ),
+    (
+        lambda: sc.PointToPoint(start=0.0, end=0.5, duration=1.0).validate(),
+        ValueError,
+        "dead centre",
+    ),
     (lambda: sc.Sine().sample([[0.0]]), ValueError, "t"),
 ]
 
@@ -209,4 +221,4 @@ def test_slider_crank_property(params: dict[str, Any]) -> None:
         mech = sc.SliderCrank(**params)
     except ERRORS:
         return
-    assert mech.stroke() > 0
+    assert mech.stroke > 0

@@ -17,9 +17,7 @@ PAPER = sc.SliderCrank()
 SCENARIOS: dict[str, dict[str, object]] = {
     "paper_sine": {"reference": sc.Sine()},
     "small_sine": {"reference": sc.Sine(offset=0.3, amplitude=0.1, omega=1.5)},
-    "point_to_point": {
-        "reference": sc.PointToPoint(start=0.1, end=0.5, t_start=0.5, duration=1.5)
-    },
+    "point_to_point": {"reference": sc.PointToPoint(start=0.1, end=0.5, t_start=0.5, duration=1.5)},
     "multi_sine": {
         "reference": sc.MultiSine(
             offset=0.3, amplitudes=[0.08, 0.04, 0.02], omegas=[1.0, 2.3, 4.1], phases=[0, 1, 2]

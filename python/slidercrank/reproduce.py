@@ -164,7 +164,7 @@ def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
         "computed_torque_full": {"color": "0.35", "lw": 1.0, "ls": ":"},
     }
     for preset in presets:
-        for plant, scale in PLANTS:
+        for plant, _ in PLANTS:
             runs = [(c, rep.results[(preset, plant, c)]) for c, _ in CONTROLLERS]
             plant_txt = PLANT_TEXT[plant]
             suffix = f"{preset}_{plant}"
