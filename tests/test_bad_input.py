@@ -6,6 +6,7 @@ accepts only a result or one of those errors."""
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -148,8 +149,9 @@ ERRORS = (ValueError, TypeError, MemoryError)
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    t_final=st.one_of(st.floats(-1.0, 0.3), finite, st.none()),
-    dt=st.one_of(st.floats(-1e-3, 0.05), st.none()),
+    # Sizes stay small (a legal run of 1e8 samples is not bad input, only slow).
+    t_final=st.one_of(st.floats(-1.0, 0.3), st.sampled_from([NAN, INF, -INF, 1e300]), st.none()),
+    dt=st.one_of(st.floats(-1e-3, 0.0), st.floats(1e-4, 0.05), st.sampled_from([NAN, 1e-300])),
     friction=anything,
     coulomb=anything,
     load_torque=anything,
@@ -159,12 +161,17 @@ ERRORS = (ValueError, TypeError, MemoryError)
     controller=st.sampled_from(["hybrid", "smc", "pid", "wnn", "nope", 3]),
 )
 def test_simulate_property(**kw: Any) -> None:
-    try:
-        res = sc.simulate(**kw)
-    except ERRORS:
-        return
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            res = sc.simulate(**kw)
+        except ERRORS:
+            return
     assert np.all(np.isfinite(res.force))
     assert len(res.t) > 0
+    # Never a silent NaN: NaN metrics come with a warning naming the window.
+    if not math.isfinite(res.metrics["rms_e4"]):
+        assert any("holds no sample" in str(w.message) for w in caught), res.metrics
 
 
 @settings(max_examples=60, deadline=None)
