@@ -8,6 +8,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from slidercrank.cli import main
@@ -107,8 +108,13 @@ def test_reproduce_paper_reports_the_run_that_completes_but_tracks_badly(tmp_pat
     assert rms_mm > 100.0
     head = f"preset 'paper', heavy plant: {LABELS['wnn']}"
     assert _poor_tracking(head, rms_mm) in rep.statements, rep.statements
-    # Every other paper run stopped, and says so.
+    # Every other paper run on the nominal and heavy plants stopped, and says so; on the
+    # disturbed plant every run that stopped says so too.
     for (_, plant, c), r in rep.results.items():
+        if plant == "disturbed":
+            if not r.completed:
+                assert f"preset 'paper', {plant} plant: {LABELS[c]} {r.message}." in rep.statements
+            continue
         if (plant, c) != ("heavy", "wnn"):
             assert r.status == "diverged", (plant, c)
             assert f"preset 'paper', {plant} plant: {LABELS[c]} {r.message}." in rep.statements
@@ -119,9 +125,16 @@ def test_reproduce_tuned_poor_tracking_bound(tmp_path: Path) -> None:
     # The tuned runs all stay below the bound (the paper-form computed torque, the worst, at
     # about 7 mm): no poor-tracking statement, and the bound is 10 mm.
     assert POOR_TRACKING_RMS_E4 == 10e-3
+    # (On the nominal and heavy plants; on the disturbed plant the paper-form computed torque
+    # needs longer than 3 s to come below it: 7.9 mm over [2.5, 10] s.)
     rep = reproduce(tmp_path, "tuned", t_final=3.0, dpi=20, quiet=True)
-    assert all(r.metrics["rms_e4"] <= POOR_TRACKING_RMS_E4 for r in rep.results.values())
-    assert not any("tracks with RMS e4" in x for x in rep.statements), rep.statements
+    undisturbed = {k: r for k, r in rep.results.items() if k[1] != "disturbed"}
+    assert all(r.metrics["rms_e4"] <= POOR_TRACKING_RMS_E4 for r in undisturbed.values())
+    assert not any(
+        "tracks with RMS e4" in x and "disturbed plant" not in x for x in rep.statements
+    ), rep.statements
+    # Every tuned controller is held to the common 40 N limit.
+    assert all(np.max(np.abs(r.force)) <= 40.0 + 1e-9 for r in rep.results.values())
 
 
 @pytest.mark.parametrize("argv", [["reproduce", "--help"], ["--help"]])

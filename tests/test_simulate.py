@@ -302,7 +302,7 @@ def test_paper_preset_divergence_is_reported(controller: str, heavy: bool) -> No
         ({"plant": "heavy"}, TypeError, "plant"),
         ({"nominal": 1.0}, TypeError, "nominal"),
         ({"true_velocity": "yes"}, TypeError, "true_velocity"),
-        ({"controller": {"kind": "smc", "bogus": 1.0}}, ValueError, "controller"),
+        ({"controller": {"kind": "smc", "bogus": 1.0}}, ValueError, "^bogus is not a setting"),
         ({"controller": {"kind": "smc", "kb": -1.0}}, ValueError, "kb"),
         ({"controller": {"kind": "smc", "observer": {"nope": 1.0}}}, ValueError, "observer nope"),
         ({"quant_m": -1.0}, ValueError, "quant_m"),
