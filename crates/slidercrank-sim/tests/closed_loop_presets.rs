@@ -83,7 +83,12 @@ fn bad_overrides_are_named() {
         Some(ClosedLoopError::Setting("kb", "must be finite"))
     );
     assert_eq!(
-        build_observer(Preset::Tuned, &Params::paper(), &[("observer.wn".into(), 0.0)]).err(),
+        build_observer(
+            Preset::Tuned,
+            &Params::paper(),
+            &[("observer.wn".into(), 0.0)]
+        )
+        .err(),
         Some(ClosedLoopError::Setting("wn", "must be > 0"))
     );
     assert_eq!(
