@@ -4,7 +4,7 @@ and max |F1|, as a Markdown table.
     .venv/bin/python examples/scenarios_table.py
 
 Runs the same scenarios as tests/test_scenarios.py, 10 s each at 1 kHz, metrics over the
-default window [2.5, 10] s, on the nominal plant with the tuned presets (40 N limit).
+default window [2.5, 10] s (the point-to-point move: [0.5, 3] s), on the nominal plant with the tuned presets (40 N limit).
 """
 
 from __future__ import annotations
@@ -19,8 +19,10 @@ GRID = np.arange(0.0, T + 1e-9, 0.05)
 SCENARIOS: dict[str, dict[str, object]] = {
     "paper sine 0.3 + 0.3 sin(2.5133 t)": {"reference": sc.Sine()},
     "sine 0.3 + 0.1 sin(1.5 t)": {"reference": sc.Sine(offset=0.3, amplitude=0.1, omega=1.5)},
-    "point-to-point 0.1 -> 0.5 m in 1.5 s (at 0.5 s)": {
-        "reference": sc.PointToPoint(start=0.1, end=0.5, t_start=0.5, duration=1.5)
+    # The move is over at 2 s: measured over [0.5, 3] s, the move and its settling.
+    "point-to-point 0.1 -> 0.5 m in 1.5 s (at 0.5 s), window [0.5, 3] s": {
+        "reference": sc.PointToPoint(start=0.1, end=0.5, t_start=0.5, duration=1.5),
+        "window": (0.5, 3.0),
     },
     "multi-sine 0.3 + 0.08/0.04/0.02 m at 1.0/2.3/4.1 rad/s": {
         "reference": sc.MultiSine(
