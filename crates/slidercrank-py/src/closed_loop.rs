@@ -160,7 +160,7 @@ fn spelled(key: &str) -> String {
 /// Reads one setting's value by its schema type; errors name the setting.
 fn setting_value(key: &str, s: &Setting, v: &Bound<'_, PyAny>) -> Result<f64> {
     let name = spelled(key);
-    let is_bool = v.is_instance_of::<PyBool>() || v.get_type().name()?.to_string() == "bool_";
+    let is_bool = v.is_instance_of::<PyBool>() || v.get_type().name()? == "bool_";
     let x = match s.ty {
         SettingType::Bool => {
             if !is_bool {
