@@ -4,7 +4,8 @@ and max |F1|, as a Markdown table.
     .venv/bin/python examples/scenarios_table.py
 
 Runs the same scenarios as tests/test_scenarios.py, 10 s each at 1 kHz, metrics over the
-default window [2.5, 10] s (the point-to-point move: [0.5, 3] s), on the nominal plant with the tuned presets (40 N limit).
+default window [2.5, 10] s (the point-to-point move: [0.5, 3] s), on the nominal plant with
+the tuned presets (40 N limit).
 """
 
 from __future__ import annotations
