@@ -92,7 +92,7 @@ def test_a_bad_scenario_is_named_by_index_before_anything_runs() -> None:
     # The native check names the index too (a key only the native parser refuses).
     spec = _scenario(t_final=0.1)
     with pytest.raises(ValueError, match=r"^scenarios\[5\]: bogus is not a known argument"):
-        _native.closed_loop_check([spec, {**spec, "bogus": 1.0}], first_index=4)
+        _native.closed_loop_batch_check([spec, {**spec, "bogus": 1.0}], first_index=4)
 
 
 @pytest.mark.parametrize(

@@ -19,7 +19,14 @@ with ``sc.sweep``, and the paper's numerical example with ``sc.reproduce(out_dir
 (``docs/python.md``).
 """
 
-from slidercrank._native import SliderCrank, __version__
+from slidercrank._native import (
+    MultiSine,
+    PointToPoint,
+    SampledReference,
+    Sine,
+    SliderCrank,
+    __version__,
+)
 from slidercrank.batch import BatchError, SweepResult, simulate_many, sweep
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, teacher_data, train
@@ -30,9 +37,12 @@ from slidercrank.simulate import (
     ControllerConfig,
     HybridConfig,
     PidConfig,
+    Setting,
     SimulationResult,
     SmcConfig,
     WnnConfig,
+    observer_settings,
+    settings,
     simulate,
 )
 
@@ -43,18 +53,25 @@ __all__ = [
     "ComputedTorqueFullConfig",
     "ControllerConfig",
     "HybridConfig",
+    "MultiSine",
     "OpenLoopResult",
     "PidConfig",
+    "PointToPoint",
     "Reproduction",
+    "SampledReference",
+    "Setting",
     "SimulationResult",
+    "Sine",
     "SliderCrank",
     "SmcConfig",
     "SweepResult",
     "WnnConfig",
     "__version__",
     "default_initial_state",
+    "observer_settings",
     "open_loop",
     "reproduce",
+    "settings",
     "simulate",
     "simulate_many",
     "sweep",

@@ -191,7 +191,7 @@ def _run_executor(
     n = len(specs)
     size = chunk_size or max(1, min(MAX_DEFAULT_CHUNK, math.ceil(n / 8)))
     # Validate here, not on a worker: a typo must fail before a cluster spends time on it.
-    _native.closed_loop_check(specs)
+    _native.closed_loop_batch_check(specs)
     futures: dict[cf.Future[list[Outcome]], tuple[int, int]] = {}
     out: list[Outcome | None] = [None] * n
     try:

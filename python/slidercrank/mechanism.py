@@ -237,8 +237,11 @@ def open_loop(
     atol: float = 1e-12,
     *,
     friction: float = 0.0,
-    load_torque: float = 0.0,
+    load_torque: ArrayLike | None = None,
     max_steps: int = 100_000,
+    coulomb: float = 0.0,
+    coulomb_band: float | None = None,
+    disturbance_force: ArrayLike | None = None,
 ) -> OpenLoopResult:
     """Runs the plant open loop: ``force[k]`` on the slider, held for ``dt`` each.
 
@@ -263,10 +266,17 @@ def open_loop(
         Relative and absolute tolerances of the integrator (> 0).
     friction : float
         Viscous friction on the crank, N m s/rad (>= 0).
-    load_torque : float
-        Constant load torque on the crank, N m.
+    load_torque : float or array_like, shape (N,), optional
+        Load torque on the crank, N m: one value, or one per force, held like it.
     max_steps : int
         Integration steps allowed per sample (> 0).
+    coulomb : float
+        Coulomb friction on the crank, N m (>= 0), smoothed over ``coulomb_band``.
+    coulomb_band : float, optional
+        Speed band of the Coulomb friction's smoothing, rad/s (> 0; default as in
+        :func:`slidercrank.simulate`).
+    disturbance_force : float or array_like, shape (N,), optional
+        Force on the slider added to F1, N: one value, or one per force, held like it.
 
     Returns
     -------
@@ -283,6 +293,9 @@ def open_loop(
         ``force``, ...).
     RuntimeError
         If the integrator gives up (step size too small, ``max_steps`` used up).
+    MemoryError
+        If the record would exceed the sample cap shared with the closed loop, or the memory
+        the machine has.
 
     Examples
     --------
@@ -302,6 +315,9 @@ def open_loop(
         friction=friction,
         load_torque=load_torque,
         max_steps=max_steps,
+        coulomb=coulomb,
+        coulomb_band=coulomb_band,
+        disturbance_force=disturbance_force,
     )
     return OpenLoopResult(
         t=raw["t"],

@@ -85,7 +85,7 @@ fn run_one(s: &Scenario) -> Outcome {
 /// one's error, its message starting with `scenarios[first_index + i]`.
 #[pyfunction]
 #[pyo3(signature = (scenarios, first_index=0))]
-fn closed_loop_check(
+fn closed_loop_batch_check(
     py: Python<'_>,
     scenarios: &Bound<'_, PyList>,
     first_index: usize,
@@ -223,6 +223,6 @@ fn closed_loop_batch_run<'py>(
 /// Adds this part's functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(closed_loop_batch_run, m)?)?;
-    m.add_function(wrap_pyfunction!(closed_loop_check, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop_batch_check, m)?)?;
     Ok(())
 }

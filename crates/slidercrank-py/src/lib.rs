@@ -11,6 +11,7 @@ mod closed_loop;
 mod errors;
 mod mechanism;
 mod network;
+mod reference;
 mod simulation;
 
 /// The native module `slidercrank._native`.
@@ -22,5 +23,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     simulation::register(m)?;
     closed_loop::register(m)?;
     batch::register(m)?;
+    reference::register(m)?;
     Ok(())
 }
