@@ -899,8 +899,35 @@ impl PySliderCrank {
         ))
     }
 
-    /// The plant as a python-control `NonlinearIOSystem` (input F1; outputs a, da, theta1;
-    /// states theta1, omega), built by `slidercrank.interop.as_iosys` (needs `control`).
+    /// The plant as a python-control `NonlinearIOSystem`.
+    ///
+    /// Input F1 (N); outputs a (m), da (m/s), theta1 (rad); states theta1 (rad), omega
+    /// (rad/s); parameters `friction` (N m s/rad) and `load_torque` (N m). Built by
+    /// `slidercrank.interop.as_iosys` (needs `pip install 'slidercrank[control]'`).
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str, optional
+    ///     The system's name (default ``"slidercrank"``).
+    ///
+    /// Returns
+    /// -------
+    /// control.NonlinearIOSystem
+    ///     The plant.
+    ///
+    /// Raises
+    /// ------
+    /// TypeError
+    ///     If ``name`` is not a str.
+    /// ImportError
+    ///     If python-control is not installed.
+    ///
+    /// Examples
+    /// --------
+    /// >>> import slidercrank as sc
+    /// >>> sys = sc.SliderCrank().as_iosys(name="plant")
+    /// >>> sys.ninputs, sys.noutputs, sys.nstates
+    /// (1, 3, 2)
     #[pyo3(signature = (name=None))]
     // (`name` is checked in Python, where the message names it like every other argument's.)
     fn as_iosys<'py>(
