@@ -19,9 +19,13 @@ use slidercrank_sim::train::{
     self, OptimizerKind, Sequence, TeacherDataConfig, TrainConfig, TrainError, TrainReport,
 };
 
-use slidercrank_sim::closed_loop::presets::tuned_hybrid_config;
-
 use slidercrank_control::model::SliderCrank;
+
+/// The tuned hybrid's configuration (its network, input spec, output scale and observer): the
+/// one constructor firmware uses too.
+fn tuned_hybrid_config() -> slidercrank_control::hybrid::HybridConfig<f64, 5, 8> {
+    slidercrank_control::hybrid::HybridConfig::tuned_project()
+}
 
 use crate::arrays::{positive, read_array, shape_str, vec_to_py1};
 use crate::errors::{Error, Result};
