@@ -322,10 +322,12 @@ pub fn wavelet<T: RealField + Copy>(z: T) -> (T, T) {
 pub struct Srwnn<T, const NI: usize, const NW: usize> {
     weights: Weights<T, NI, NW>,
     config: SrwnnConfig<T>,
-    /// `states[cur]` is the recurrent state; a step is computed into the other one and
-    /// committed by flipping `cur` (no copy, and nothing changes if the step fails).
+    /// `states[cur as usize]` is the recurrent state; a step is computed into the other one and
+    /// committed by flipping `cur` (no copy, and nothing changes if the step fails). A `bool`
+    /// rather than a `usize` so that the index is provably in bounds: no bounds check, no
+    /// panic path in a step.
     states: [SrwnnState<T, NI, NW>; 2],
-    cur: usize,
+    cur: bool,
     sens_clips: u32,
     /// Per-step scratch (not part of the network's value).
     tmp: Scratch<T, NI, NW>,
@@ -384,7 +386,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
             weights,
             config,
             states: [SrwnnState::zeros(); 2],
-            cur: 0,
+            cur: false,
             sens_clips: 0,
             tmp: Scratch::zeros(),
             wnext: Weights::zeros(),
@@ -459,7 +461,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
 
     /// The recurrent state (memory and sensitivities).
     pub fn state(&self) -> &SrwnnState<T, NI, NW> {
-        &self.states[self.cur]
+        &self.states[usize::from(self.cur)]
     }
 
     /// Restores a recurrent state; non-finite state is rejected, and memory beyond the range
@@ -473,13 +475,13 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if state.memory.iter().flatten().any(|v| v.abs() > bound + tol) {
             return Err(SrwnnError::InvalidConfig("state.memory"));
         }
-        self.states[self.cur] = state;
+        self.states[usize::from(self.cur)] = state;
         Ok(())
     }
 
     /// Zeroes the memory `phi_jk(n-1)`, the recurrent sensitivities and the clip counter.
     pub fn reset(&mut self) {
-        self.states[self.cur] = SrwnnState::zeros();
+        self.states[usize::from(self.cur)] = SrwnnState::zeros();
         self.sens_clips = 0;
     }
 
@@ -712,7 +714,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     #[inline(always)]
     pub(crate) fn compute(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
         let [s0, s1] = &mut self.states;
-        let (old, next) = if self.cur == 0 {
+        let (old, next) = if !self.cur {
             (&*s0, s1)
         } else {
             (&*s1, s0)
@@ -725,7 +727,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// clip count); returns its output.
     #[inline]
     pub(crate) fn commit(&mut self) -> T {
-        self.cur ^= 1;
+        self.cur = !self.cur;
         self.sens_clips = self.sens_clips.saturating_add(self.tmp.clips);
         self.tmp.y
     }
@@ -733,7 +735,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// The state a computed step is written into.
     #[inline(always)]
     fn next_state(&self) -> &SrwnnState<T, NI, NW> {
-        &self.states[self.cur ^ 1]
+        &self.states[usize::from(!self.cur)]
     }
 
     /// Writes `dy/dW` of the computed (not yet committed) step into `out`. On a non-finite
@@ -769,7 +771,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
             wnext,
             ..
         } = self;
-        let (old, next) = (&states[*cur], &states[*cur ^ 1]);
+        let (old, next) = (&states[usize::from(*cur)], &states[usize::from(!*cur)]);
         train_update(weights, config.d_min, old, next, tmp, x, mode, lr, e, wnext)
     }
 }

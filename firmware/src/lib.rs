@@ -1,0 +1,242 @@
+//! The computation the firmware runs, shared by the Cortex-M binaries and the host binary that
+//! checks them bit for bit.
+//!
+//! A closed loop at 1 kHz: the observer + hybrid controller of `slidercrank-control` against a
+//! stand-in plant (the model's reduced equation, semi-implicit Euler, in the same precision),
+//! tracking the paper's sine reference. Every commanded force goes into an FNV-1a hash of its
+//! bit pattern, so two runs agree only if every force is bit-identical.
+//!
+//! The controller the firmware runs is named once, in [`firmware_config`].
+#![no_std]
+
+use nalgebra::Vector4;
+use slidercrank_control::control::{ConfigError, ControlOutput, Controller};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig, InputSpec, ObservedController};
+use slidercrank_control::model::SliderCrank;
+use slidercrank_control::reference::{ReferenceSample, SineReference};
+use slidercrank_control::srwnn::Weights;
+use slidercrank_control::{c, Real};
+
+/// The SRWNN weights of the tuned preset, read in place from the simulator crate (generated
+/// there; only their size and values matter here, for the tuned-size step cost).
+#[path = "../../crates/slidercrank-sim/src/closed_loop/tuned_weights.rs"]
+#[allow(missing_docs)]
+mod tuned_weights;
+
+/// Samples of one closed-loop run (2 s at 1 kHz, one period of the paper's reference is 2.5 s).
+pub const STEPS: usize = 2000;
+/// The sample time, s.
+pub const DT_S: f64 = 1e-3;
+
+/// Input and product-node counts of the network the firmware runs.
+pub const FW_NI: usize = 2;
+/// See [`FW_NI`].
+pub const FW_NW: usize = 2;
+
+/// The controller configuration the firmware runs: the paper's hybrid (2 x 2 SRWNN). Switching
+/// the firmware to the tuned controller is this function's body (and the sizes above).
+pub fn firmware_config<T: Real>() -> HybridConfig<T, FW_NI, FW_NW> {
+    HybridConfig::paper()
+}
+
+/// The tuned-size (5 x 8) hybrid on the tuned weights and inputs, for its step cost. Gains do
+/// not change the cost of a step, so `HybridConfig::tuned`'s are used as they are.
+pub fn tuned_size_config<T: Real>() -> Option<HybridConfig<T, 5, 8>> {
+    let mut w = Weights::<T, 5, 8>::zeros();
+    for (i, v) in tuned_weights::TUNED_WEIGHTS.iter().enumerate() {
+        w.set(i, c(v)).ok()?;
+    }
+    Some(HybridConfig::tuned(w, InputSpec::extended()))
+}
+
+/// The observer (from the configuration's own observer settings) in front of the hybrid.
+pub fn observed<T: Real, const NI: usize, const NW: usize>(
+    cfg: HybridConfig<T, NI, NW>,
+) -> Result<ObservedController<T, Hybrid<T, NI, NW>>, ConfigError> {
+    let observer = cfg.observer;
+    ObservedController::new(observer, Hybrid::new(cfg)?)
+}
+
+/// The stand-in plant and the reference: the model's reduced equation
+/// `theta1'' = f(theta1, omega1, F1)` integrated by semi-implicit Euler at the sample time.
+#[derive(Clone, Copy, Debug)]
+pub struct Plant<T: Real> {
+    mech: SliderCrank<T>,
+    reference: SineReference<T>,
+    theta: T,
+    omega: T,
+    t: T,
+    dt: T,
+}
+
+impl<T: Real> Plant<T> {
+    /// The paper's mechanism and reference, started on the reference.
+    pub fn paper() -> Self {
+        let mech = SliderCrank::<T>::paper();
+        let reference = SineReference::<T>::paper();
+        let (theta, omega) = reference.initial_state(&mech);
+        Plant {
+            mech,
+            reference,
+            theta,
+            omega,
+            t: T::zero(),
+            dt: c(DT_S),
+        }
+    }
+
+    /// The sample time, s.
+    pub fn dt(&self) -> T {
+        self.dt
+    }
+
+    /// The measured positions `q` now.
+    pub fn measurement(&self) -> Vector4<T> {
+        self.mech.kinematics(self.theta).q
+    }
+
+    /// The initial positions and velocities (for the observer's reset).
+    pub fn initial(&self) -> (Vector4<T>, Vector4<T>) {
+        self.mech.state_from_reduced(self.theta, self.omega)
+    }
+
+    /// The reference now.
+    pub fn reference(&self) -> ReferenceSample<T> {
+        self.reference.sample(&self.mech, self.t)
+    }
+
+    /// Holds `force` (N) over one sample.
+    pub fn advance(&mut self, force: T) {
+        let acc = self
+            .mech
+            .reduced_acceleration(self.theta, self.omega, force, T::zero());
+        self.omega += acc * self.dt;
+        self.theta += self.omega * self.dt;
+        self.t += self.dt;
+    }
+}
+
+/// The bit pattern of a float, widened to 64 bits.
+pub trait Bits: Real {
+    /// `to_bits` as a `u64`.
+    fn bits64(self) -> u64;
+}
+impl Bits for f32 {
+    fn bits64(self) -> u64 {
+        u64::from(self.to_bits())
+    }
+}
+impl Bits for f64 {
+    fn bits64(self) -> u64 {
+        self.to_bits()
+    }
+}
+
+/// FNV-1a over 64-bit words (8 bytes each, little-endian).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fnv1a(pub u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    /// Feeds one word.
+    pub fn word(&mut self, w: u64) {
+        for b in w.to_le_bytes() {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+/// The result of a closed-loop run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Summary {
+    /// FNV-1a hash of every commanded force's bits, in order.
+    pub hash: u64,
+    /// Bits of the last force.
+    pub last: u64,
+    /// Samples whose output carried a fault flag.
+    pub faults: u32,
+    /// Samples whose force was not finite (must be 0).
+    pub non_finite: u32,
+}
+
+/// Runs `ctrl` (already constructed) for `steps` samples against the plant; `each` sees every
+/// output.
+pub fn run<T: Bits, C: Controller<T>>(
+    ctrl: &mut ObservedController<T, C>,
+    steps: usize,
+    mut each: impl FnMut(&ControlOutput<T>),
+) -> Result<Summary, ConfigError> {
+    let mut plant = Plant::<T>::paper();
+    let (q0, _) = plant.initial();
+    ctrl.reset(&q0, &Vector4::zeros())?;
+    let dt = plant.dt();
+    let mut hash = Fnv1a::default();
+    let mut s = Summary {
+        hash: 0,
+        last: 0,
+        faults: 0,
+        non_finite: 0,
+    };
+    for _ in 0..steps {
+        let (_, out) = ctrl.update(&plant.measurement(), &plant.reference(), dt);
+        each(&out);
+        hash.word(out.force.bits64());
+        s.last = out.force.bits64();
+        s.faults += u32::from(out.fault != slidercrank_control::control::Fault::None);
+        s.non_finite += u32::from(!out.force.is_finite());
+        plant.advance(out.force);
+    }
+    s.hash = hash.0;
+    Ok(s)
+}
+
+/// One line of the report both the firmware and the host print, e.g.
+/// `f32 hybrid-2x2 steps=2000 hash=0x... last=0x... faults=0 non_finite=0`.
+pub struct Line<'a> {
+    /// `f32` or `f64`.
+    pub precision: &'a str,
+    /// The controller's name.
+    pub name: &'a str,
+    /// Samples run.
+    pub steps: usize,
+    /// The run's result (or the configuration error).
+    pub summary: Result<Summary, ConfigError>,
+}
+
+impl core::fmt::Display for Line<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} {} steps={} ", self.precision, self.name, self.steps)?;
+        match &self.summary {
+            Ok(s) => write!(
+                f,
+                "hash={:#018x} last={:#018x} faults={} non_finite={}",
+                s.hash, s.last, s.faults, s.non_finite
+            ),
+            Err(e) => write!(f, "config-error={e:?}"),
+        }
+    }
+}
+
+/// Runs the firmware's controller in precision `T` and returns its report line.
+pub fn firmware_run<T: Bits>(precision: &'static str) -> Line<'static> {
+    let summary = observed(firmware_config::<T>()).and_then(|mut ctrl| run(&mut ctrl, STEPS, |_| {}));
+    Line {
+        precision,
+        name: "hybrid-2x2",
+        steps: STEPS,
+        summary,
+    }
+}
+
+/// Every line the firmware prints, in order (`f64` unless the `f32-only` build).
+pub fn report(mut emit: impl FnMut(&Line<'_>)) {
+    emit(&firmware_run::<f32>("f32"));
+    #[cfg(not(feature = "f32-only"))]
+    emit(&firmware_run::<f64>("f64"));
+}
