@@ -41,13 +41,41 @@ pub fn firmware_config<T: Real>() -> HybridConfig<T, FW_NI, FW_NW> {
 
 /// The tuned-size (5 x 8) hybrid on the tuned weights and inputs, for its step cost. Gains do
 /// not change the cost of a step, so `HybridConfig::tuned`'s are used as they are.
-pub fn tuned_size_config<T: Real>() -> Option<HybridConfig<T, 5, 8>> {
-    let mut w = Weights::<T, 5, 8>::zeros();
-    for (i, v) in tuned_weights::TUNED_WEIGHTS.iter().enumerate() {
-        w.set(i, c(v)).ok()?;
-    }
-    Some(HybridConfig::tuned(w, InputSpec::extended()))
+pub fn tuned_size_config<T: Bits>() -> Option<HybridConfig<T, 5, 8>> {
+    Some(HybridConfig::tuned(T::tuned_weights(), InputSpec::extended()))
 }
+
+/// An `f64` weight table rounded to `f32` at compile time (a run-time conversion would link
+/// the software `__aeabi_d2f` into an f32-only image).
+const fn weights_f32<const NI: usize, const NW: usize>(w: &Weights<f64, NI, NW>) -> Weights<f32, NI, NW> {
+    let mut out = Weights {
+        a: [0.0; NI],
+        m: [[0.0; NI]; NW],
+        d: [[0.0; NI]; NW],
+        theta: [[0.0; NI]; NW],
+        w: [0.0; NW],
+    };
+    let mut i = 0;
+    while i < NI {
+        out.a[i] = w.a[i] as f32;
+        let mut j = 0;
+        while j < NW {
+            out.m[j][i] = w.m[j][i] as f32;
+            out.d[j][i] = w.d[j][i] as f32;
+            out.theta[j][i] = w.theta[j][i] as f32;
+            j += 1;
+        }
+        i += 1;
+    }
+    let mut j = 0;
+    while j < NW {
+        out.w[j] = w.w[j] as f32;
+        j += 1;
+    }
+    out
+}
+
+const TUNED_WEIGHTS_F32: Weights<f32, 5, 8> = weights_f32(&tuned_weights::TUNED_WEIGHTS);
 
 /// The observer (from the configuration's own observer settings) in front of the hybrid.
 pub fn observed<T: Real, const NI: usize, const NW: usize>(
@@ -120,15 +148,23 @@ impl<T: Real> Plant<T> {
 pub trait Bits: Real {
     /// `to_bits` as a `u64`.
     fn bits64(self) -> u64;
+    /// The tuned-size weights in this precision.
+    fn tuned_weights() -> Weights<Self, 5, 8>;
 }
 impl Bits for f32 {
     fn bits64(self) -> u64 {
         u64::from(self.to_bits())
     }
+    fn tuned_weights() -> Weights<Self, 5, 8> {
+        TUNED_WEIGHTS_F32
+    }
 }
 impl Bits for f64 {
     fn bits64(self) -> u64 {
         self.to_bits()
+    }
+    fn tuned_weights() -> Weights<Self, 5, 8> {
+        tuned_weights::TUNED_WEIGHTS
     }
 }
 

@@ -74,7 +74,7 @@ use crate::{c, Real};
 
 /// Angle wrapped to `(-pi, pi]`.
 fn wrap_angle<T: Real>(x: T) -> T {
-    let (s, co) = x.sin_cos();
+    let (s, co) = x.native_sin_cos();
     s.atan2(co)
 }
 

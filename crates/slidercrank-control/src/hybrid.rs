@@ -170,12 +170,12 @@ impl<T: Real, const NI: usize> InputSpec<T, NI> {
             Feature::RefPos => r.a,
             Feature::RefVel => r.da,
             Feature::RefAcc => r.dda,
-            Feature::SinRefTheta => r.theta1.sin(),
-            Feature::CosRefTheta => r.theta1.cos(),
+            Feature::SinRefTheta => r.theta1.native_sin(),
+            Feature::CosRefTheta => r.theta1.native_cos(),
             Feature::RefOmega => r.omega1,
             Feature::RefAlpha => r.alpha1,
-            Feature::SinTheta => m.q[0].sin(),
-            Feature::CosTheta => m.q[0].cos(),
+            Feature::SinTheta => m.q[0].native_sin(),
+            Feature::CosTheta => m.q[0].native_cos(),
             Feature::Omega => m.qd[0],
             Feature::SliderVel => m.qd[3],
         }
@@ -414,7 +414,8 @@ pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
 fn inverse_max_authority<T: Real>(model: &crate::model::SliderCrank<T>) -> T {
     let mut b_max = T::zero();
     for i in 0..512 {
-        let th = T::two_pi() * c::<T>(i as f64 / 512.0);
+        // i / 512 is exact in f32 (and so in f64): no f64 arithmetic in the f32 build.
+        let th = T::two_pi() * nalgebra::convert::<f32, T>(i as f32 / 512.0);
         let r = model.reduced(th);
         b_max = b_max.max(r.da * r.da / r.j);
     }
@@ -436,7 +437,7 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             last: ControlOutput::zero(),
             rejected: 0,
             inv_b_max: inverse_max_authority(&cfg.observer.model),
-            weight_norm: net.weights().norm_squared().sqrt(),
+            weight_norm: net.weights().norm_squared().native_sqrt(),
             grad: Weights::zeros(),
             next: Weights::zeros(),
         })
@@ -519,7 +520,7 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
         n2 += sum_sq(out);
     }
     if ad.radius.is_finite() {
-        let n = d2.sqrt();
+        let n = d2.native_sqrt();
         if !n.is_finite() {
             return None;
         }
@@ -612,7 +613,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
                     } else {
                         n2
                     };
-                    self.weight_norm = n2.sqrt();
+                    self.weight_norm = n2.native_sqrt();
                 }
                 None => self.rejected = self.rejected.saturating_add(1),
             }
@@ -634,7 +635,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
     fn reset(&mut self) {
         // The offline weights passed validation in `new`, so this cannot fail.
         let _ = self.net.set_weights(self.w0);
-        self.weight_norm = self.w0.norm_squared().sqrt();
+        self.weight_norm = self.w0.norm_squared().native_sqrt();
         self.net.reset();
         self.smc = SmcState::new();
         self.last = ControlOutput::zero();

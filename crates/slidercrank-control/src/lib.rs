@@ -10,6 +10,7 @@
 pub mod computed_torque;
 pub mod control;
 pub mod hybrid;
+pub mod kernels;
 pub mod model;
 pub mod observer;
 pub mod pid;
@@ -20,10 +21,77 @@ pub mod wnn;
 
 /// The scalar type every algorithm of this crate is generic over: `f32` or `f64`.
 ///
-/// A blanket alias for [`nalgebra::RealField`] + [`Copy`]; with nalgebra's `libm` feature both
-/// float types implement it without `std`.
-pub trait Real: nalgebra::RealField + Copy {}
-impl<T: nalgebra::RealField + Copy> Real for T {}
+/// [`nalgebra::RealField`] + [`Copy`] (with nalgebra's `libm` feature both float types
+/// implement it without `std`), plus the elementary functions the controllers, the observer
+/// and the model evaluate on their hot paths, each computed in the type's own precision:
+/// for `f32` by the single-precision [`kernels`] (libm's `sinf`/`cosf`/`asinf` compute in
+/// `f64`, which a Cortex-M4F's FPU cannot do), for `f64` by `RealField` (libm, or the
+/// platform's functions with `std`).
+///
+/// ```
+/// use slidercrank_control::Real;
+/// let (s, c) = 0.5f32.native_sin_cos();
+/// assert!((s - 0.5f64.sin() as f32).abs() < 2e-7 && (c - 0.5f64.cos() as f32).abs() < 2e-7);
+/// assert_eq!(4.0f32.native_sqrt(), 2.0);
+/// ```
+pub trait Real: nalgebra::RealField + Copy {
+    /// `sin x`, rad.
+    fn native_sin(self) -> Self;
+    /// `cos x`, rad.
+    fn native_cos(self) -> Self;
+    /// `(sin x, cos x)`, rad.
+    fn native_sin_cos(self) -> (Self, Self);
+    /// `asin x` in `[-pi/2, pi/2]` (NaN outside `[-1, 1]`).
+    fn native_asin(self) -> Self;
+    /// `sqrt x` (NaN for `x < 0`).
+    fn native_sqrt(self) -> Self;
+}
+
+impl Real for f32 {
+    #[inline]
+    fn native_sin(self) -> Self {
+        kernels::sin(self)
+    }
+    #[inline]
+    fn native_cos(self) -> Self {
+        kernels::cos(self)
+    }
+    #[inline]
+    fn native_sin_cos(self) -> (Self, Self) {
+        kernels::sin_cos(self)
+    }
+    #[inline]
+    fn native_asin(self) -> Self {
+        kernels::asin(self)
+    }
+    #[inline]
+    fn native_sqrt(self) -> Self {
+        kernels::sqrt(self)
+    }
+}
+
+impl Real for f64 {
+    #[inline]
+    fn native_sin(self) -> Self {
+        nalgebra::ComplexField::sin(self)
+    }
+    #[inline]
+    fn native_cos(self) -> Self {
+        nalgebra::ComplexField::cos(self)
+    }
+    #[inline]
+    fn native_sin_cos(self) -> (Self, Self) {
+        nalgebra::ComplexField::sin_cos(self)
+    }
+    #[inline]
+    fn native_asin(self) -> Self {
+        nalgebra::ComplexField::asin(self)
+    }
+    #[inline]
+    fn native_sqrt(self) -> Self {
+        nalgebra::ComplexField::sqrt(self)
+    }
+}
 
 /// Converts an `f64` constant into `T` (exact for `f64`, rounded for `f32`; cannot fail).
 #[inline(always)]

@@ -334,7 +334,7 @@ impl<T: Real> SliderCrank<T> {
     }
 
     fn rod_angle(&self, theta1: T) -> RodAngle<T> {
-        let (s, c) = theta1.sin_cos();
+        let (s, c) = theta1.native_sin_cos();
         self.rod_angle_sin_cos(s, c)
     }
 
@@ -342,7 +342,7 @@ impl<T: Real> SliderCrank<T> {
         let lam = self.k.lam;
         let se = -lam * s;
         // l2 > l1 keeps the radicand >= 1 - lam^2 > 0.
-        let ce = (T::one() - se * se).sqrt();
+        let ce = (T::one() - se * se).native_sqrt();
         let de = -lam * c / ce;
         let dde = (lam * s + se * de * de) / ce;
         RodAngle {
@@ -363,7 +363,7 @@ impl<T: Real> SliderCrank<T> {
 
     /// The four coordinates and their derivatives with respect to the crank angle.
     pub fn kinematics(&self, theta1: T) -> Kinematics<T> {
-        let (s, cth) = theta1.sin_cos();
+        let (s, cth) = theta1.native_sin_cos();
         self.kinematics_sin_cos(theta1, s, cth)
     }
 
@@ -396,7 +396,7 @@ impl<T: Real> SliderCrank<T> {
     /// (for instance from a phase) keeps that accuracy. Both must be in `[0, 2 l1]`.
     pub fn theta_from_slider_parts(&self, a: T, to_top: T, upper: bool) -> T {
         let (one_minus, one_plus) = self.half_angle_parts(a, to_top);
-        let theta = c::<T>(2.0) * one_minus.sqrt().atan2(one_plus.sqrt());
+        let theta = c::<T>(2.0) * one_minus.native_sqrt().atan2(one_plus.native_sqrt());
         if upper {
             theta
         } else {
@@ -410,7 +410,7 @@ impl<T: Real> SliderCrank<T> {
     pub fn theta_from_slider_parts_sin_cos(&self, a: T, to_top: T, upper: bool) -> (T, T, T) {
         let two = c::<T>(2.0);
         let (one_minus, one_plus) = self.half_angle_parts(a, to_top);
-        let (rm, rp) = (one_minus.sqrt(), one_plus.sqrt());
+        let (rm, rp) = (one_minus.native_sqrt(), one_plus.native_sqrt());
         let theta = two * rm.atan2(rp);
         // one_minus + one_plus = 4 l1 (a + l2 - l1) > 0 for l2 > l1.
         let inv = T::one() / (one_minus + one_plus);
@@ -437,7 +437,7 @@ impl<T: Real> SliderCrank<T> {
     /// Only theta2 enters (through cos theta2); D4j = 0 for j != 4 and D44 = m3.
     pub fn mass_matrix(&self, q: &Vector4<T>) -> Matrix4<T> {
         let p = &self.p;
-        let c2 = q[1].cos();
+        let c2 = q[1].native_cos();
         let i3 = p.izz3;
         let i23 = p.izz2 + i3;
         let d22 = p.m2 * p.lc2 * p.lc2 + i23;
@@ -457,7 +457,7 @@ impl<T: Real> SliderCrank<T> {
 
     /// dD/dtheta2, the only non-zero partial derivative of D.
     fn mass_matrix_dtheta2(&self, q: &Vector4<T>) -> Matrix4<T> {
-        let h = self.p.m2 * self.p.l1 * self.p.lc2 * q[1].sin();
+        let h = self.p.m2 * self.p.l1 * self.p.lc2 * q[1].native_sin();
         let mut d = Matrix4::zeros();
         d[(0, 0)] = -(h + h);
         d[(0, 1)] = -h;
@@ -484,16 +484,16 @@ impl<T: Real> SliderCrank<T> {
     /// Potential energy V(q), J (zero in the default horizontal plane).
     pub fn potential_energy(&self, q: &Vector4<T>) -> T {
         let p = &self.p;
-        let s1 = q[0].sin();
-        let s12 = (q[0] + q[1]).sin();
+        let s1 = q[0].native_sin();
+        let s12 = (q[0] + q[1]).native_sin();
         p.gravity * (p.m1 * p.lc1 * s1 + p.m2 * (p.l1 * s1 + p.lc2 * s12))
     }
 
     /// Gravity vector g(q) = dV/dq; g3 = g4 = 0.
     pub fn gravity_vector(&self, q: &Vector4<T>) -> Vector4<T> {
         let p = &self.p;
-        let c1 = q[0].cos();
-        let c12 = (q[0] + q[1]).cos();
+        let c1 = q[0].native_cos();
+        let c12 = (q[0] + q[1]).native_cos();
         let g2 = p.gravity * p.m2 * p.lc2 * c12;
         let g1 = p.gravity * (p.m1 * p.lc1 * c1 + p.m2 * p.l1 * c1) + g2;
         Vector4::new(g1, g2, T::zero(), T::zero())
@@ -505,8 +505,8 @@ impl<T: Real> SliderCrank<T> {
         let (l1, l2) = (self.p.l1, self.p.l2);
         let e = q[0] + q[1];
         Vector3::new(
-            l1 * q[0].sin() + l2 * e.sin(),
-            l1 * q[0].cos() + l2 * e.cos() - (q[3] + l2 - l1),
+            l1 * q[0].native_sin() + l2 * e.native_sin(),
+            l1 * q[0].native_cos() + l2 * e.native_cos() - (q[3] + l2 - l1),
             q[0] + q[1] + q[2],
         )
     }
@@ -514,8 +514,8 @@ impl<T: Real> SliderCrank<T> {
     /// Constraint Jacobian A(q) = dphi/dq (3 x 4).
     pub fn constraint_jacobian(&self, q: &Vector4<T>) -> Matrix3x4<T> {
         let (l1, l2) = (self.p.l1, self.p.l2);
-        let (s1, c1) = q[0].sin_cos();
-        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let (s1, c1) = q[0].native_sin_cos();
+        let (s12, c12) = (q[0] + q[1]).native_sin_cos();
         let (z, one) = (T::zero(), T::one());
         Matrix3x4::new(
             l1 * c1 + l2 * c12,
@@ -536,8 +536,8 @@ impl<T: Real> SliderCrank<T> {
     /// The velocity-product term dA/dt qd of the constraint acceleration A qdd + dA/dt qd = 0.
     pub fn constraint_bias(&self, q: &Vector4<T>, qd: &Vector4<T>) -> Vector3<T> {
         let (l1, l2) = (self.p.l1, self.p.l2);
-        let (s1, c1) = q[0].sin_cos();
-        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let (s1, c1) = q[0].native_sin_cos();
+        let (s12, c12) = (q[0] + q[1]).native_sin_cos();
         let w1 = qd[0] * qd[0];
         let w12 = (qd[0] + qd[1]) * (qd[0] + qd[1]);
         Vector3::new(
@@ -604,7 +604,7 @@ impl<T: Real> SliderCrank<T> {
     /// Terms of the exact reduced dynamics at a crank angle.
     #[inline]
     pub fn reduced(&self, theta1: T) -> Reduced<T> {
-        let (s, cth) = theta1.sin_cos();
+        let (s, cth) = theta1.native_sin_cos();
         self.reduced_sin_cos(s, cth)
     }
 
@@ -623,7 +623,7 @@ impl<T: Real> SliderCrank<T> {
         // l2 > l1 keeps the radicand >= 1 - lam^2 > 0; 1/ce = ce/x lets the square root and
         // the division run in parallel.
         let x = one - se * se;
-        let ce = x.sqrt();
+        let ce = x.native_sqrt();
         let inv_ce = ce * (one / x);
         let de = -lam * cth * inv_ce;
         let de2 = de * de;
@@ -655,7 +655,7 @@ impl<T: Real> SliderCrank<T> {
     #[inline]
     pub fn rod_secant(&self, s: T) -> T {
         let ls = self.k.lam * s;
-        T::one() / (T::one() - ls * ls).sqrt()
+        T::one() / (T::one() - ls * ls).native_sqrt()
     }
 
     /// The time derivative of [`SliderCrank::rod_secant`] along a motion with crank speed
@@ -712,7 +712,7 @@ impl<T: Real> SliderCrank<T> {
     pub fn kinematics_sin_cos_sec(&self, theta1: T, s: T, cth: T, sec_eps: T) -> Kinematics<T> {
         let one = T::one();
         // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).
-        let eps = (-self.k.lam * s).asin();
+        let eps = (-self.k.lam * s).native_asin();
         let (de, dde) = self.rod_rates_sec(s, cth, sec_eps);
         let r = self.reduced_sin_cos_sec(s, cth, sec_eps);
         Kinematics {
@@ -738,7 +738,7 @@ impl<T: Real> SliderCrank<T> {
         let (l1, l2) = (self.p.l1, self.p.l2);
         let r = self.rod_angle_sin_cos(s, cth);
         // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).
-        let eps = r.se.asin();
+        let eps = r.se.native_asin();
         let a = l1 * r.c + l2 * r.ce - (l2 - l1);
         let da = -l1 * r.s - l2 * r.se * r.de;
         let dda = -l1 * r.c - l2 * r.ce * r.de * r.de - l2 * r.se * r.dde;

@@ -402,8 +402,8 @@ impl<T: Real> ChainGeometry<T> {
     fn new(model: &SliderCrank<T>, q: &Vector4<T>) -> Option<Self> {
         let p = model.params();
         let (l1, l2) = (p.l1, p.l2);
-        let (s1, c1) = q[0].sin_cos();
-        let (s2, c2) = q[1].sin_cos();
+        let (s1, c1) = q[0].native_sin_cos();
+        let (s2, c2) = q[1].native_sin_cos();
         // Angle addition instead of a third sin_cos (q0 + q1 = eps stays in (-0.65, 0.65)).
         let s12 = s1 * c2 + c1 * s2;
         let c12 = c1 * c2 - s1 * s2;

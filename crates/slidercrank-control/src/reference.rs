@@ -89,7 +89,7 @@ impl<T: Real> SineReference<T> {
 
     /// Slider position, velocity and acceleration at time `t`.
     pub fn slider(&self, t: T) -> (T, T, T) {
-        let (s, co) = (self.omega * t).sin_cos();
+        let (s, co) = (self.omega * t).native_sin_cos();
         self.slider_from_phase(s, co)
     }
 
@@ -120,7 +120,7 @@ impl<T: Real> SineReference<T> {
         let zero = T::zero();
         let one = T::one();
         let w = self.omega;
-        let (sp, cp) = (w * t).sin_cos();
+        let (sp, cp) = (w * t).native_sin_cos();
         let (a, da, dda) = self.slider_from_phase(sp, cp);
         // Distances to the top and from the bottom dead centre from the phase, as
         // A (1 - sin) and A (1 + sin), not as 2 l1 - a_d and a_d: near a dead centre those
@@ -157,7 +157,7 @@ impl<T: Real> SineReference<T> {
             (up, s_up, c_up)
         };
         let r = mech.reduced_sin_cos(s1, c1);
-        let eps = T::default_epsilon().sqrt() * mech.params().l1;
+        let eps = T::default_epsilon().native_sqrt() * mech.params().l1;
         let (omega1, alpha1) = if r.da.abs() > eps {
             let w = da / r.da;
             (w, (dda - r.dda * w * w) / r.da)
@@ -165,7 +165,7 @@ impl<T: Real> SineReference<T> {
             let w2 = (dda / r.dda).max(zero);
             // In the full-stroke case the crank runs clockwise when the slider rises from
             // the upper branch; the sign below follows the branch logic above.
-            (-w2.sqrt(), zero)
+            (-w2.native_sqrt(), zero)
         };
         ReferenceSample {
             t,

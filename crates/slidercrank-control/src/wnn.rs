@@ -112,7 +112,7 @@ impl<T: Real, const NW: usize> WnnWeights<T, NW> {
             }
             s += self.w[j] * self.w[j];
         }
-        s.sqrt()
+        s.native_sqrt()
     }
 
     fn is_finite(&self) -> bool {
@@ -259,7 +259,7 @@ impl<T: Real, const NW: usize> WaiWnnConfig<T, NW> {
             .w
             .iter()
             .fold(T::zero(), |s, w| s + *w * *w)
-            .sqrt();
+            .native_sqrt();
         if wn > self.w_max {
             return Err(ConfigError::OutOfRange("init.w"));
         }
@@ -277,7 +277,8 @@ impl<T: Real, const NW: usize> Default for WaiWnnConfig<T, NW> {
 #[inline(always)]
 fn wavelet<T: Real>(z: T) -> (T, T) {
     let z2 = z * z;
-    let g = (-c::<T>(0.5) * z2).exp();
+    // The crate's own exp: libm's expf computes in f64.
+    let g = crate::srwnn::exp_poly(-c::<T>(0.5) * z2);
     (-z * g, (z2 - T::one()) * g)
 }
 
@@ -421,7 +422,7 @@ impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
                     wt.m[j][k] = wt.m[j][k].max(-cfg.m_max).min(cfg.m_max);
                 }
             }
-            let wn = wt.w.iter().fold(T::zero(), |s, w| s + *w * *w).sqrt();
+            let wn = wt.w.iter().fold(T::zero(), |s, w| s + *w * *w).native_sqrt();
             // Scaled back onto the ball |w| <= w_max (a factor of 1 inside it).
             let f = if wn > cfg.w_max {
                 cfg.w_max / wn

@@ -1,8 +1,9 @@
-//! Per-step cost probe. For each controller configuration it runs a closed loop and calls
-//! [`probe_begin`] just before and [`probe_end`] just after each controller step (observer +
-//! controller). In a QEMU trace of one instruction per block (`-accel tcg,one-insn-per-tb=on
-//! -d exec,nochain`), the instructions between the entries of the two markers are the step's,
-//! callees included; `check.sh` counts them. It also paints the stack below the caller before
+//! Per-step cost probe. For each controller configuration it runs a closed loop, each
+//! controller step (observer + controller) in the out-of-line [`step_once`], followed at once
+//! by a call of [`stack_used`]. In a QEMU trace of one instruction per block (`-singlestep -d
+//! exec,nochain`), the instructions from an entry of `step_once` to the next entry of
+//! `stack_used` are the step's, callees included, plus the return and the next call (a few
+//! instructions); `check.sh` counts them. It also paints the stack below the caller before
 //! each step and reports the deepest word a step overwrote.
 //!
 //! It prints, over semihosting, one `section NAME STEPS STATE_BYTES STACK_BYTES` line per
@@ -11,7 +12,6 @@
 #![no_main]
 
 use core::hint::black_box;
-use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
@@ -19,20 +19,16 @@ use slidercrank_control::control::Controller;
 use slidercrank_control::hybrid::ObservedController;
 use slidercrank_firmware::{firmware_config, observed, tuned_size_config, Bits, Plant};
 
-static MARK: AtomicU32 = AtomicU32::new(0);
-
-/// Entered just before a step (distinct bodies, so that the two are never merged).
-#[no_mangle]
+/// One observer + controller step, kept out of line: its entry and the entry of
+/// [`stack_used`] (called right after it returns) delimit a step in the instruction trace.
 #[inline(never)]
-pub extern "C" fn probe_begin() {
-    MARK.store(1, Ordering::Relaxed);
-}
-
-/// Entered just after a step.
-#[no_mangle]
-#[inline(never)]
-pub extern "C" fn probe_end() {
-    MARK.store(2, Ordering::Relaxed);
+fn step_once<T: Bits, C: Controller<T>>(
+    ctrl: &mut ObservedController<T, C>,
+    q: &nalgebra::Vector4<T>,
+    r: &slidercrank_control::reference::ReferenceSample<T>,
+    dt: T,
+) -> T {
+    ctrl.update(q, r, dt).1.force
 }
 
 /// Bytes of stack painted below the caller's frame before each step.
@@ -85,11 +81,9 @@ fn section<T: Bits, C: Controller<T>>(ctrl: &mut ObservedController<T, C>, steps
         let r = black_box(plant.reference());
         let bottom = paint();
         let sp = cortex_m::register::msp::read() as usize;
-        probe_begin();
-        let (_, out) = ctrl.update(&q, &r, dt);
-        probe_end();
+        let force = step_once(ctrl, &q, &r, dt);
         peak = peak.max(stack_used(bottom, sp));
-        plant.advance(black_box(out.force));
+        plant.advance(black_box(force));
     }
     peak
 }
@@ -110,23 +104,31 @@ fn report<T: Bits, C: Controller<T>>(
 
 #[entry]
 fn main() -> ! {
-    // Calibration: the markers alone (subtracted by check.sh).
-    for _ in 0..4 {
-        probe_begin();
-        probe_end();
-    }
-    hprintln!("section markers 4 0 0");
-    report("f32-hybrid-2x2", observed(firmware_config::<f32>()), 200);
+    // Fewer samples where a step is long (the trace grows with every instruction).
+    let (n32, n64) = if cfg!(target_abi = "eabihf") { (50, 5) } else { (20, 3) };
+    report("f32-hybrid-2x2", observed(firmware_config::<f32>()), n32);
     match tuned_size_config::<f32>() {
-        Some(cfg) => report("f32-hybrid-5x8", observed(cfg), 200),
+        Some(cfg) => report("f32-hybrid-5x8", observed(cfg), n32 / 4 + 1),
         None => hprintln!("section f32-hybrid-5x8 error weights"),
     }
     #[cfg(not(feature = "f32-only"))]
     {
-        report("f64-hybrid-2x2", observed(firmware_config::<f64>()), 20);
-        match tuned_size_config::<f64>() {
-            Some(cfg) => report("f64-hybrid-5x8", observed(cfg), 20),
-            None => hprintln!("section f64-hybrid-5x8 error weights"),
+        report("f64-hybrid-2x2", observed(firmware_config::<f64>()), n64);
+        // The f64 tuned-size controller (about 12 KB of state) does not fit next to the probe
+        // in the Cortex-M0 board's 16 KB of RAM.
+        if cfg!(target_abi = "eabihf") {
+            match tuned_size_config::<f64>() {
+                Some(cfg) => report("f64-hybrid-5x8", observed(cfg), 3),
+                None => hprintln!("section f64-hybrid-5x8 error weights"),
+            }
+        } else {
+            let size = core::mem::size_of::<
+                slidercrank_control::hybrid::ObservedController<
+                    f64,
+                    slidercrank_control::hybrid::Hybrid<f64, 5, 8>,
+                >,
+            >();
+            hprintln!("section f64-hybrid-5x8 nofit {}", size);
         }
     }
     debug::exit(debug::EXIT_SUCCESS);

@@ -253,7 +253,7 @@ fn reduced_terms<T: Real>(h: f64, tol: f64, tol_fd: f64, tol_rt: f64) {
         let v = mech.potential_energy(&k.q);
         assert!((r.v - v).abs() <= c::<T>(tol) * (T::one() + v.abs()));
         // The sin/cos entry points agree with the angle ones.
-        let (s, co) = th.sin_cos();
+        let (s, co) = th.native_sin_cos();
         assert_eq!(mech.reduced_sin_cos(s, co), r);
         assert_eq!(mech.kinematics_sin_cos(th, s, co), k);
         // The polynomial form with the rod's secant carried along agrees to round-off.
