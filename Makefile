@@ -25,7 +25,7 @@ RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
 	$(shell find crates -path '*/src/*.rs' -o -name Cargo.toml 2>/dev/null)
 PIP := $(VPY) -m pip --disable-pip-version-check
 
-.PHONY: help setup demo test rust-test embedded-check python-check clean
+.PHONY: help setup demo test rust-test embedded-check firmware python-check clean
 
 help:
 	@echo "make demo   set up .venv and reproduce the paper's example (writes results/)"
@@ -51,7 +51,7 @@ demo: setup
 	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
-test: rust-test embedded-check python-check
+test: rust-test embedded-check firmware python-check
 
 rust-test:
 	cargo fmt --all --check
@@ -63,6 +63,11 @@ rust-test:
 embedded-check:
 	bash tests/embedded/check.sh
 
+# Cortex-M4F and M0 firmware under QEMU (installs its Debian packages if missing): panic-never
+# links, forces bit-identical to the host, no software double in f32, instructions per step.
+firmware:
+	bash firmware/check.sh
+
 python-check: setup
 	$(VPY) -m ruff check python tests examples
 	$(VPY) -m mypy python/slidercrank
@@ -70,5 +75,5 @@ python-check: setup
 	$(VPY) -m pytest
 
 clean:
-	rm -rf $(VENV) results $(EXT) tests/embedded/target
+	rm -rf $(VENV) results $(EXT) tests/embedded/target firmware/target
 	cargo clean

@@ -95,6 +95,8 @@ awk_pid=$!
 timeout 900 qemu-system-arm "${machine[@]}" -nographic -semihosting-config enable=on,target=native \
     -singlestep -d exec,nochain -D "$tmp/trace" -kernel "$tmp/probe.elf" >"$tmp/sections"
 wait "$awk_pid"
+# Every step's count, for inspection (instructions, estimated cycles; sections in order).
+cp "$tmp/counts" "$dir/step-counts.txt"
 
 # Split the per-step counts by the sections the probe reported, in order.
 awk -v counts="$tmp/counts" '

@@ -62,7 +62,11 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
     let r = ((x - n * P1) - n * P2) - n * P3;
     // Beyond |x| ~ 6e6 the rounding trick no longer gives an integer: keep r (and so the
     // polynomials) bounded; the result is then only "some value in [-1, 1]". NaN stays NaN.
-    let r = if abs(r) > R_MAX { copysign(R_MAX, r) } else { r };
+    let r = if abs(r) > R_MAX {
+        copysign(R_MAX, r)
+    } else {
+        r
+    };
     let z = r * r;
     // Cephes sinf.c / cosf.c minimax polynomials on [-pi/4, pi/4].
     let sr = r + r * z * ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1);
@@ -134,7 +138,7 @@ pub fn asin(x: f32) -> f32 {
     let z_big = 0.5 * (1.0 - a);
     let z = if big { z_big } else { a * a };
     let w = if big { sqrt(z_big) } else { a };
-    let p = (((4.216_32e-2 * z + 2.418_131_1e-2) * z + 4.547_002_6e-2) * z + 7.495_300_3e-2) * z
+    let p = (((4.216_32e-2 * z + 2.418_131e-2) * z + 4.547_002_6e-2) * z + 7.495_300_3e-2) * z
         + 1.666_675_2e-1;
     let small_part = w + w * z * p;
     let r = if big {

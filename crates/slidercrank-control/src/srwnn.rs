@@ -714,11 +714,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     #[inline(always)]
     pub(crate) fn compute(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
         let [s0, s1] = &mut self.states;
-        let (old, next) = if !self.cur {
-            (&*s0, s1)
-        } else {
-            (&*s1, s0)
-        };
+        let (old, next) = if !self.cur { (&*s0, s1) } else { (&*s1, s0) };
         compute_step(&self.weights, &self.config, old, x, next, &mut self.tmp)?;
         Ok(self.tmp.y)
     }

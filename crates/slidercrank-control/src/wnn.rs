@@ -422,7 +422,10 @@ impl<T: Real, const NW: usize> Controller<T> for WaiWnn<T, NW> {
                     wt.m[j][k] = wt.m[j][k].max(-cfg.m_max).min(cfg.m_max);
                 }
             }
-            let wn = wt.w.iter().fold(T::zero(), |s, w| s + *w * *w).native_sqrt();
+            let wn =
+                wt.w.iter()
+                    .fold(T::zero(), |s, w| s + *w * *w)
+                    .native_sqrt();
             // Scaled back onto the ball |w| <= w_max (a factor of 1 inside it).
             let f = if wn > cfg.w_max {
                 cfg.w_max / wn

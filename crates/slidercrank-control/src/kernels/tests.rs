@@ -3,13 +3,21 @@
 use super::*;
 
 /// Largest |kernel(x) - f64 reference(x)| over `xs`, as (error, worst x).
-fn max_abs_err(xs: impl Iterator<Item = f32>, k: impl Fn(f32) -> f32, r: impl Fn(f64) -> f64) -> (f64, f32) {
+fn max_abs_err(
+    xs: impl Iterator<Item = f32>,
+    k: impl Fn(f32) -> f32,
+    r: impl Fn(f64) -> f64,
+) -> (f64, f32) {
     xs.map(|x| ((f64::from(k(x)) - r(f64::from(x))).abs(), x))
         .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a })
 }
 
 /// Largest error in ulps of the reference (ulp of the f32 nearest to it).
-fn max_ulp_err(xs: impl Iterator<Item = f32>, k: impl Fn(f32) -> f32, r: impl Fn(f64) -> f64) -> (f64, f32) {
+fn max_ulp_err(
+    xs: impl Iterator<Item = f32>,
+    k: impl Fn(f32) -> f32,
+    r: impl Fn(f64) -> f64,
+) -> (f64, f32) {
     xs.map(|x| {
         let want = r(f64::from(x));
         let w32 = want as f32;
@@ -32,7 +40,11 @@ fn sin_cos_within_2e7_over_8192_rad() {
     assert!(es < 2e-7, "sin: {es:e} at {xs_}");
     assert!(ec < 2e-7, "cos: {ec:e} at {xc}");
     // Relative accuracy near the zeros at small arguments (where absolute error hides it).
-    let (eu, xu) = max_ulp_err(grid(-0.78, 0.78, 200_000).filter(|x| *x != 0.0), sin, f64::sin);
+    let (eu, xu) = max_ulp_err(
+        grid(-0.78, 0.78, 200_000).filter(|x| *x != 0.0),
+        sin,
+        f64::sin,
+    );
     assert!(eu < 2.0, "sin near 0: {eu} ulp at {xu}");
 }
 
@@ -40,7 +52,10 @@ fn sin_cos_within_2e7_over_8192_rad() {
 fn sin_cos_bounded_and_nan_outside_range() {
     for x in [1e4f32, -3e5, 6.1e6, 1e7, -1e20, 3.4e38, f32::MAX, -f32::MAX] {
         let (s, c) = sin_cos(x);
-        assert!(s.is_finite() && c.is_finite() && s.abs() <= 1.0 && c.abs() <= 1.0, "{x}: {s} {c}");
+        assert!(
+            s.is_finite() && c.is_finite() && s.abs() <= 1.0 && c.abs() <= 1.0,
+            "{x}: {s} {c}"
+        );
     }
     for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
         let (s, c) = sin_cos(x);
@@ -52,7 +67,11 @@ fn sin_cos_bounded_and_nan_outside_range() {
 
 #[test]
 fn asin_within_3_ulp() {
-    let (e, x) = max_ulp_err(grid(-1.0, 1.0, 2_000_000).filter(|x| *x != 0.0), asin, f64::asin);
+    let (e, x) = max_ulp_err(
+        grid(-1.0, 1.0, 2_000_000).filter(|x| *x != 0.0),
+        asin,
+        f64::asin,
+    );
     assert!(e < 3.0, "asin: {e} ulp at {x}");
     assert_eq!(asin(1.0), core::f32::consts::FRAC_PI_2);
     assert_eq!(asin(-0.0).to_bits(), (-0.0f32).to_bits());
