@@ -648,7 +648,8 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
 /// the controller sees the measured positions and the estimated velocities.
 ///
 /// If the observer reports a fault, the controller is not called and its last output is
-/// returned with the observer's fault.
+/// returned with the observer's fault; after a non-finite estimate the observer restarts from
+/// the measured positions at rest.
 #[derive(Clone, Copy, Debug)]
 pub struct ObservedController<T: Real, C> {
     /// The observer.
@@ -686,6 +687,12 @@ impl<T: Real, C: Controller<T>> ObservedController<T, C> {
         dt: T,
     ) -> (ObserverOutput<T>, ControlOutput<T>) {
         let est = self.observer.update(q_measured, self.last.force, dt);
+        if est.fault == Fault::NonFiniteOutput {
+            // Finite but absurd inputs (e.g. 1e30 rad) drove the observer's state where it can
+            // no longer give a finite estimate; it would stay there. Re-acquire from this
+            // measurement at rest, so that tracking recovers once the inputs are sane again.
+            let _ = self.observer.reset(q_measured, &Vector4::zeros());
+        }
         if est.fault != Fault::None {
             let mut out = self.last;
             out.fault = est.fault;

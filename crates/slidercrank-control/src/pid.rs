@@ -269,6 +269,10 @@ impl<T: Real> Controller<T> for Pid<T> {
             fault: Fault::None,
         };
         if !out.is_finite() || !i_next.is_finite() || !d_filt.is_finite() {
+            // The difference memory is what overflowed (after a finite but absurd error such
+            // as 1e38 m) and would keep every later step non-finite: restart the derivative.
+            self.have_prev = false;
+            self.d_filt = T::zero();
             return self.last.held(Fault::NonFiniteOutput);
         }
         self.integral = i_next;

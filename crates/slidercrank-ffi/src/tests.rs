@@ -19,10 +19,8 @@ fn reference(t: f32) -> ScReference {
 fn q_at(theta: f32) -> [f32; 4] {
     let mut q = [0.0; 4];
     // SAFETY: four writable floats.
-    assert_eq!(
-        unsafe { sc_kinematics(theta, q.as_mut_ptr()) },
-        ScStatus::Ok
-    );
+    let st = unsafe { sc_kinematics(theta, q.as_mut_ptr()) };
+    assert_eq!(st, ScStatus::Ok);
     q
 }
 

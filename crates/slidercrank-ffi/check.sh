@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# The C ABI check (run by `make ffi` and `make test`):
+#   1. include/slidercrank.h is what cbindgen generates from src/lib.rs now (installs the
+#      pinned cbindgen into target/tools from crates.io if missing);
+#   2. the C example (examples/c) built with the host's gcc against the host static library
+#      prints the same hashes of every force as examples/closed_loop.rs (the Rust API);
+#   3. the same C file links with arm-none-eabi-gcc against the thumbv7em-none-eabihf static
+#      library (link only). Needs the target (rustup, or the library sources firmware/check.sh
+#      unpacks) and arm-none-eabi-gcc; without them that step prints SKIPPED (a failure under
+#      CI=true, where firmware/check.sh has installed them first).
+set -euo pipefail
+cd "$(dirname "$0")"
+FFI=$PWD
+ROOT=$(cd ../.. && pwd)
+OUT=$ROOT/target/ffi
+mkdir -p "$OUT"
+CBINDGEN_VERSION=0.29.2
+say() { echo "ffi: $*"; }
+fail() {
+    echo "ffi: FAIL: $*" >&2
+    exit 1
+}
+
+# --- 1. The header ------------------------------------------------------------------------
+cbindgen=$ROOT/target/tools/bin/cbindgen
+if ! [[ -x "$cbindgen" ]] || [[ "$("$cbindgen" --version)" != "cbindgen $CBINDGEN_VERSION" ]]; then
+    say "installing cbindgen $CBINDGEN_VERSION into target/tools (cargo install)"
+    cargo install --quiet --locked --version "$CBINDGEN_VERSION" cbindgen --root "$ROOT/target/tools"
+fi
+"$cbindgen" --quiet --config cbindgen.toml --crate slidercrank-ffi --output "$OUT/slidercrank.h"
+if ! diff -u include/slidercrank.h "$OUT/slidercrank.h"; then
+    fail "include/slidercrank.h is stale: regenerate it with
+  (cd crates/slidercrank-ffi && $cbindgen --config cbindgen.toml --crate slidercrank-ffi --output include/slidercrank.h)"
+fi
+say "include/slidercrank.h is up to date (cbindgen $CBINDGEN_VERSION)"
+
+# --- 2. Host: C == Rust ---------------------------------------------------------------------
+CFLAGS=(-std=c11 -O2 -Wall -Wextra -Werror -ffp-contract=off -I include)
+cargo build --release --quiet -p slidercrank-ffi
+cc "${CFLAGS[@]}" examples/c/closed_loop.c examples/c/host_main.c \
+    "$ROOT/target/release/libslidercrank_ffi.a" -lpthread -ldl -lm -o "$OUT/closed_loop_c"
+c_out=$("$OUT/closed_loop_c") || fail "the C example exited non-zero: $c_out"
+rust_out=$(cargo run --release --quiet -p slidercrank-ffi --example closed_loop)
+[[ "$c_out" == "$rust_out" ]] || fail "the C example differs from the Rust API:
+C:
+$c_out
+Rust:
+$rust_out"
+say "the C example on the host equals the Rust API bit for bit ($(wc -l <<<"$c_out") controllers x 2000 samples)"
+
+# --- 3. Cortex-M4F link ---------------------------------------------------------------------------
+skip_arm() {
+    if [[ "${CI:-}" == "true" ]]; then fail "cannot link the C example for the M4F under CI: $*"; fi
+    say "SKIPPED the M4F link of the C example: $*"
+    exit 0
+}
+command -v arm-none-eabi-gcc >/dev/null || skip_arm "install gcc-arm-none-eabi (make firmware does)"
+T=thumbv7em-none-eabihf
+lib_src=$ROOT/firmware/target/toolchain/library
+if rustup target list --installed 2>/dev/null | grep -qx "$T"; then
+    cargo build --release --quiet -p slidercrank-ffi --target "$T"
+elif [[ -d "$lib_src" ]]; then
+    RUSTC_BOOTSTRAP=1 __CARGO_TESTS_ONLY_SRC_ROOT="$lib_src" \
+        cargo build --release --quiet -p slidercrank-ffi --target "$T" -Zbuild-std=core
+else
+    skip_arm "no $T target (run make firmware first, it provides one)"
+fi
+arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ffreestanding \
+    -nostdlib "${CFLAGS[@]}" examples/c/closed_loop.c examples/c/arm_start.c \
+    "$ROOT/target/$T/release/libslidercrank_ffi.a" -lgcc -o "$OUT/closed_loop_m4f.elf" ||
+    fail "the C example does not link for the M4F"
+arm-none-eabi-nm "$OUT/closed_loop_m4f.elf" | grep -q ' T sc_hybrid_step$' || fail "sc_hybrid_step missing from the M4F link"
+size=$(arm-none-eabi-size "$OUT/closed_loop_m4f.elf" | awk 'NR == 2 {print $1 + $2 " B flash, " $2 + $3 " B RAM"}')
+echo "ffi: OK: header up to date, C == Rust on the host, C example linked for the M4F ($size)"
