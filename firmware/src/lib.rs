@@ -42,12 +42,17 @@ pub fn firmware_config<T: Real>() -> HybridConfig<T, FW_NI, FW_NW> {
 /// The tuned-size (5 x 8) hybrid on the tuned weights and inputs, for its step cost. Gains do
 /// not change the cost of a step, so `HybridConfig::tuned`'s are used as they are.
 pub fn tuned_size_config<T: Bits>() -> Option<HybridConfig<T, 5, 8>> {
-    Some(HybridConfig::tuned(T::tuned_weights(), InputSpec::extended()))
+    Some(HybridConfig::tuned(
+        T::tuned_weights(),
+        InputSpec::extended(),
+    ))
 }
 
 /// An `f64` weight table rounded to `f32` at compile time (a run-time conversion would link
 /// the software `__aeabi_d2f` into an f32-only image).
-const fn weights_f32<const NI: usize, const NW: usize>(w: &Weights<f64, NI, NW>) -> Weights<f32, NI, NW> {
+const fn weights_f32<const NI: usize, const NW: usize>(
+    w: &Weights<f64, NI, NW>,
+) -> Weights<f32, NI, NW> {
     let mut out = Weights {
         a: [0.0; NI],
         m: [[0.0; NI]; NW],
@@ -261,7 +266,8 @@ impl core::fmt::Display for Line<'_> {
 
 /// Runs the firmware's controller in precision `T` and returns its report line.
 pub fn firmware_run<T: Bits>(precision: &'static str) -> Line<'static> {
-    let summary = observed(firmware_config::<T>()).and_then(|mut ctrl| run(&mut ctrl, STEPS, |_| {}));
+    let summary =
+        observed(firmware_config::<T>()).and_then(|mut ctrl| run(&mut ctrl, STEPS, |_| {}));
     Line {
         precision,
         name: "hybrid-2x2",

@@ -14,7 +14,11 @@ fn main() -> ! {
         ok &= matches!(&line.summary, Ok(s) if s.non_finite == 0);
         hprintln!("{}", line);
     });
-    debug::exit(if ok { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
     #[allow(clippy::empty_loop)]
     loop {}
 }

@@ -96,39 +96,49 @@ fn report<T: Bits, C: Controller<T>>(
     match ctrl {
         Ok(mut c) => {
             let stack = section(&mut c, steps);
-            hprintln!("section {} {} {} {}", name, steps, core::mem::size_of_val(&c), stack);
+            hprintln!(
+                "section {} {} {} {}",
+                name,
+                steps,
+                core::mem::size_of_val(&c),
+                stack
+            );
         }
         Err(e) => hprintln!("section {} error {:?}", name, e),
     }
 }
 
+/// Reports a controller that does not fit, with its state size.
+fn nofit<T: Bits>(name: &str) {
+    let size =
+        core::mem::size_of::<ObservedController<T, slidercrank_control::hybrid::Hybrid<T, 5, 8>>>();
+    hprintln!("section {} nofit {}", name, size);
+}
+
 #[entry]
 fn main() -> ! {
     // Fewer samples where a step is long (the trace grows with every instruction).
-    let (n32, n64) = if cfg!(target_abi = "eabihf") { (50, 5) } else { (20, 3) };
+    let (n32, n64) = if cfg!(target_abi = "eabihf") {
+        (50, 5)
+    } else {
+        (20, 3)
+    };
     report("f32-hybrid-2x2", observed(firmware_config::<f32>()), n32);
+    // The tuned-size controllers do not fit the Cortex-M0 board's 16 KB of RAM: their
+    // construction moves the 6 KB (f32) / 12 KB (f64) state through the stack by value.
+    let fits = cfg!(target_abi = "eabihf");
     match tuned_size_config::<f32>() {
-        Some(cfg) => report("f32-hybrid-5x8", observed(cfg), n32 / 4 + 1),
+        Some(cfg) if fits => report("f32-hybrid-5x8", observed(cfg), n32 / 4 + 1),
+        Some(_) => nofit::<f32>("f32-hybrid-5x8"),
         None => hprintln!("section f32-hybrid-5x8 error weights"),
     }
     #[cfg(not(feature = "f32-only"))]
     {
         report("f64-hybrid-2x2", observed(firmware_config::<f64>()), n64);
-        // The f64 tuned-size controller (about 12 KB of state) does not fit next to the probe
-        // in the Cortex-M0 board's 16 KB of RAM.
-        if cfg!(target_abi = "eabihf") {
-            match tuned_size_config::<f64>() {
-                Some(cfg) => report("f64-hybrid-5x8", observed(cfg), 3),
-                None => hprintln!("section f64-hybrid-5x8 error weights"),
-            }
-        } else {
-            let size = core::mem::size_of::<
-                slidercrank_control::hybrid::ObservedController<
-                    f64,
-                    slidercrank_control::hybrid::Hybrid<f64, 5, 8>,
-                >,
-            >();
-            hprintln!("section f64-hybrid-5x8 nofit {}", size);
+        match tuned_size_config::<f64>() {
+            Some(cfg) if fits => report("f64-hybrid-5x8", observed(cfg), 3),
+            Some(_) => nofit::<f64>("f64-hybrid-5x8"),
+            None => hprintln!("section f64-hybrid-5x8 error weights"),
         }
     }
     debug::exit(debug::EXIT_SUCCESS);
