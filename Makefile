@@ -25,7 +25,7 @@ RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
 	$(shell find crates -path '*/src/*.rs' -o -name Cargo.toml 2>/dev/null)
 PIP := $(VPY) -m pip --disable-pip-version-check
 
-.PHONY: help setup demo test rust-test embedded-check firmware python-check clean
+.PHONY: help setup demo test rust-test embedded-check firmware ffi python-check clean
 
 help:
 	@echo "make demo   set up .venv and reproduce the paper's example (writes results/)"
@@ -51,7 +51,7 @@ demo: setup
 	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
-test: rust-test embedded-check firmware python-check
+test: rust-test embedded-check firmware ffi python-check
 
 rust-test:
 	cargo fmt --all --check
@@ -67,6 +67,11 @@ embedded-check:
 # links, forces bit-identical to the host, no software double in f32, instructions per step.
 firmware:
 	bash firmware/check.sh
+
+# The C ABI: the cbindgen header up to date, the C example equal to the Rust API on the host,
+# and linked for the Cortex-M4F (after `firmware`, which installs the ARM tools).
+ffi:
+	bash crates/slidercrank-ffi/check.sh
 
 python-check: setup
 	$(VPY) -m ruff check python tests examples

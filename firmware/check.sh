@@ -40,6 +40,8 @@ skip() {
     exit 0
 }
 
+cargo fmt --check || { echo "firmware: FAIL: cargo fmt --check (run cargo fmt in firmware/)" >&2; exit 1; }
+
 # --- 1. Debian packages -----------------------------------------------------------------------
 need_tools() {
     local missing=()

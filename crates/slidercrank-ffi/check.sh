@@ -14,7 +14,7 @@ FFI=$PWD
 ROOT=$(cd ../.. && pwd)
 OUT=$ROOT/target/ffi
 mkdir -p "$OUT"
-CBINDGEN_VERSION=0.29.2
+CBINDGEN_VERSION=0.29.4
 say() { echo "ffi: $*"; }
 fail() {
     echo "ffi: FAIL: $*" >&2

@@ -5,6 +5,21 @@
 //! ([`model`]), the self-recurrent wavelet neural network ([`srwnn`]), the sliding-mode
 //! observer and controller, the hybrid SRWNN + SMC controller and the baselines the paper
 //! compares against.
+//!
+//! # Guarantees for firmware
+//!
+//! * **No panic path**: no constructor, `reset` or step of any controller, the observer, the
+//!   model or the references can panic once optimised. Checked by `firmware/check.sh`
+//!   (`make firmware`): the `panic-never` binary runs every controller in f32 and f64 on a
+//!   Cortex-M4F and a Cortex-M0 with a panic handler that calls an undefined symbol, so it
+//!   links only if the optimiser removed every panic call. Indices on the hot path are
+//!   provably in bounds (e.g. the SRWNN's current state is selected by a `bool`).
+//! * **f32 stays f32**: with `T = f32` nothing evaluates in `f64` (the elementary functions
+//!   are the [`Real`] trait's `native_*` kernels); the same check fails if the f32-only
+//!   firmware links a software double routine.
+//! * **Faults, not crashes**: non-finite inputs give the held last output with a
+//!   [`control::Fault`] code; every force is finite and within its limit
+//!   (`tests/adversarial_inputs.rs`).
 #![cfg_attr(not(any(test, doctest, feature = "std")), no_std)]
 
 pub mod computed_torque;
