@@ -39,9 +39,10 @@
 
 use core::fmt;
 
-use nalgebra::{RealField, Vector4};
+use nalgebra::Vector4;
 use slidercrank_control::model::{ModelError, SliderCrank};
 use slidercrank_control::reference::SineReference;
+use slidercrank_control::Real;
 
 use crate::integrate::{DormandPrince, DormandPrinceConfig, IntegrateError, OdeSystem, Stats};
 
@@ -49,7 +50,7 @@ use crate::integrate::{DormandPrince, DormandPrinceConfig, IntegrateError, OdeSy
 pub type Disturbance<T> = Box<dyn Fn(T) -> T + Send + Sync>;
 
 #[inline(always)]
-fn c<T: RealField + Copy>(x: f64) -> T {
+fn c<T: Real>(x: f64) -> T {
     nalgebra::convert(x)
 }
 
@@ -122,7 +123,7 @@ pub struct PlantConfig<T> {
     pub max_steps: usize,
 }
 
-impl<T: RealField + Copy> Default for PlantConfig<T> {
+impl<T: Real> Default for PlantConfig<T> {
     fn default() -> Self {
         Self {
             friction_viscous: T::zero(),
@@ -135,7 +136,7 @@ impl<T: RealField + Copy> Default for PlantConfig<T> {
     }
 }
 
-impl<T: RealField + Copy> PlantConfig<T> {
+impl<T: Real> PlantConfig<T> {
     /// The default settings with the given integrator tolerances.
     pub fn with_tolerances(rtol: T, atol: T) -> Self {
         Self {
@@ -178,7 +179,7 @@ impl<T: RealField + Copy> PlantConfig<T> {
 /// disturbance), and the same plus the work of friction, load and disturbance as a sixth
 /// state otherwise. With the sine, cosine and the rod's secant as states, a stage evaluates
 /// polynomials and one division (1/J): no trigonometry and no square root.
-struct ReducedRhs<'a, T: RealField + Copy> {
+struct ReducedRhs<'a, T: Real> {
     model: &'a SliderCrank<T>,
     force: T,
     friction: T,
@@ -189,7 +190,7 @@ struct ReducedRhs<'a, T: RealField + Copy> {
     last_inv_j: T,
 }
 
-impl<'a, T: RealField + Copy> ReducedRhs<'a, T> {
+impl<'a, T: Real> ReducedRhs<'a, T> {
     /// The right-hand side of a plant with `force` held (for the integrator and for
     /// [`Plant::acceleration`]).
     fn new(
@@ -232,7 +233,7 @@ impl<'a, T: RealField + Copy> ReducedRhs<'a, T> {
     }
 }
 
-impl<T: RealField + Copy> OdeSystem<T, 5> for ReducedRhs<'_, T> {
+impl<T: Real> OdeSystem<T, 5> for ReducedRhs<'_, T> {
     // Inlined into the stages: a call per stage costs more than the polynomial itself.
     #[inline(always)]
     fn rhs(&mut self, t: T, y: &[T; 5], dy: &mut [T; 5]) {
@@ -246,7 +247,7 @@ impl<T: RealField + Copy> OdeSystem<T, 5> for ReducedRhs<'_, T> {
     }
 }
 
-impl<T: RealField + Copy> OdeSystem<T, 6> for ReducedRhs<'_, T> {
+impl<T: Real> OdeSystem<T, 6> for ReducedRhs<'_, T> {
     // Inlined into the stages: a call per stage costs more than the polynomial itself.
     #[inline(always)]
     fn rhs(&mut self, t: T, y: &[T; 6], dy: &mut [T; 6]) {
@@ -287,7 +288,7 @@ struct Fsal<T> {
 /// The work of F1 needs no quadrature: with the force held, `F1 a'(theta) theta' = d/dt (F1 a)`,
 /// so a sample adds exactly `F1 (a(t + dt) - a(t))`. So does a load torque (`tau dtheta`);
 /// only friction and a disturbance make the plant integrate their work as an extra state.
-pub struct Plant<T: RealField + Copy> {
+pub struct Plant<T: Real> {
     model: SliderCrank<T>,
     config: PlantConfig<T>,
     solver: DormandPrince<T>,
@@ -314,7 +315,7 @@ const ANCHOR_EVERY: u32 = 256;
 /// `(sin d, cos d)` for `|d| <= 0.1` from their Taylor series to `d^11` and `d^12` (truncation
 /// below `2e-23`, under the rounding of the result), in Horner form in `d^2`.
 #[inline(always)]
-fn sin_cos_small<T: RealField + Copy>(d: T) -> (T, T) {
+fn sin_cos_small<T: Real>(d: T) -> (T, T) {
     let d2 = d * d;
     let s = d
         * (T::one()
@@ -340,7 +341,7 @@ fn sin_cos_small<T: RealField + Copy>(d: T) -> (T, T) {
     (s, co)
 }
 
-impl<T: RealField + Copy> fmt::Debug for Plant<T> {
+impl<T: Real> fmt::Debug for Plant<T> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Plant")
             .field("model", &self.model)
@@ -352,7 +353,7 @@ impl<T: RealField + Copy> fmt::Debug for Plant<T> {
     }
 }
 
-impl<T: RealField + Copy> Plant<T> {
+impl<T: Real> Plant<T> {
     /// A plant at `t = 0` in the reference-consistent initial state of the spec (a(0) = 0.3 m
     /// on the upper branch, da/dt(0) of the paper's reference), with zero work.
     pub fn new(model: SliderCrank<T>, config: PlantConfig<T>) -> Result<Self, PlantError> {
@@ -621,7 +622,7 @@ impl<T: RealField + Copy> Plant<T> {
 
 /// The reference-consistent initial state `(theta1, omega)` of the spec for a model: the
 /// paper's reference `a_d(t) = 0.3 sin(2.5133 t) + 0.3` at t = 0 on the upper branch.
-pub fn default_initial_state<T: RealField + Copy>(model: &SliderCrank<T>) -> (T, T) {
+pub fn default_initial_state<T: Real>(model: &SliderCrank<T>) -> (T, T) {
     SineReference::paper().initial_state(model)
 }
 
@@ -672,7 +673,7 @@ impl<T> Default for OpenLoopRun<T> {
     }
 }
 
-impl<T: RealField + Copy> OpenLoopRun<T> {
+impl<T: Real> OpenLoopRun<T> {
     /// Number of samples (the forces are one fewer).
     pub fn len(&self) -> usize {
         self.samples.len()
@@ -720,7 +721,7 @@ impl<T: RealField + Copy> OpenLoopRun<T> {
 /// Runs a plant open loop from its current state: `force[k]` held for `dt` each.
 /// Checks every force and `dt` before integrating anything. Two allocations, the samples and
 /// the forces (see [`run_open_loop_into`] to reuse those of an earlier run).
-pub fn run_open_loop<T: RealField + Copy>(
+pub fn run_open_loop<T: Real>(
     plant: &mut Plant<T>,
     force: &[T],
     dt: T,
@@ -749,7 +750,7 @@ pub fn run_open_loop<T: RealField + Copy>(
 ///     assert_eq!(out.len(), 501);
 /// }
 /// ```
-pub fn run_open_loop_into<T: RealField + Copy>(
+pub fn run_open_loop_into<T: Real>(
     plant: &mut Plant<T>,
     force: &[T],
     dt: T,
@@ -805,7 +806,7 @@ pub fn run_open_loop_into<T: RealField + Copy>(
 /// let (e0, e1) = (run.samples[0].energy, run.samples[1000].energy);
 /// assert!((e1 - e0).abs() < 1e-9 * e0);
 /// ```
-pub fn open_loop<T: RealField + Copy>(
+pub fn open_loop<T: Real>(
     model: SliderCrank<T>,
     config: PlantConfig<T>,
     force: &[T],
