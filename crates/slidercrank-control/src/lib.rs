@@ -60,6 +60,8 @@ pub trait Real: nalgebra::RealField + Copy {
     fn native_asin(self) -> Self;
     /// `sqrt x` (NaN for `x < 0`).
     fn native_sqrt(self) -> Self;
+    /// `exp x` (for `f32` the SRWNN's single-precision kernel; libm's `expf` uses `f64`).
+    fn native_exp(self) -> Self;
 }
 
 impl Real for f32 {
@@ -83,6 +85,10 @@ impl Real for f32 {
     fn native_sqrt(self) -> Self {
         kernels::sqrt(self)
     }
+    #[inline]
+    fn native_exp(self) -> Self {
+        srwnn::exp_f32(self)
+    }
 }
 
 impl Real for f64 {
@@ -105,6 +111,10 @@ impl Real for f64 {
     #[inline]
     fn native_sqrt(self) -> Self {
         nalgebra::ComplexField::sqrt(self)
+    }
+    #[inline]
+    fn native_exp(self) -> Self {
+        nalgebra::ComplexField::exp(self)
     }
 }
 

@@ -51,6 +51,7 @@ mod optim;
 mod rng;
 mod weights;
 
+pub(crate) use exp::exp_f32;
 pub use exp::exp_poly;
 pub use optim::{Adam, Momentum, Optimizer, Sgd};
 pub use rng::SplitMix64;

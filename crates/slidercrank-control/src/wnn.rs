@@ -277,8 +277,8 @@ impl<T: Real, const NW: usize> Default for WaiWnnConfig<T, NW> {
 #[inline(always)]
 fn wavelet<T: Real>(z: T) -> (T, T) {
     let z2 = z * z;
-    // The crate's own exp: libm's expf computes in f64.
-    let g = crate::srwnn::exp_poly(-c::<T>(0.5) * z2);
+    // In f32 the crate's own exp (libm's expf computes in f64); in f64 libm's, as before.
+    let g = (-c::<T>(0.5) * z2).native_exp();
     (-z * g, (z2 - T::one()) * g)
 }
 
