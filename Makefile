@@ -30,7 +30,7 @@ PIP := $(VPY) -m pip --disable-pip-version-check
 # pandas (the sweep table).
 EXTRAS := dev,cluster,control,sweep
 
-.PHONY: help setup demo test rust-test rust-doc embedded-check python-check python-doc docs clean
+.PHONY: help setup demo test rust-test rust-doc embedded-check firmware ffi python-check python-doc docs clean
 
 help:
 	@echo "make demo   set up .venv and reproduce the paper's example (writes results/)"
@@ -57,7 +57,7 @@ demo: setup
 	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
-test: rust-test embedded-check python-check docs
+test: rust-test embedded-check firmware ffi python-check docs
 
 # The API references, built with every warning an error (a broken link or an undocumented
 # item fails `make test`).
@@ -86,6 +86,16 @@ rust-test:
 embedded-check:
 	bash tests/embedded/check.sh
 
+# Cortex-M4F and M0 firmware under QEMU (installs its Debian packages if missing): panic-never
+# links, forces bit-identical to the host, no software double in f32, instructions per step.
+firmware:
+	bash firmware/check.sh
+
+# The C ABI: the cbindgen header up to date, the C example equal to the Rust API on the host,
+# and linked for the Cortex-M4F (after `firmware`, which installs the ARM tools).
+ffi:
+	bash crates/slidercrank-ffi/check.sh
+
 python-check: setup
 	$(VPY) -m ruff check python tests examples
 	$(VPY) -m mypy python/slidercrank
@@ -95,5 +105,5 @@ python-check: setup
 	$(VPY) -m pytest --doctest-modules python/slidercrank --ignore=python/slidercrank/__main__.py
 
 clean:
-	rm -rf $(VENV) results $(EXT) tests/embedded/target docs/api
+	rm -rf $(VENV) results $(EXT) tests/embedded/target firmware/target docs/api
 	cargo clean

@@ -78,7 +78,7 @@ impl<T: Real, const N: usize> Reference<T> for MultiSine<T, N> {
             if amp == T::zero() {
                 continue;
             }
-            let (s, co) = (w * t + self.phases[i]).sin_cos();
+            let (s, co) = (w * t + self.phases[i]).native_sin_cos();
             a += amp * s;
             da += amp * w * co;
             dda -= amp * w * w * s;

@@ -80,7 +80,7 @@ impl<T: Real> SineReference<T> {
 
     /// Slider position, velocity and acceleration at time `t`.
     pub fn slider(&self, t: T) -> (T, T, T) {
-        let (s, co) = (self.omega * t).sin_cos();
+        let (s, co) = (self.omega * t).native_sin_cos();
         self.slider_from_phase(s, co)
     }
 
@@ -131,7 +131,7 @@ impl<T: Real> SineReference<T> {
         let two = c::<T>(2.0);
         let w = self.omega;
         let phi = w * t;
-        let (sp, cp) = phi.sin_cos();
+        let (sp, cp) = phi.native_sin_cos();
         let (a, da, dda) = self.slider_from_phase(sp, cp);
         let reach = self.reach(mech);
         // Distances to the top and from the bottom dead centre from the phase, as
@@ -203,13 +203,13 @@ impl<T: Real> SineReference<T> {
             Reach::None => (up, s_up, c_up, -one),
         };
         let r = mech.reduced_sin_cos(s1, c1);
-        let eps = T::default_epsilon().sqrt() * mech.params().l1;
+        let eps = T::default_epsilon().native_sqrt() * mech.params().l1;
         let (omega1, alpha1) = if r.da.abs() > eps {
             let w = da / r.da;
             (w, (dda - r.dda * w * w) / r.da)
         } else {
             let w2 = (dda / r.dda).max(zero);
-            (passage_sign * w2.sqrt(), zero)
+            (passage_sign * w2.native_sqrt(), zero)
         };
         ReferenceSample {
             t,
