@@ -923,7 +923,7 @@ pub struct HeldInputs<'a, T> {
 
 /// [`run_open_loop_into`] with per-sample load torques and disturbance forces (the replay of a
 /// disturbed closed loop). Both tables, when given, hold one value per force.
-pub fn run_open_loop_disturbed_into<T: RealField + Copy>(
+pub fn run_open_loop_disturbed_into<T: Real>(
     plant: &mut Plant<T>,
     force: &[T],
     held: &HeldInputs<'_, T>,
