@@ -19,7 +19,6 @@ use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::srwnn::Weights;
 use slidercrank_control::{c, Real};
 
-
 /// Samples of one closed-loop run (2 s at 1 kHz, one period of the paper's reference is 2.5 s).
 pub const STEPS: usize = 2000;
 /// The sample time, s.
