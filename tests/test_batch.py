@@ -105,22 +105,14 @@ def test_bad_batch_arguments(name: str, value: Any, exc: type[Exception]) -> Non
         simulate_many(scenarios(1), **{name: value})
 
 
-def test_a_run_that_fails_while_running_keeps_the_others() -> None:
-    # A negative switching gain passes the scenario parser (a finite number) and is refused
-    # when the controller is built, inside the batch.
+def test_a_gain_out_of_range_is_refused_before_any_run() -> None:
+    # The Rust schema checks every setting's range when the scenarios are parsed, so a gain
+    # the controller would refuse is named with its index before any run starts (a failure
+    # once running, e.g. a lost worker, is the BatchError of the executor tests below).
     scen = scenarios(5)
     scen[3] = {**scen[3], "controller": {"kind": "smc", "ka": -5.0}}
-    with pytest.raises(BatchError) as info:
+    with pytest.raises(ValueError, match=r"^scenarios\[3\]: .*ka must be >= 0"):
         simulate_many(scen)
-    err = info.value
-    assert err.index == 3 and list(err.errors) == [3]
-    assert isinstance(err.errors[3], ValueError) and "ka" in str(err.errors[3])
-    assert "scenarios[3]" in str(err)
-    assert err.results[3] is None
-    for i in (0, 1, 2, 4):
-        r = err.results[i]
-        assert r is not None
-        assert_same_run(r, sc.simulate(**scen[i]))
 
 
 class FlakyExecutor(cf.ThreadPoolExecutor):

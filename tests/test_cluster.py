@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 from collections.abc import Iterator
+from typing import Any
 
+import cloudpickle
 import pytest
 from distributed import Client, LocalCluster, get_task_stream
 
@@ -55,15 +58,47 @@ def test_dask_sweep_metrics_only(client: Client) -> None:
     assert local.equals(remote)
 
 
+class _FailOne:
+    """Stands in for the extension on a worker: the run of scenario ``index`` comes back as
+    the exception a run that fails on the worker would give (every setting is checked before
+    anything runs, so no real scenario fails there once parsed)."""
+
+    def __init__(self, real: Any, index: int) -> None:
+        self.real, self.index = real, index
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.real, name)
+
+    def closed_loop_batch_run(self, specs: Any, **kw: Any) -> list[Any]:
+        out: list[Any] = self.real.closed_loop_batch_run(specs, **kw)
+        k = self.index - kw.get("first_index", 0)
+        if 0 <= k < len(out):
+            out[k] = ValueError(f"scenarios[{self.index}]: the run failed on its worker")
+        return out
+
+
+def _set_failing(index: int | None) -> None:
+    import slidercrank.batch as batch
+
+    real = getattr(batch._native, "real", batch._native)
+    batch._native = real if index is None else _FailOne(real, index)  # type: ignore[assignment]
+
+
 def test_dask_failure_keeps_the_others(client: Client) -> None:
-    # A setting refused when the controller is built, on a worker: the exception travels back
-    # with its index, the other runs are kept.
+    # A run that fails on a worker: the exception travels back with its index, the other runs
+    # are kept.
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
     scen = scenarios(6, t_final=0.5)
-    scen[4] = {**scen[4], "controller": {"kind": "smc", "ka": -5.0}}
-    with pytest.raises(sc.BatchError) as info:
-        sc.simulate_many(scen, executor=client.get_executor(), chunk_size=2)
+    client.run(_set_failing, 4)
+    try:
+        with pytest.raises(sc.BatchError) as info:
+            sc.simulate_many(scen, executor=client.get_executor(), chunk_size=2)
+    finally:
+        client.run(_set_failing, None)
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     err = info.value
     assert list(err.errors) == [4] and isinstance(err.errors[4], ValueError)
+    assert "scenarios[4]" in str(err)
     assert err.results[4] is None
     for i in (0, 1, 2, 3, 5):
         r = err.results[i]
