@@ -155,7 +155,7 @@ class SRWNN:
         --------
         >>> import slidercrank as sc
         >>> sc.SRWNN.tuned()
-        SRWNN(n_inputs=5, n_wavelons=8, n_weights=96)
+        SRWNN(n_inputs=5, n_wavelons=8, n_weights=133)
         """
         return cls._wrap(_native.SRWNN.tuned())
 
