@@ -465,7 +465,7 @@ pub fn encode<T: BlobScalar, const NI: usize, const NW: usize>(
 }
 
 impl<T: BlobScalar, const NI: usize, const NW: usize> Weights<T, NI, NW> {
-    /// Length of the blob of these sizes in `T` (see the [module docs](self) for the layout).
+    /// Length of the blob of these sizes in `T` (layout: `docs/srwnn.md`).
     pub const BLOB_LEN: usize = blob_len(T::DTYPE, NI, NW);
 
     /// The weights of a blob written for this type and these sizes (by
