@@ -73,7 +73,7 @@ PY_MODULES := slidercrank $(subst /,.,$(patsubst python/%.py,%,$(filter-out %/__
 	%/__main__.py,$(wildcard python/slidercrank/*.py))))
 python-doc: setup
 	rm -rf docs/api
-	$(VPY) -W error -W "ignore:The module specification:UserWarning" -W "ignore:Error parsing type annotation ForwardRef('Any') for slidercrank.:UserWarning" -m pdoc --docformat numpy --output-directory docs/api $(PY_MODULES)
+	$(VPY) -W error -W "ignore:The module specification:UserWarning" -W "ignore:Error parsing type annotation ForwardRef(:UserWarning" -m pdoc --docformat numpy --output-directory docs/api $(PY_MODULES)
 	@test -f docs/api/slidercrank.html
 
 rust-test:
