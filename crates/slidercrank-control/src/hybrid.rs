@@ -19,17 +19,18 @@
 //! the descent direction is `+s4 dU_NN/dW`, and the law, per weight group `g`, is
 //!
 //! ```text
-//! W' = Gamma_g rho s4 (dU_NN/dW)_g / N  -  sigma (W - W0)      (continuous time)
+//! W' = Gamma_g rho s4c (dU_NN/dW)_g / N  -  (sigma + nu |s4c|) (W - W0)   (continuous time)
+//! s4f = LP_tau(s4)  (first-order low-pass, or s4 itself),  s4c = clip(s4f, +-s4_limit)
 //! N  = 1 + |dU_NN/dW|^2   (normalized)  or  1
 //! rho = (a'^2 / J)(theta1) / max (a'^2 / J)   (authority weighting)  or  1
 //! W_{k+1} = Proj( W_k + dt W'_k ),  Proj: |W - W0| <= R,  then |d_jk| >= d_min
 //! ```
 //!
-//! with `W0` the offline weights (sigma-modification leaks towards them), a dead zone
-//! (no adaptation while `|s4| <= s4_dead_zone`), optional freezing while the force limit is
-//! active (anti-windup), and `dU_NN/dW` exact (real-time recurrent learning) or truncated
-//! ([`GradientMode`]). The update is computed after the output of this step (it acts from the
-//! next step on). A non-finite update is rejected (weights unchanged, counted).
+//! with `W0` the offline weights (the sigma- and e-modification leak towards them), a dead
+//! zone (no adaptation while `|s4f| <= s4_dead_zone`), optional freezing while the force limit
+//! is active (at once or after a delay), and `dU_NN/dW` exact (real-time recurrent learning)
+//! or truncated ([`GradientMode`]). The update is computed after the output of this step (it
+//! acts from the next step on). A non-finite update is rejected (weights unchanged, counted).
 //!
 //! ```
 //! use nalgebra::Vector4;
@@ -223,8 +224,24 @@ pub struct Adaptation<T> {
     pub s4_limit: T,
     /// Normalize the gradient step by `1 + |dU_NN/dW|^2`.
     pub normalize: bool,
-    /// No adaptation while the force limit clips the output.
+    /// No adaptation while the force limit clips the output (after `freeze_delay`).
     pub freeze_when_saturated: bool,
+    /// With `freeze_when_saturated`: the adaptation freezes only once the force has been
+    /// clipped for longer than this, continuously, s; `>= 0` (0: at the first clipped sample).
+    /// Short clips (a peak of the inertial force near a dead centre on a heavy plant) are what
+    /// the network must learn to supply; a long clip is windup.
+    pub freeze_delay: T,
+    /// Time constant of the first-order low-pass through which the adaptation sees `s4`, s;
+    /// `>= 0` (0: none). The control law keeps the unfiltered `s4`. Encoder noise reaches `s4`
+    /// as broadband noise (through `lambda e4` and the observer's velocity estimate) that the
+    /// fast linear weights would otherwise integrate into force jitter; the error worth
+    /// learning varies at the reference's frequencies, well below the filter's corner.
+    pub s4_filter: T,
+    /// e-modification: the leak is `sigma + e_modification |s4|` (s4 as the law sees it,
+    /// filtered and clipped), 1/m; `>= 0` (0: the plain sigma leak). The leak then grows with
+    /// the error that drives the drift instead of pulling the weights back when tracking is
+    /// good.
+    pub e_modification: T,
     /// Weight the step by the normalized control authority `rho(theta1) = b(theta1) / b_max`,
     /// `b = a'(theta1)^2 / J(theta1) = -d ds4 / d F1` of the nominal model at the measured
     /// crank angle: the one-step plant sensitivity that the gradient of `s4^2/2` through the
@@ -256,24 +273,35 @@ impl<T: Real> Adaptation<T> {
             s4_limit: T::max_value().unwrap_or(T::one() / T::zero()),
             normalize: false,
             freeze_when_saturated: false,
+            freeze_delay: T::zero(),
+            s4_filter: T::zero(),
+            e_modification: T::zero(),
             authority_weighting: false,
         }
     }
 
     /// The project's law: normalized gradient (each step is bounded by `dt Gamma |s4| / 2`
-    /// whatever the size of the inputs), fast on the linear weights `a` and the output
-    /// weights `w` (`Gamma = 2e5`), slower on the wavelet shapes `m, d, theta` (`Gamma = 20`),
-    /// exact (RTRL) gradient, `s4` clipped at 0.05 m/s, leak `sigma = 0.02 /s`, projection
-    /// radius 30 around the offline weights, dead zone `1e-4 m/s`, frozen while saturated,
-    /// authority weighting off (measured: on, it slows the learning of the force near the dead
-    /// centres and multiplies the RMS error by 2 to 4). Unnormalized steps with these gains lose
-    /// the reference in some runs (the crank reverses at a dead centre after one start-up step
-    /// changes a linear weight by hundreds), which is why the normalization is on.
+    /// whatever the size of the inputs), fastest on the linear weights `a` (`Gamma = 1e6`),
+    /// fast on the output weights `w` (`Gamma = 2e5`), slower on the wavelet shapes
+    /// `m, d, theta` (`Gamma = 20`), exact (RTRL) gradient, `s4` clipped at 0.05 m/s, leak
+    /// `sigma + e_modification |s4|` with `sigma = 0.02 /s` and `e_modification = 3000 /m`,
+    /// projection radius 30 around the offline weights, dead zone `1e-4 m/s`, not frozen
+    /// under saturation, no filter on `s4`, authority weighting off (measured: on, it slows
+    /// the learning of the force near the dead centres and multiplies the RMS error by 2 to 4).
+    ///
+    /// The e-modification is what lets the law adapt while the force is clipped: the start-up
+    /// transient (|s4| up to 0.75 m/s) then meets a leak of 150 /s and cannot wind the weights
+    /// up, where the earlier freeze under saturation also stopped the learning of the peaks of
+    /// a heavier plant, and without either the wound-up weights doubled the force chattering
+    /// under encoder noise. Choice and measurements: `docs/tuning.md` ("Generalization").
+    /// Unnormalized steps with these gains lose the reference in some runs (the crank
+    /// reverses at a dead centre after one start-up step changes a linear weight by hundreds),
+    /// which is why the normalization is on.
     pub fn tuned() -> Self {
         Adaptation {
             enabled: true,
             rates: PerGroup {
-                a: c(2e5),
+                a: c(1e6),
                 m: c(20.0),
                 d: c(20.0),
                 theta: c(20.0),
@@ -285,7 +313,10 @@ impl<T: Real> Adaptation<T> {
             s4_dead_zone: c(1e-4),
             s4_limit: c(0.05),
             normalize: true,
-            freeze_when_saturated: true,
+            freeze_when_saturated: false,
+            freeze_delay: T::zero(),
+            s4_filter: T::zero(),
+            e_modification: c(3000.0),
             authority_weighting: false,
         }
     }
@@ -303,6 +334,9 @@ impl<T: Real> Adaptation<T> {
         }
         check_non_negative(self.sigma, "adaptation.sigma")?;
         check_non_negative(self.s4_dead_zone, "adaptation.s4_dead_zone")?;
+        check_non_negative(self.freeze_delay, "adaptation.freeze_delay")?;
+        check_non_negative(self.s4_filter, "adaptation.s4_filter")?;
+        check_non_negative(self.e_modification, "adaptation.e_modification")?;
         if !gt(self.radius, T::zero()) {
             return Err(ConfigError::NotPositive("adaptation.radius"));
         }
@@ -408,6 +442,10 @@ pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
     /// controller so that a step neither zeroes nor copies them).
     grad: Weights<T, NI, NW>,
     next: Weights<T, NI, NW>,
+    /// `s4` through the adaptation's low-pass (`Adaptation::s4_filter`).
+    s4_filtered: T,
+    /// How long the force has been clipped without a break, s.
+    saturated_for: T,
 }
 
 /// `1 / max_theta a'(theta)^2 / J(theta)` of a model, sampled at 512 crank angles.
@@ -440,6 +478,8 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             weight_norm: net.weights().norm_squared().native_sqrt(),
             grad: Weights::zeros(),
             next: Weights::zeros(),
+            s4_filtered: T::zero(),
+            saturated_for: T::zero(),
         })
     }
 
@@ -467,10 +507,17 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
     pub fn last(&self) -> &ControlOutput<T> {
         &self.last
     }
+
+    /// `s4` as the adaptation saw it at the last step: through the low-pass of
+    /// [`Adaptation::s4_filter`], before the clip, m/s (0 after a reset).
+    pub fn adaptation_s4(&self) -> T {
+        self.s4_filtered
+    }
 }
 
 /// Writes the adapted weights after one step into `w` (before the dilation guard) and
-/// returns `|w|^2`, or `None` if they would not be finite. `g` is `dU_NN/dW`.
+/// returns `|w|^2`, or `None` if they would not be finite. `g` is `dU_NN/dW`, `s4` the
+/// sliding variable as the law sees it, `leak_rate` the leak (1/s) of this step.
 ///
 /// One pass over the weight groups computes the update with the leak, the squared
 /// distance to `W0` (for the projection) and `|w|^2`, with four partial sums so that it
@@ -485,6 +532,7 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
     w0: &Weights<T, NI, NW>,
     g: &Weights<T, NI, NW>,
     s4: T,
+    leak_rate: T,
     dt: T,
     active: bool,
     w: &mut Weights<T, NI, NW>,
@@ -496,7 +544,7 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
     };
     let on = if active { T::one() } else { T::zero() };
     let k = dt * s4 / norm * on;
-    let leak = dt * ad.sigma * on;
+    let leak = dt * leak_rate * on;
     let r = &ad.rates;
     let rates = [r.a, r.m, r.d, r.theta, r.w];
     let cur = current.parts();
@@ -582,15 +630,31 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         self.net.commit();
         let (force, saturated) = self.cfg.smc.force_limit.apply(u);
         if ad.enabled {
+            // The law's view of s4: low-passed (backward Euler, stable for any dt; a zero
+            // time constant passes s4 through exactly), then clipped.
+            let s4f = if ad.s4_filter > T::zero() {
+                self.s4_filtered + dt / (ad.s4_filter + dt) * (parts.s4 - self.s4_filtered)
+            } else {
+                parts.s4
+            };
+            // A non-finite filter state would stay so: restart it from this s4 instead.
+            self.s4_filtered = if s4f.is_finite() { s4f } else { parts.s4 };
+            self.saturated_for = if saturated {
+                self.saturated_for + dt
+            } else {
+                T::zero()
+            };
+            let frozen =
+                saturated && ad.freeze_when_saturated && self.saturated_for > ad.freeze_delay;
+            let mut s = self.s4_filtered.max(-ad.s4_limit).min(ad.s4_limit);
             // Outside the dead zone and not frozen: the update moves the weights. Otherwise
             // the same passes run with a zero step (constant cost per step).
-            let active =
-                parts.s4.abs() > ad.s4_dead_zone && !(saturated && ad.freeze_when_saturated);
+            let active = self.s4_filtered.abs() > ad.s4_dead_zone && !frozen;
+            let leak_rate = ad.sigma + ad.e_modification * s.abs();
             // dU_NN/dW = c_y dy/dW.
             if self.cfg.output_scale != T::one() {
                 self.grad.scale(self.cfg.output_scale);
             }
-            let mut s = parts.s4.max(-ad.s4_limit).min(ad.s4_limit);
             if ad.authority_weighting {
                 let r = self.cfg.observer.model.reduced(measurement.q[0]);
                 s *= r.da * r.da / r.j * self.inv_b_max;
@@ -601,6 +665,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
                 &self.w0,
                 &self.grad,
                 s,
+                leak_rate,
                 dt,
                 active,
                 &mut self.next,
@@ -640,6 +705,8 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         self.smc = SmcState::new();
         self.last = ControlOutput::zero();
         self.rejected = 0;
+        self.s4_filtered = T::zero();
+        self.saturated_for = T::zero();
     }
 }
 

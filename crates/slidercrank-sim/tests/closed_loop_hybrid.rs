@@ -80,8 +80,10 @@ fn online_adaptation_lowers_the_tracking_error() {
         println!("adaptation on {r_on:?}\n  off {r_off:?}");
         assert!(r_on.clean() && r_off.clean());
         let (m_on, m_off) = (r_on.metrics, r_off.metrics);
+        // Measured with the tuned law (e-modification, no freeze): on/off = 0.01 on the
+        // nominal plant, 0.13 on the heavier one.
         assert!(
-            m_on.rms_e4 < 0.7 * m_off.rms_e4,
+            m_on.rms_e4 < 0.3 * m_off.rms_e4,
             "on {m_on:?} off {m_off:?}"
         );
         assert!(m_on.max_force <= 40.0);
@@ -105,8 +107,9 @@ fn hybrid_f32_closed_loop() {
     );
     println!("f32 hybrid: {r:?}");
     assert!(r.clean(), "{r:?}");
+    // Measured: 0.0058 mm RMS over 2.5-4 s.
     assert!(
-        r.metrics.rms_e4 < 5e-3 && r.metrics.max_force <= 40.0,
+        r.metrics.rms_e4 < 1e-4 && r.metrics.max_force <= 40.0,
         "{r:?}"
     );
 }

@@ -335,3 +335,149 @@ fn dead_zone_and_freeze_leave_the_weights_exactly() {
     let (w_start, w_end, _) = run(cfg, 0.0);
     assert_ne!(w_start, w_end, "adaptation on");
 }
+
+/// The adaptation's low-pass on s4: a first-order step response, `s4 (1 - (tau/(tau+dt))^k)`
+/// (backward Euler), from zero after a reset; with no filter the law sees s4 itself.
+#[test]
+fn s4_filter_has_a_first_order_step_response() {
+    let (mut m, r) = sample(0.2);
+    m.q[3] -= 1e-3; // a constant error: s4 is the same at every step (same m, same r)
+    for tau in [0.0, 0.015] {
+        let mut cfg = HybridConfig::tuned(random_weights(4), InputSpec::extended());
+        cfg.adaptation.s4_filter = tau;
+        let mut ctl = H5::new(cfg).unwrap();
+        let dt = 1e-3;
+        for k in 1..=60 {
+            let out = ctl.update(&m, &r, dt);
+            assert_eq!(out.fault, Fault::None);
+            let want = out.s4 * (1.0 - (tau / (tau + dt)).powi(k));
+            let got = ctl.adaptation_s4();
+            assert!(
+                (got - want).abs() <= 1e-12 * out.s4.abs(),
+                "tau {tau}, k {k}: {got} vs {want}"
+            );
+            if tau == 0.0 {
+                assert_eq!(got, out.s4);
+            }
+        }
+        // After 60 steps (4 tau): within (15/16)^60 = 2.1% of s4, not yet at it.
+        let rel = (ctl.adaptation_s4() / ctl.last().s4 - 1.0).abs();
+        assert!(tau == 0.0 || (0.015..0.025).contains(&rel), "{rel}");
+        ctl.reset();
+        assert_eq!(ctl.adaptation_s4(), 0.0);
+    }
+}
+
+/// Zero-mean measurement noise alone (the state on the reference, noise on the slider
+/// position and velocity): the low-pass on s4 makes the weights' path much shorter (the sum of
+/// |W_{k+1} - W_k|, which is what turns into force chattering), for the same noise.
+#[test]
+fn s4_filter_moves_the_weights_less_under_noise() {
+    let mech = SliderCrank::<f64>::paper();
+    let path = |tau: f64| {
+        let mut cfg = HybridConfig::tuned(random_weights(6), InputSpec::extended());
+        cfg.adaptation.s4_filter = tau;
+        cfg.adaptation.s4_dead_zone = 0.0;
+        let mut ctl = H5::new(cfg).unwrap();
+        let mut s = 11u64;
+        let mut uniform = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut length = 0.0;
+        for k in 0..2000 {
+            let r = SineReference::paper().sample(&mech, k as f64 * 1e-3);
+            let (mut q, mut qd) = mech.state_from_reduced(r.theta1, r.omega1);
+            q[3] += 2e-5 * uniform();
+            qd[3] += 2e-3 * uniform();
+            let before = *ctl.network().weights();
+            let out = ctl.update(&Measurement { q, qd }, &r, 1e-3);
+            assert_eq!(out.fault, Fault::None);
+            let mut step = *ctl.network().weights();
+            step.axpy(-1.0, &before);
+            length += step.norm();
+        }
+        length
+    };
+    let (raw, filtered) = (path(0.0), path(0.015));
+    assert!(raw > 0.0);
+    assert!(filtered < 0.3 * raw, "filtered {filtered} vs raw {raw}");
+}
+
+/// Freezing after a delay: the first `freeze_delay` s of a continuous clip still adapt, the
+/// rest do not; an unclipped sample restarts the count.
+#[test]
+fn freeze_delay_freezes_only_sustained_saturation() {
+    let mut cfg = HybridConfig::tuned(random_weights(9), InputSpec::extended());
+    cfg.smc.force_limit = crate::control::ForceLimit::new(30.0).unwrap();
+    cfg.adaptation.freeze_when_saturated = true;
+    cfg.adaptation.freeze_delay = 0.0205; // 20 samples at 1 ms (and a margin for rounding)
+    cfg.adaptation.s4_dead_zone = 0.0;
+    let mut ctl = H5::new(cfg).unwrap();
+    let mut run = 0usize;
+    let mut checked = 0;
+    for k in 0..300 {
+        let (mut m, r) = sample(k as f64 * 1e-3);
+        m.q[3] -= 0.1; // far off: saturated from the start
+        let before = *ctl.network().weights();
+        let out = ctl.update(&m, &r, 1e-3);
+        run = if out.saturated { run + 1 } else { 0 };
+        let moved = *ctl.network().weights() != before;
+        if run > 0 {
+            assert_eq!(moved, run <= 20, "k {k}, clipped for {run} samples");
+            checked += 1;
+        }
+    }
+    assert!(checked > 250, "{checked}");
+    // Invalid delays are named.
+    for bad in [-1.0, f64::NAN] {
+        cfg.adaptation.freeze_delay = bad;
+        let e = H5::new(cfg).unwrap_err();
+        assert_eq!(e.argument(), Some("adaptation.freeze_delay"));
+    }
+}
+
+/// e-modification: with the weights away from W0, the leak towards W0 grows with |s4| (no
+/// gradient step: zero rates).
+#[test]
+fn e_modification_leak_grows_with_s4() {
+    let leak_after = |nu: f64, err: f64| {
+        let mut cfg = HybridConfig::tuned(random_weights(3), InputSpec::extended());
+        cfg.adaptation.rates = PerGroup::uniform(0.0);
+        cfg.adaptation.sigma = 0.0;
+        cfg.adaptation.e_modification = nu;
+        cfg.adaptation.s4_dead_zone = 0.0;
+        cfg.adaptation.freeze_when_saturated = false;
+        cfg.smc.force_limit = crate::control::ForceLimit::none();
+        let w0 = cfg.weights;
+        let mut ctl = H5::new(cfg).unwrap();
+        // Move the weights away from W0 and adapt from there (W0 stays the leak's centre).
+        let mut w = w0;
+        w.a[0] += 1.0;
+        ctl.net.set_weights(w).unwrap();
+        let mech = SliderCrank::<f64>::paper();
+        let r = SineReference::paper().sample(&mech, 0.2);
+        let (mut q, qd) = mech.state_from_reduced(r.theta1, r.omega1);
+        q[3] -= err; // s4 = lambda err
+        let out = ctl.update(&Measurement { q, qd }, &r, 1e-3);
+        let s4 = out.s4.abs().min(cfg.adaptation.s4_limit);
+        (1.0 - (ctl.network().weights().a[0] - w0.a[0]), s4)
+    };
+    assert_eq!(
+        leak_after(0.0, 1e-3).0,
+        0.0,
+        "no leak without e-modification"
+    );
+    for err in [1e-4, 1e-3] {
+        let (leak, s4) = leak_after(50.0, err);
+        // One step: W - W0 shrinks by dt nu |s4|.
+        assert!(
+            (leak - 1e-3 * 50.0 * s4).abs() < 1e-12,
+            "{leak} vs {}",
+            0.05 * s4
+        );
+    }
+    assert!(leak_after(50.0, 1e-3).0 > 5.0 * leak_after(50.0, 1e-4).0);
+}

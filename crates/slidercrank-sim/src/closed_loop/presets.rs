@@ -375,9 +375,13 @@ fn hybrid_common<const NI: usize, const NW: usize>(
             "sigma" => ad.sigma = v,
             "radius" => ad.radius = if v > 0.0 { v } else { f64::INFINITY },
             "dead_zone" => ad.s4_dead_zone = v,
+            "s4_limit" => ad.s4_limit = if v > 0.0 { v } else { f64::INFINITY },
             "normalize" => ad.normalize = v != 0.0,
             "authority_weighting" => ad.authority_weighting = v != 0.0,
             "freeze_when_saturated" => ad.freeze_when_saturated = v != 0.0,
+            "freeze_delay" => ad.freeze_delay = v,
+            "s4_filter" => ad.s4_filter = v,
+            "e_modification" => ad.e_modification = v,
             "exact_gradient" => {
                 ad.gradient = if v != 0.0 {
                     slidercrank_control::srwnn::GradientMode::Exact

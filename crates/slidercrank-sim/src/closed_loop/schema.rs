@@ -118,7 +118,7 @@ const SMC: [Setting; 6] = [
     ),
 ];
 
-const HYBRID_OWN: [Setting; 15] = [
+const HYBRID_OWN: [Setting; 19] = [
     b("adapt", "online adaptation of the SRWNN weights"),
     f(
         "rate_a",
@@ -168,6 +168,12 @@ const HYBRID_OWN: [Setting; 15] = [
         NonNeg,
         "no adaptation while |s4| is below it",
     ),
+    f(
+        "s4_limit",
+        "m/s",
+        NonNeg,
+        "the adaptation sees s4 clipped to +-s4_limit (0: no clip)",
+    ),
     b("normalize", "normalized-gradient steps"),
     b(
         "authority_weighting",
@@ -175,7 +181,25 @@ const HYBRID_OWN: [Setting; 15] = [
     ),
     b(
         "freeze_when_saturated",
-        "no adaptation while the force is clipped",
+        "no adaptation while the force is clipped (after freeze_delay)",
+    ),
+    f(
+        "freeze_delay",
+        "s",
+        NonNeg,
+        "with freeze_when_saturated: freeze only once the force has been clipped this long without a break (0: at once)",
+    ),
+    f(
+        "s4_filter",
+        "s",
+        NonNeg,
+        "time constant of the low-pass through which the adaptation sees s4 (0: none)",
+    ),
+    f(
+        "e_modification",
+        "1/m",
+        NonNeg,
+        "e-modification: the leak is sigma + e_modification |s4| (0: plain sigma leak)",
     ),
     b(
         "exact_gradient",
@@ -207,7 +231,7 @@ const fn concat<const A: usize, const B: usize, const N: usize>(
     out
 }
 
-const HYBRID: [Setting; 21] = concat(SMC, HYBRID_OWN);
+const HYBRID: [Setting; 25] = concat(SMC, HYBRID_OWN);
 
 const COMPUTED_TORQUE: [Setting; 2] = [
     f("kp", "1/s^2", Pos, "position gain of the slider error"),
