@@ -1,0 +1,317 @@
+"""Generalization study of the tuned controllers: held-out references, off-nominal plants and a
+Monte Carlo of plants, for the tuned hybrid, the WNN and the PID.
+
+    .venv/bin/python examples/generalization.py [--out table.md] [--mc 100]
+
+Every case runs the tuned preset of each controller with the same 40 N actuator limit, the
+tuned observer in the loop (never the true velocities), 10 s at 1 kHz, metrics over
+[2.5, 10] s, the controllers built on the nominal model (the paper's Table 1) while the true
+plant varies. The cases were fixed before the shipped weights were (re)trained and are not
+to be tuned to:
+
+- H1-H7, held-out references on the nominal plant: a full-stroke sine, two inner sines, two
+  point-to-point duty cycles and two multi-sines (``HELD_OUT``);
+- P1-P4, the paper's reference on plants with 0.7x, 1.3x and 1.5x the nominal masses and
+  inertias and on a connecting rod 5% longer (``PLANTS``);
+- MC, the paper's reference on 100 plants, each of the six masses and inertias drawn
+  independently from U[0.7, 1.3] x nominal (``numpy.random.default_rng(424242)``): median and
+  worst RMS e4 and the number of runs that diverged.
+
+Per case: RMS e4 (mm) and max |F1| (N) noise-free, and the chattering (total variation of F1
+per second over the window) of the same case with 10 um Gaussian noise on the measured slider
+position (seed 0): the fairness criterion of docs/tuning.md asks chattering <= 1000 N/s and
+peak force <= 40 N on the nominal plant (row N0, the paper's reference).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import slidercrank as sc
+
+#: The controllers compared (tuned presets).
+CONTROLLERS: tuple[str, ...] = ("hybrid", "wnn", "pid")
+T_FINAL = 10.0
+DT = 1e-3
+WINDOW = (2.5, 10.0)
+#: 10 um on the measured slider position only (rad, rad, rad, m).
+NOISE = (0.0, 0.0, 0.0, 1e-5)
+#: The Monte Carlo: seed, number of plants, range of each factor on the nominal value.
+MC_SEED = 424242
+MC_PLANTS = 100
+MC_RANGE = (0.7, 1.3)
+#: The parameters drawn per Monte Carlo plant, in the order of the draws.
+MC_PARAMS = ("m1", "m2", "m3", "izz1", "izz2", "izz3")
+#: Targets of the hybrid: RMS e4 on every held-out reference, m; force limit, N; chattering on
+#: the nominal plant with 10 um slider noise, N/s.
+TARGET_RMS_E4 = 0.2e-3
+TARGET_MAX_FORCE = 40.0
+TARGET_CHATTERING = 1000.0
+
+
+def duty_cycle(points: Sequence[float], move: float, dwell: float) -> sc.SampledReference:
+    """A cyclic point-to-point duty cycle: at each point in turn (then back to the first) a
+    dwell of ``dwell`` s, then a minimum-jerk move of ``move`` s to the next point; from t = 0
+    (at rest on the first point) over the whole run, sampled on the controller's 1 ms grid."""
+    t = np.arange(0.0, T_FINAL + 0.5 * DT, DT)
+    pts = [*points, points[0]]
+    period = len(points) * (dwell + move)
+    phase = np.mod(t, period)
+    a = np.empty_like(t)
+    for i in range(len(points)):
+        t0 = i * (dwell + move)
+        seg = (phase >= t0) & (phase < t0 + dwell + move)
+        tau = np.clip((phase[seg] - t0 - dwell) / move, 0.0, 1.0)
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        a[seg] = pts[i] + (pts[i + 1] - pts[i]) * s
+    return sc.SampledReference(t, a)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of the study: a reference on a true plant (controllers on the nominal one)."""
+
+    key: str
+    description: str
+    reference: Any
+    plant: sc.SliderCrank
+
+
+def held_out() -> list[Case]:
+    """H1-H7: references of each kind, none in the training set, on the nominal plant."""
+    nom = sc.SliderCrank()
+    refs: list[tuple[str, str, Any]] = [
+        ("H1", "full-stroke sine 0.3 + 0.3 sin 3.1t",
+         sc.Sine(offset=0.3, amplitude=0.3, omega=3.1)),
+        ("H2", "sine 0.35 + 0.15 sin 1.9t", sc.Sine(offset=0.35, amplitude=0.15, omega=1.9)),
+        ("H3", "sine 0.20 + 0.08 sin 4.5t", sc.Sine(offset=0.20, amplitude=0.08, omega=4.5)),
+        ("H4", "p2p 0.10-0.50-0.10 m, 1.2 s moves, 0.5 s dwell",
+         duty_cycle([0.10, 0.50], move=1.2, dwell=0.5)),
+        ("H5", "p2p 0.30-0.55-0.05-0.30 m, 0.9 s moves, 0.3 s dwell",
+         duty_cycle([0.30, 0.55, 0.05], move=0.9, dwell=0.3)),
+        ("H6", "0.30 + 0.15 sin 2.0t + 0.08 sin(5.3t + 1)",
+         sc.MultiSine(offset=0.30, amplitudes=[0.15, 0.08], omegas=[2.0, 5.3], phases=[0.0, 1.0])),
+        ("H7", "0.25 + 0.10 sin 1.3t + 0.10 sin(3.7t + 0.5) + 0.03 sin 7.1t",
+         sc.MultiSine(offset=0.25, amplitudes=[0.10, 0.10, 0.03], omegas=[1.3, 3.7, 7.1],
+                      phases=[0.0, 0.5, 0.0])),
+    ]  # fmt: skip
+    return [Case(k, d, r, nom) for k, d, r in refs]
+
+
+def plants() -> list[Case]:
+    """N0 (the nominal plant) and P1-P4: the paper's reference on off-nominal plants."""
+    nom = sc.SliderCrank()
+    ref = sc.Sine()
+    return [
+        Case("N0", "nominal plant (fairness criterion)", ref, nom),
+        Case("P1", "0.7x masses and inertias", ref, nom.scaled_inertia(0.7)),
+        Case("P2", "1.3x masses and inertias", ref, nom.scaled_inertia(1.3)),
+        Case("P3", "1.5x masses and inertias", ref, nom.scaled_inertia(1.5)),
+        Case("P4", "connecting rod 5% longer (l2, lc2 x1.05)", ref,
+             nom.replace(l2=1.05 * nom.l2, lc2=1.05 * nom.lc2)),
+    ]  # fmt: skip
+
+
+def monte_carlo_plants(n: int = MC_PLANTS, seed: int = MC_SEED) -> list[sc.SliderCrank]:
+    """``n`` plants, each of ``MC_PARAMS`` drawn independently in ``MC_RANGE`` x nominal (one
+    row of draws per plant, in that order)."""
+    nom = sc.SliderCrank()
+    f = np.random.default_rng(seed).uniform(*MC_RANGE, size=(n, len(MC_PARAMS)))
+    return [
+        nom.replace(**{p: float(k) * getattr(nom, p) for p, k in zip(MC_PARAMS, row, strict=True)})
+        for row in f
+    ]
+
+
+def _scenario(controller: Any, case: Case, noisy: bool) -> dict[str, Any]:
+    return {
+        "controller": controller,
+        "t_final": T_FINAL,
+        "dt": DT,
+        "reference": case.reference,
+        "plant": case.plant,
+        "nominal": sc.SliderCrank(),
+        "window": WINDOW,
+        "noise_std": list(NOISE) if noisy else 0.0,
+        "seed": 0,
+        "label": f"{case.key}/{'noisy' if noisy else 'clean'}",
+    }
+
+
+@dataclass
+class Row:
+    """The metrics of one case and controller."""
+
+    rms_e4: float
+    max_force: float
+    chattering: float
+    status: str
+
+
+def _metrics(r: sc.SimulationResult) -> tuple[float, float]:
+    if not r.completed:
+        return math.inf, r.metrics.get("max_force", math.nan)
+    return r.metrics["rms_e4"], r.metrics["max_force"]
+
+
+@dataclass
+class Study:
+    """The study's results: ``rows[case key][controller]``, the Monte Carlo per controller."""
+
+    cases: list[Case]
+    controllers: tuple[str, ...]
+    rows: dict[str, dict[str, Row]] = field(default_factory=dict)
+    mc_rms: dict[str, np.ndarray] = field(default_factory=dict)
+    mc_diverged: dict[str, int] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def mc_median(self, c: str) -> float:
+        return float(np.median(self.mc_rms[c]))
+
+    def mc_worst(self, c: str) -> float:
+        return float(np.max(self.mc_rms[c]))
+
+
+def run(
+    controllers: Sequence[Any] = CONTROLLERS,
+    cases: Sequence[Case] | None = None,
+    mc: int = MC_PLANTS,
+    names: Sequence[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Study:
+    """Runs the study (``controllers``: names or configs; ``names`` labels them, by default
+    their kind; ``mc = 0``: no Monte Carlo). Every run of one call is one native batch."""
+    cases = list(held_out() + plants()) if cases is None else list(cases)
+    labels = tuple(names) if names is not None else tuple(
+        c if isinstance(c, str) else str(getattr(c, "kind", c)) for c in controllers
+    )  # fmt: skip
+    t0 = time.perf_counter()
+    specs = []
+    for case in cases:
+        for c in controllers:
+            specs += [_scenario(c, case, False), _scenario(c, case, True)]
+    mc_case = [Case(f"MC{i}", "", sc.Sine(), p) for i, p in enumerate(monte_carlo_plants(mc))]
+    for case in mc_case:
+        for c in controllers:
+            specs.append(_scenario(c, case, False))
+    if progress is not None:
+        progress(f"{len(specs)} runs of {T_FINAL:g} s")
+    results = iter(sc.simulate_many(specs))
+    study = Study(cases, labels)
+    for case in cases:
+        study.rows[case.key] = {}
+        for name in labels:
+            clean, noisy = next(results), next(results)
+            rms, fmax = _metrics(clean)
+            chat = noisy.metrics["chattering"] if noisy.completed else math.inf
+            study.rows[case.key][name] = Row(rms, fmax, chat, clean.status)
+    rms_mc: dict[str, list[float]] = {n: [] for n in labels}
+    for _ in mc_case:
+        for name in labels:
+            rms_mc[name].append(_metrics(next(results))[0])
+    for name in labels:
+        v = np.asarray(rms_mc[name])
+        study.mc_rms[name] = v
+        study.mc_diverged[name] = int(np.sum(~np.isfinite(v)))
+    study.seconds = time.perf_counter() - t0
+    return study
+
+
+def _mm(x: float) -> str:
+    return "diverged" if not math.isfinite(x) else f"{1e3 * x:.4f}"
+
+
+def table_md(study: Study) -> str:
+    """The study as Markdown: one row per case (RMS e4 mm / max |F1| N / chattering N/s with
+    10 um slider noise per controller), then the Monte Carlo."""
+    cs = study.controllers
+    head = "| case | " + " | ".join(f"{c} RMS e4 [mm] / max F1 [N] / chat. [N/s]" for c in cs)
+    lines = [head + " |", "|---" * (len(cs) + 1) + "|"]
+    for case in study.cases:
+        cells = []
+        for c in cs:
+            r = study.rows[case.key][c]
+            cells.append(f"{_mm(r.rms_e4)} / {r.max_force:.1f} / {r.chattering:.0f}")
+        lines.append(f"| {case.key} {case.description} | " + " | ".join(cells) + " |")
+    if any(len(v) for v in study.mc_rms.values()):
+        n = len(study.mc_rms[cs[0]])
+        cells = [
+            f"median {_mm(study.mc_median(c))}, worst {_mm(study.mc_worst(c))}, "
+            f"diverged {study.mc_diverged[c]}"
+            for c in cs
+        ]
+        lines.append(
+            f"| MC {n} plants, masses and inertias U[0.7, 1.3] x nominal (seed {MC_SEED}) | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return "\n".join(lines)
+
+
+def targets(study: Study, hybrid: str = "hybrid") -> list[tuple[str, bool]]:
+    """The targets of the hybrid (description, met)."""
+    h = study.rows
+    out: list[tuple[str, bool]] = []
+    for case in study.cases:
+        if case.key.startswith("H"):
+            r = h[case.key][hybrid]
+            out.append((
+                f"{case.key}: RMS e4 {_mm(r.rms_e4)} mm <= 0.2 mm, "
+                f"max F1 {r.max_force:.1f} N <= 40 N",
+                r.rms_e4 <= TARGET_RMS_E4 and r.max_force <= TARGET_MAX_FORCE + 1e-9,
+            ))  # fmt: skip
+    if "N0" in h:
+        r = h["N0"][hybrid]
+        out.append((
+            f"N0: chattering with 10 um noise {r.chattering:.0f} N/s <= 1000 N/s, "
+            f"max F1 {r.max_force:.1f} N <= 40 N",
+            r.chattering <= TARGET_CHATTERING and r.max_force <= TARGET_MAX_FORCE + 1e-9,
+        ))  # fmt: skip
+    others = [c for c in study.controllers if c != hybrid]
+    for key in ("P2", "P3"):
+        if key in h:
+            v = h[key][hybrid].rms_e4
+            best = min(h[key][c].rms_e4 for c in others)
+            out.append((f"{key}: hybrid {_mm(v)} mm < best other {_mm(best)} mm", v < best))
+    if len(study.mc_rms.get(hybrid, ())):
+        for what, f in (("median", Study.mc_median), ("worst", Study.mc_worst)):
+            v = f(study, hybrid)
+            best = min(f(study, c) for c in others)
+            out.append((f"MC {what}: hybrid {_mm(v)} mm < best other {_mm(best)} mm", v < best))
+        out.append((f"MC: hybrid diverged {study.mc_diverged[hybrid]} = 0",
+                    study.mc_diverged[hybrid] == 0))  # fmt: skip
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    p.add_argument("--out", type=Path, help="write the Markdown table (and targets) here")
+    p.add_argument("--mc", type=int, default=MC_PLANTS, help="Monte Carlo plants (0: none)")
+    args = p.parse_args(argv)
+    if args.mc < 0:
+        p.error(f"--mc must be >= 0, got {args.mc}")
+    study = run(mc=args.mc, progress=lambda s: print(s, file=sys.stderr))
+    md = table_md(study)
+    tg = targets(study)
+    text = "\n".join(
+        [md, "", "Targets of the tuned hybrid:", "",
+         *[f"- [{'x' if ok else ' '}] {d}" for d, ok in tg],
+         "", f"({study.seconds:.1f} s, {time.strftime('%Y-%m-%d', time.gmtime())})", ""]
+    )  # fmt: skip
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text)
+    return 0 if all(ok for _, ok in tg) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
