@@ -217,6 +217,7 @@ def train_srwnn(
 def hybrid_teacher_data(
     *,
     mech: SliderCrank | None = None,
+    reference: Sine | PointToPoint | MultiSine | SampledReference | list[Any] | None = None,
     inputs: str = "tuned",
     runs: int = 8,
     t_final: float = 5.0,
@@ -231,7 +232,10 @@ def hybrid_teacher_data(
     delta: float = 0.02,
     force_limit: float = 200.0,
     seed: int = 0,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
+    record: bool = False,
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], dict[str, Any] | None
+]: ...
 
 # ---------------------------------------------------------------------------------------------
 # closed_loop.rs: closed-loop runs

@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, Union
+from typing import Any, Literal, Union, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -28,6 +28,17 @@ from numpy.typing import ArrayLike, NDArray
 from slidercrank import _native
 
 __all__ = ["GROUPS", "INPUT_SPECS", "SRWNN", "teacher_data", "train"]
+
+#: A slider reference of the closed loop (any of the four reference classes).
+ReferenceLike = (
+    _native.Sine | _native.PointToPoint | _native.MultiSine | _native.SampledReference
+)
+_REFERENCE_TYPES = (
+    _native.Sine,
+    _native.PointToPoint,
+    _native.MultiSine,
+    _native.SampledReference,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -885,10 +896,11 @@ INPUT_SPECS: tuple[str, ...] = ("tuned", "paper")
 _TEACHER_KEYS = ("kp", "kv", "delta", "force_limit")
 
 
+@overload
 def teacher_data(
     *,
     mech: _native.SliderCrank | None = None,
-    reference: None = None,
+    reference: ReferenceLike | Sequence[ReferenceLike] | None = None,
     runs: int = 8,
     t_final: float = 5.0,
     dt: float = 1e-3,
@@ -900,7 +912,47 @@ def teacher_data(
     theta0_offset: float = 0.1,
     omega0_offset: float = 0.5,
     teacher: Mapping[str, float] | None = None,
-) -> tuple[FloatArray, FloatArray]:
+    record: Literal[False] = False,
+) -> tuple[FloatArray, FloatArray]: ...
+
+
+@overload
+def teacher_data(
+    *,
+    mech: _native.SliderCrank | None = None,
+    reference: ReferenceLike | Sequence[ReferenceLike] | None = None,
+    runs: int = 8,
+    t_final: float = 5.0,
+    dt: float = 1e-3,
+    inertia_range: tuple[float, float] = (0.7, 1.3),
+    noise_std: float | Sequence[float] = 0.0,
+    seed: int = 0,
+    inputs: str = "tuned",
+    observer: bool = True,
+    theta0_offset: float = 0.1,
+    omega0_offset: float = 0.5,
+    teacher: Mapping[str, float] | None = None,
+    record: Literal[True],
+) -> tuple[FloatArray, FloatArray, dict[str, FloatArray]]: ...
+
+
+def teacher_data(
+    *,
+    mech: _native.SliderCrank | None = None,
+    reference: ReferenceLike | Sequence[ReferenceLike] | None = None,
+    runs: int = 8,
+    t_final: float = 5.0,
+    dt: float = 1e-3,
+    inertia_range: tuple[float, float] = (0.7, 1.3),
+    noise_std: float | Sequence[float] = 0.0,
+    seed: int = 0,
+    inputs: str = "tuned",
+    observer: bool = True,
+    theta0_offset: float = 0.1,
+    omega0_offset: float = 0.5,
+    teacher: Mapping[str, float] | None = None,
+    record: bool = False,
+) -> tuple[FloatArray, FloatArray] | tuple[FloatArray, FloatArray, dict[str, FloatArray]]:
     """Training data for a hybrid controller's network: closed-loop runs of a mechanism under
     the model-based teacher, as the inputs the hybrid's network would see and the force it
     should produce.
@@ -917,10 +969,15 @@ def teacher_data(
     ----------
     mech : SliderCrank, optional
         The nominal mechanism (default ``sc.SliderCrank()``, Table 1 of the paper).
-    reference : None
-        The slider reference of every run. Only ``None`` for now: the paper's sine on this
-        mechanism, full stroke at 2.5133 rad/s (``0.3 sin(2.5133 t) + 0.3`` m on the paper's
-        mechanism, offset = amplitude = stroke / 2 on another).
+    reference : Sine, PointToPoint, MultiSine, SampledReference or list of them, optional
+        The slider reference: one for every run, or a list (or tuple) of one per run (its
+        length must equal ``runs``). The teacher tracks the crank reference the closed chain
+        implies (``theta1``, ``omega1``, ``alpha1`` of the reference sample) and every run
+        starts on its reference (plus the random offsets). Each must fit ``mech``: inside the
+        stroke, and off the dead centres except a sine (see ``sc.Sine``). Default: the
+        paper's sine on this mechanism, full stroke at 2.5133 rad/s (``0.3 sin(2.5133 t) +
+        0.3`` m on the paper's mechanism, offset = amplitude = stroke / 2 on another).
+        :func:`slidercrank.training.reference_family` draws a family of them.
     runs : int
         Number of runs (>= 1).
     t_final : float
@@ -946,6 +1003,8 @@ def teacher_data(
     teacher : mapping of str to float, optional
         Overrides of the teacher's gains ``kp`` (1/s^2, default 400), ``kv`` (1/s, 40),
         ``delta`` (m/rad, 0.02) and ``force_limit`` (N, 200).
+    record : bool
+        Also return the recorded samples (a dict, see below).
 
     Returns
     -------
@@ -954,14 +1013,23 @@ def teacher_data(
     y : ndarray, shape (runs, N)
         The teacher's force divided by the preset's output scale, so ``sc.train(net, x, y)``
         fits ``net`` to what the hybrid adds, ``U_NN = output_scale * net(x)``.
+    record : dict of str to ndarray
+        Only with ``record=True``: every recorded sample, arrays of shape (runs, N) in SI
+        units: ``t`` (s), the reference ``a_ref``, ``da_ref``, ``dda_ref`` (m, m/s, m/s^2) and
+        ``theta1_ref``, ``omega1_ref``, ``alpha1_ref`` (rad, rad/s, rad/s^2), the true state
+        ``a``, ``da``, ``theta1``, ``omega1``, the teacher's ``force`` (N), what a controller
+        measures ``q_meas`` and estimates ``qd_hat`` (runs, N, 4), and ``inertia_scale``
+        (runs,), the true plant's mass and inertia factor of each run.
 
     Raises
     ------
     ValueError
-        For an unknown ``inputs`` or teacher key, a ``reference`` other than None, a bad
-        setting (named as spelled), or more than 1e7 samples in all (``runs * t_final / dt``).
+        For an unknown ``inputs`` or teacher key, a reference that does not fit ``mech``
+        (``reference[3]: ...`` names it in a list), a list of references whose length is not
+        ``runs``, a bad setting (named as spelled), or more than 1e7 samples in all
+        (``runs * t_final / dt``).
     TypeError
-        For a ``mech``, ``teacher`` or ``inertia_range`` of the wrong type.
+        For a ``mech``, ``reference``, ``teacher`` or ``inertia_range`` of the wrong type.
 
     Examples
     --------
@@ -969,12 +1037,18 @@ def teacher_data(
     >>> x, y = sc.teacher_data(runs=2, t_final=0.5)
     >>> x.shape, y.shape
     ((2, 500, 5), (2, 500))
+    >>> moves = [sc.PointToPoint(start=0.1, end=e, duration=0.4) for e in (0.3, 0.5)]
+    >>> x, y, rec = sc.teacher_data(reference=moves, runs=2, t_final=0.5, record=True)
+    >>> float(rec["a_ref"][1, -1])
+    0.5
     """
-    if reference is not None:
-        raise ValueError(
-            "reference: only None (the paper's sine on the mechanism) is supported so far, "
-            f"got {reference!r}"
+    if reference is not None and not isinstance(reference, (list, tuple, *_REFERENCE_TYPES)):
+        raise TypeError(
+            "reference must be a Sine, PointToPoint, MultiSine, SampledReference or a list "
+            f"of them, got {type(reference).__name__}"
         )
+    if not isinstance(record, (bool, np.bool_)):
+        raise TypeError(f"record must be a bool, got {type(record).__name__}")
     if mech is not None and not isinstance(mech, _native.SliderCrank):
         raise TypeError(f"mech must be a SliderCrank, got {type(mech).__name__}")
     if not isinstance(inputs, str) or inputs not in INPUT_SPECS:
@@ -1003,8 +1077,9 @@ def teacher_data(
                     f"teacher has unknown key {k!r} (allowed: {', '.join(_TEACHER_KEYS)})"
                 )
             gains[str(k)] = float(g)
-    x, y, _scale = _native.hybrid_teacher_data(
+    x, y, scale, rec = _native.hybrid_teacher_data(
         mech=mech,
+        reference=list(reference) if isinstance(reference, tuple) else reference,
         inputs=inputs,
         runs=int(runs),
         t_final=float(t_final),
@@ -1015,6 +1090,11 @@ def teacher_data(
         theta0_offset=float(theta0_offset),
         omega0_offset=float(omega0_offset),
         seed=int(seed),
+        record=bool(record),
         **gains,
     )
-    return x, y
+    if rec is None:
+        return x, y
+    out: dict[str, FloatArray] = dict(rec)
+    out["inertia_scale"] = scale
+    return x, y, out

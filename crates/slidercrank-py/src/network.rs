@@ -28,6 +28,9 @@ fn tuned_hybrid_config() -> slidercrank_control::hybrid::HybridConfig<f64, 5, 8>
 }
 
 use crate::arrays::{positive, read_array, shape_str, vec_to_py1};
+use crate::reference::extract_reference;
+use slidercrank_control::reference::Reference as _;
+use slidercrank_sim::closed_loop::ReferenceSpec;
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
 
@@ -163,6 +166,7 @@ fn train_err(e: TrainError) -> Error {
         },
         TrainError::Plant(p) => Error::from(p),
         TrainError::Model(m) => Error::from(m),
+        TrainError::Reference { index, error } => reference_err(index, true, error),
     }
 }
 
@@ -1074,25 +1078,123 @@ fn hybrid_xy<const NI: usize>(
     (x, y)
 }
 
+/// The references of the teacher runs and whether they came as a list (for the messages):
+/// `None` is the paper's sine on `mech` (full stroke, offset = amplitude = stroke / 2, which is
+/// the paper's `0.3 sin(2.5133 t) + 0.3` m on the paper's mechanism, at 2.5133 rad/s); one
+/// reference serves every run; a list or tuple must hold one per run. Each is checked against
+/// `mech` here, so that the error names it (`reference[3]: ...`).
+fn teacher_references(
+    reference: Option<&Bound<'_, PyAny>>,
+    runs: usize,
+    mech: &SliderCrank<f64>,
+) -> Result<(Vec<ReferenceSpec>, bool)> {
+    let (refs, listed) = match reference {
+        None => {
+            let half = 0.5 * mech.stroke();
+            let sine = slidercrank_control::reference::SineReference {
+                offset: half,
+                amplitude: half,
+                ..slidercrank_control::reference::SineReference::paper()
+            };
+            (vec![ReferenceSpec::Sine(sine)], false)
+        }
+        Some(r) if r.is_none() => return teacher_references(None, runs, mech),
+        Some(r) if r.is_instance_of::<PyList>() || r.is_instance_of::<PyTuple>() => {
+            let items: Vec<Bound<'_, PyAny>> = r.try_iter()?.collect::<PyResult<_>>()?;
+            if items.len() != runs {
+                return Err(Error::value(
+                    "reference",
+                    format!(
+                        "must be one reference or a list of one per run ({runs} for runs={runs}),                          got a list of {}",
+                        items.len()
+                    ),
+                ));
+            }
+            let refs = items
+                .iter()
+                .enumerate()
+                .map(|(i, o)| extract_reference(&format!("reference[{i}]"), o))
+                .collect::<Result<Vec<_>>>()?;
+            (refs, true)
+        }
+        Some(r) => (vec![extract_reference("reference", r)?], false),
+    };
+    for (i, r) in refs.iter().enumerate() {
+        r.validate(mech)
+            .map_err(|e| reference_err(i, listed, e))?;
+    }
+    Ok((refs, listed))
+}
+
+/// A reference that does not fit the mechanism: `reference: ...` or `reference[i]: ...`.
+fn reference_err(
+    index: usize,
+    listed: bool,
+    e: slidercrank_control::reference::ReferenceError,
+) -> Error {
+    let name = if listed {
+        format!("reference[{index}]")
+    } else {
+        "reference".to_owned()
+    };
+    Error::Value(format!("{name}: {e}"))
+}
+
 /// `(x, y, inertia_scale)` of [`hybrid_teacher_data`].
 type TeacherArrays<'py> = (
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray1<f64>>,
+    Option<Bound<'py, PyDict>>,
 );
 
+/// The recorded samples of teacher runs as arrays of shape (runs, N) (and (runs, N, 4) for the
+/// measured positions and estimated velocities), SI units.
+fn teacher_record<'py>(py: Python<'py>, runs: &[train::TeacherRun]) -> Result<Bound<'py, PyDict>> {
+    let r = runs.len();
+    let n = runs.first().map_or(0, |x| x.samples.len());
+    let shape_err = |e: numpy::ndarray::ShapeError| Error::Runtime(format!("internal shape error: {e}"));
+    let col = |f: &dyn Fn(&train::TeacherSample) -> f64| -> Result<Bound<'py, PyArray2<f64>>> {
+        let v: Vec<f64> = runs.iter().flat_map(|x| x.samples.iter().map(f)).collect();
+        let a = numpy::ndarray::Array2::from_shape_vec((r, n), v).map_err(shape_err)?;
+        Ok(numpy::IntoPyArray::into_pyarray(a, py))
+    };
+    let vec4 = |f: &dyn Fn(&train::TeacherSample) -> [f64; 4]| -> Result<Bound<'py, PyArray3<f64>>> {
+        let v: Vec<f64> = runs.iter().flat_map(|x| x.samples.iter().flat_map(f)).collect();
+        let a = numpy::ndarray::Array3::from_shape_vec((r, n, 4), v).map_err(shape_err)?;
+        Ok(numpy::IntoPyArray::into_pyarray(a, py))
+    };
+    let d = PyDict::new(py);
+    d.set_item("t", col(&|s| s.t)?)?;
+    d.set_item("a_ref", col(&|s| s.reference.a)?)?;
+    d.set_item("da_ref", col(&|s| s.reference.da)?)?;
+    d.set_item("dda_ref", col(&|s| s.reference.dda)?)?;
+    d.set_item("theta1_ref", col(&|s| s.reference.theta1)?)?;
+    d.set_item("omega1_ref", col(&|s| s.reference.omega1)?)?;
+    d.set_item("alpha1_ref", col(&|s| s.reference.alpha1)?)?;
+    d.set_item("a", col(&|s| s.a)?)?;
+    d.set_item("da", col(&|s| s.da)?)?;
+    d.set_item("theta1", col(&|s| s.theta)?)?;
+    d.set_item("omega1", col(&|s| s.omega)?)?;
+    d.set_item("force", col(&|s| s.force)?)?;
+    d.set_item("q_meas", vec4(&|s| s.q_meas.into())?)?;
+    d.set_item("qd_hat", vec4(&|s| s.qd_hat.into())?)?;
+    Ok(d)
+}
+
 /// Closed-loop data of a mechanism under the model-based teacher, as network inputs of a hybrid
-/// preset (see `slidercrank.teacher_data`): returns `(x, y, inertia_scale)` with x of shape
-/// (runs, N, n_inputs), y (runs, N) in units of the preset's output scale, and the plant's
-/// inertia factor of every run.
+/// preset (see `slidercrank.teacher_data`): returns `(x, y, inertia_scale, record)` with x of
+/// shape (runs, N, n_inputs), y (runs, N) in units of the preset's output scale, the plant's
+/// inertia factor of every run, and with `record=True` the recorded samples (else None).
 #[pyfunction]
-#[pyo3(signature = (*, mech=None, inputs="tuned", runs=8, t_final=5.0, dt=1e-3,
+#[pyo3(signature = (*, mech=None, reference=None, inputs="tuned", runs=8, t_final=5.0, dt=1e-3,
     inertia_range=(0.7, 1.3), noise_std=None, observer=true, theta0_offset=0.1,
-    omega0_offset=0.5, kp=400.0, kv=40.0, delta=0.02, force_limit=200.0, seed=0))]
+    omega0_offset=0.5, kp=400.0, kv=40.0, delta=0.02, force_limit=200.0, seed=0, record=false))]
 #[allow(clippy::too_many_arguments)]
 fn hybrid_teacher_data<'py>(
     py: Python<'py>,
     mech: Option<PyRef<'py, PySliderCrank>>,
+    reference: Option<&Bound<'py, PyAny>>,
     inputs: &str,
     runs: usize,
     t_final: f64,
@@ -1107,6 +1209,7 @@ fn hybrid_teacher_data<'py>(
     delta: f64,
     force_limit: f64,
     seed: u64,
+    record: bool,
 ) -> Result<TeacherArrays<'py>> {
     let nominal = mech.map(|m| m.inner).unwrap_or_else(SliderCrank::paper);
     let noise = match noise_std {
@@ -1150,17 +1253,10 @@ fn hybrid_teacher_data<'py>(
         }
     };
     obs_cfg.model = nominal;
-    // The paper's sine on this mechanism: full stroke (offset = amplitude = stroke / 2, which
-    // is the paper's 0.3 sin(2.5133 t) + 0.3 m on the paper's mechanism) at 2.5133 rad/s.
-    let half = 0.5 * nominal.stroke();
-    let reference = slidercrank_control::reference::SineReference {
-        offset: half,
-        amplitude: half,
-        ..slidercrank_control::reference::SineReference::paper()
-    };
+    let (references, listed) = teacher_references(reference, runs, &nominal)?;
     let mut cfg = TeacherDataConfig {
         nominal,
-        reference,
+        references,
         runs,
         t_final,
         dt,
@@ -1190,6 +1286,7 @@ fn hybrid_teacher_data<'py>(
             Ok((out, xy, ni))
         })
         .map_err(|e| match e {
+            TrainError::Reference { index, error } => reference_err(index, listed, error),
             TrainError::InvalidConfig(n) => {
                 let n = match n.trim_start_matches("teacher.") {
                     "inertia_scale" => "inertia_range",
@@ -1208,6 +1305,11 @@ fn hybrid_teacher_data<'py>(
         numpy::IntoPyArray::into_pyarray(xa, py),
         numpy::IntoPyArray::into_pyarray(ya, py),
         vec_to_py1(py, out.iter().map(|r| r.inertia_scale).collect()),
+        if record {
+            Some(teacher_record(py, &out)?)
+        } else {
+            None
+        },
     ))
 }
 

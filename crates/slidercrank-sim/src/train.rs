@@ -30,12 +30,12 @@ use slidercrank_control::control::Measurement;
 use slidercrank_control::hybrid::InputSpec;
 use slidercrank_control::model::{ModelError, SliderCrank};
 use slidercrank_control::observer::{Observer, ObserverConfig};
-use slidercrank_control::reference::{ReferenceSample, SineReference};
+use slidercrank_control::reference::{Reference, ReferenceError, ReferenceSample};
 use slidercrank_control::srwnn::{
     Adam, GradientMode, LearningRates, Momentum, Optimizer, SplitMix64, Srwnn, SrwnnError,
 };
 
-use crate::closed_loop::Gaussian;
+use crate::closed_loop::{Gaussian, ReferenceSpec};
 use crate::plant::{Plant, PlantConfig, PlantError};
 
 /// Errors of the training loops and of the data generation.
@@ -76,6 +76,13 @@ pub enum TrainError {
     Plant(PlantError),
     /// The model failed during data generation.
     Model(ModelError),
+    /// A reference of [`TeacherDataConfig::references`] does not fit the nominal mechanism.
+    Reference {
+        /// Its index in [`TeacherDataConfig::references`].
+        index: usize,
+        /// Why.
+        error: ReferenceError,
+    },
 }
 
 impl fmt::Display for TrainError {
@@ -106,6 +113,7 @@ impl fmt::Display for TrainError {
             ),
             TrainError::Plant(e) => write!(f, "plant: {e}"),
             TrainError::Model(e) => write!(f, "model: {e}"),
+            TrainError::Reference { index, error } => write!(f, "reference {index}: {error}"),
         }
     }
 }
@@ -450,12 +458,15 @@ impl Teacher {
 }
 
 /// Settings of [`generate_teacher_runs`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TeacherDataConfig {
     /// The teacher's (nominal) model.
     pub nominal: SliderCrank<f64>,
-    /// The reference.
-    pub reference: SineReference<f64>,
+    /// The slider references: one for every run, or one per run (`runs` of them). Each must
+    /// fit the nominal mechanism ([`Reference::validate`]); the teacher tracks the crank
+    /// reference of its samples (`theta1`, `omega1`, `alpha1`), each run starts on its
+    /// reference (plus the random offsets).
+    pub references: Vec<ReferenceSpec>,
     /// The teacher.
     pub teacher: Teacher,
     /// Sample time, s (zero-order hold).
@@ -494,7 +505,7 @@ impl Default for TeacherDataConfig {
     fn default() -> Self {
         Self {
             nominal: SliderCrank::paper(),
-            reference: SineReference::paper(),
+            references: vec![ReferenceSpec::default()],
             teacher: Teacher::default(),
             dt: 1e-3,
             t_final: 5.0,
@@ -533,8 +544,6 @@ pub struct TeacherSample {
     pub theta: f64,
     /// Crank speed, rad/s.
     pub omega: f64,
-    /// Reference phase omega t, wrapped to [0, 2 pi).
-    pub phase: f64,
     /// The teacher's force, N (the training target).
     pub force: f64,
     /// The whole reference sample (slider and crank reference) at `t`.
@@ -592,7 +601,10 @@ pub const MAX_TEACHER_SAMPLES: f64 = 1e7;
 
 /// Runs the plant under the teacher `cfg.runs` times (random model mismatch and initial
 /// offsets, seeded) and records every sample. More than [`MAX_TEACHER_SAMPLES`] samples in
-/// total is refused (`InvalidConfig("t_final")`).
+/// total is refused (`InvalidConfig("t_final")`), a number of references other than 1 or
+/// `runs` too (`InvalidConfig("references")`), and a reference that does not fit the nominal
+/// mechanism is a [`TrainError::Reference`] naming its index. The random run conditions depend
+/// on the seed only, not on the references.
 pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>, TrainError> {
     cfg.teacher.validate()?;
     if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
@@ -623,6 +635,13 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
         o.validate()
             .map_err(|_| TrainError::InvalidConfig("observer"))?;
     }
+    if cfg.references.len() != 1 && cfg.references.len() != cfg.runs {
+        return Err(TrainError::InvalidConfig("references"));
+    }
+    for (index, r) in cfg.references.iter().enumerate() {
+        r.validate(&cfg.nominal)
+            .map_err(|error| TrainError::Reference { index, error })?;
+    }
     let steps_f = (cfg.t_final / cfg.dt).round();
     // Each sample is about 250 bytes: refuse data sets above 1e7 samples (about 2.5 GB).
     if steps_f * cfg.runs as f64 > MAX_TEACHER_SAMPLES {
@@ -630,7 +649,6 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
     }
     let steps = steps_f as usize;
     let mut rng = SplitMix64::new(cfg.seed);
-    let two_pi = 2.0 * core::f64::consts::PI;
     let mut runs = Vec::with_capacity(cfg.runs.min(1024));
     let noisy = cfg.noise_std.iter().any(|&sd| sd > 0.0);
     for run in 0..cfg.runs {
@@ -648,12 +666,13 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
         let dom = rng.uniform(-cfg.omega0_offset, cfg.omega0_offset);
         let true_model = SliderCrank::new(cfg.nominal.params().scaled_inertia(scale))?;
         let mut plant = Plant::new(true_model, cfg.plant)?;
-        let (th0, om0) = cfg.reference.initial_state(&cfg.nominal);
+        let reference = &cfg.references[if cfg.references.len() == 1 { 0 } else { run }];
+        let (th0, om0) = reference.initial_state(&cfg.nominal);
         plant.set_state(th0 + dth, om0 + dom)?;
         let mut samples = Vec::with_capacity(steps);
         for n in 0..steps {
             let t = n as f64 * cfg.dt;
-            let r = cfg.reference.sample(&cfg.nominal, t);
+            let r = reference.sample(&cfg.nominal, t);
             let (theta, omega) = (plant.theta(), plant.omega());
             let (q, qd) = (plant.q(), plant.qd());
             let force = cfg.teacher.force(&cfg.nominal, &r, theta, omega);
@@ -689,7 +708,6 @@ pub fn generate_teacher_runs(cfg: &TeacherDataConfig) -> Result<Vec<TeacherRun>,
                 de4: r.da - qd[3],
                 theta,
                 omega,
-                phase: (cfg.reference.omega * t).rem_euclid(two_pi),
                 force,
                 reference: r,
                 q_meas,

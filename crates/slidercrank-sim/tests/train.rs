@@ -313,7 +313,7 @@ fn same_seed_same_result_on_plant_data() {
     assert_eq!(runs, generate_teacher_runs(&cfg).unwrap());
     let other = generate_teacher_runs(&TeacherDataConfig {
         seed: cfg.seed + 1,
-        ..cfg
+        ..cfg.clone()
     })
     .unwrap();
     assert_ne!(runs, other, "the seed must change the runs");
@@ -371,7 +371,7 @@ fn hybrid_inputs_are_the_controllers_view_of_the_run() {
     let noisy_cfg = TeacherDataConfig {
         noise_std: [1e-4, 0.0, 0.0, 1e-5],
         observer: Some(ObserverConfig::tuned()),
-        ..base
+        ..base.clone()
     };
     let noisy = generate_teacher_runs(&noisy_cfg).unwrap();
     for (a, b) in clean.iter().zip(&noisy) {
@@ -400,4 +400,70 @@ fn hybrid_inputs_are_the_controllers_view_of_the_run() {
         generate_teacher_runs(&bad),
         Err(TrainError::InvalidConfig("noise_std"))
     );
+}
+
+/// One reference per run: each run follows its own reference (the recorded reference is that
+/// reference's sample, the teacher tracks it), the run conditions (plant factor, offsets) do
+/// not depend on the references, and a bad list is refused naming the reference.
+#[test]
+fn one_reference_per_run() {
+    use slidercrank_control::reference::{PointToPoint, Reference, ReferenceError};
+    use slidercrank_sim::closed_loop::ReferenceSpec;
+
+    let mech = slidercrank_control::model::SliderCrank::<f64>::paper();
+    let moves: Vec<ReferenceSpec> = [(0.1, 0.5), (0.45, 0.2), (0.3, 0.35)]
+        .iter()
+        .map(|&(a, b)| ReferenceSpec::PointToPoint(PointToPoint::new(a, b, 0.2, 1.0).unwrap()))
+        .collect();
+    let cfg = TeacherDataConfig {
+        runs: 3,
+        t_final: 1.5,
+        dt: 2e-3,
+        theta0_offset: 0.0,
+        omega0_offset: 0.0,
+        references: moves.clone(),
+        ..TeacherDataConfig::default()
+    };
+    let runs = generate_teacher_runs(&cfg).unwrap();
+    for (run, r) in runs.iter().zip(&moves) {
+        for s in &run.samples {
+            assert_eq!(s.reference, r.sample(&mech, s.t));
+        }
+        let last = run.samples.last().unwrap();
+        // The move ends at 1.2 s: the slider is at the end point at rest by 1.5 s.
+        let end = r.slider(10.0).0;
+        assert!((last.a - end).abs() < 2e-3, "{} vs {end}", last.a);
+        assert!(run.rms_e4() < 2e-3, "rms e4 {}", run.rms_e4());
+    }
+    // The same plants as with one reference for every run.
+    let single = generate_teacher_runs(&TeacherDataConfig {
+        references: vec![moves[0].clone()],
+        ..cfg.clone()
+    })
+    .unwrap();
+    for (a, b) in runs.iter().zip(&single) {
+        assert_eq!(a.inertia_scale, b.inertia_scale);
+    }
+    assert_eq!(single[1].samples[10].reference, runs[0].samples[10].reference);
+    // Two references for three runs.
+    assert_eq!(
+        generate_teacher_runs(&TeacherDataConfig {
+            references: moves[..2].to_vec(),
+            ..cfg.clone()
+        }),
+        Err(TrainError::InvalidConfig("references"))
+    );
+    // The second reference leaves the stroke [0, 0.6] m.
+    let mut bad = moves.clone();
+    bad[1] = ReferenceSpec::PointToPoint(PointToPoint::new(0.3, 0.7, 0.0, 1.0).unwrap());
+    assert!(matches!(
+        generate_teacher_runs(&TeacherDataConfig {
+            references: bad,
+            ..cfg
+        }),
+        Err(TrainError::Reference {
+            index: 1,
+            error: ReferenceError::LeavesStroke { .. }
+        })
+    ));
 }
