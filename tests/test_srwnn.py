@@ -399,7 +399,7 @@ def test_teacher_data_errors_name_the_argument() -> None:
         ({"teacher": {"kq": 1.0}}, ValueError, "^teacher has unknown key"),
         ({"teacher": {"kp": -1.0}}, ValueError, "^kp"),
         ({"mech": "paper"}, TypeError, "^mech"),
-        ({"reference": "sine"}, ValueError, "^reference"),
+        ({"reference": "sine"}, TypeError, "^reference must be a Sine"),
     ]:
         with pytest.raises(exc, match=pattern):
             sc.teacher_data(**({"runs": 1, "t_final": 0.1} | kwargs))  # type: ignore[arg-type]

@@ -7,6 +7,10 @@ Sub-commands:
 * ``slidercrank reproduce [--preset tuned|paper|both] [--out results] [--t-final 10]``: the
   paper's numerical example (figures 4-7, metrics.csv and metrics.md with one row per
   (preset, plant, controller), targets), see :mod:`slidercrank.reproduce`.
+* ``slidercrank train-hybrid --out PATH [--seed 20261216] [--epochs 40] ...``: trains the tuned
+  hybrid's network on the reference family (:func:`slidercrank.training.train_hybrid`) and
+  writes it as the Rust constant of ``crates/slidercrank-control/src/hybrid/tuned_weights.rs``
+  (the generator of the shipped weights; recipe in ``docs/tuning.md``).
 
 Each sub-command is one ``_add_<name>(subparsers)`` function that registers its parser and
 sets ``func`` to the function that runs it (returning the exit status).
@@ -203,6 +207,76 @@ def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
     p.set_defaults(func=_cmd_reproduce)
 
 
+def _cmd_train_hybrid(args: argparse.Namespace) -> int:
+    from slidercrank import training
+
+    say = (lambda _s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
+    result = training.train_hybrid(
+        seed=args.seed,
+        validation_seed=args.validation_seed,
+        epochs=args.epochs,
+        n_references=args.references,
+        n_validation=args.validation,
+        t_final=args.t_final,
+        lr=(args.lr, args.lr_final),
+        progress=not args.quiet,
+        log=say,
+    )
+    # The header names the command with the settings that differ from the defaults.
+    parts = ["slidercrank train-hybrid --out", str(args.out)]
+    defaults = build_parser().parse_args(["train-hybrid", "--out", "x"])
+    names = ("seed", "validation_seed", "epochs", "references", "validation", "t_final", "lr",
+             "lr_final")
+    for name in names:
+        v = getattr(args, name)
+        if v != getattr(defaults, name):
+            parts += [f"--{name.replace('_', '-')}", f"{v:g}" if isinstance(v, float) else str(v)]
+    path = training.write_tuned_weights(result, args.out, " ".join(parts))
+    if not args.quiet:
+        print(result.summary())
+        print(f"wrote {path}")
+    return 0
+
+
+def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from slidercrank import training
+
+    p = sub.add_parser(
+        "train-hybrid",
+        help="train the tuned hybrid's network on the reference family; write the Rust weights",
+        description="Draws the training references from the family (sines, point-to-point "
+        "duty cycles, multi-sines; none near the held-out set), runs the teacher on plants "
+        "of 0.7-1.5x the nominal masses and inertias with 10 um slider noise and the tuned "
+        "observer, trains the (5, 8) SRWNN with Adam and writes the weights as Rust source "
+        "(crates/slidercrank-control/src/hybrid/tuned_weights.rs is generated this way). "
+        "Prints the fit: RMS force error on the training and validation runs, N.",
+    )
+    p.add_argument("--out", required=True, help="the Rust file to write")
+    p.add_argument(
+        "--seed", type=int, default=training.TRAIN_SEED, help="seed of the training data"
+    )
+    p.add_argument(
+        "--validation-seed",
+        type=int,
+        default=training.VALIDATION_SEED,
+        help="seed of the validation data",
+    )
+    p.add_argument("--epochs", type=int, default=60, help="training epochs (default: 60)")
+    p.add_argument(
+        "--references", type=int, default=48, help="training references, one run each (48)"
+    )
+    p.add_argument("--validation", type=int, default=8, help="validation runs (default: 8)")
+    p.add_argument("--t-final", type=float, default=10.0, help="length of each run, s (10)")
+    p.add_argument(
+        "--lr", type=float, default=1e-4, help="Adam learning rate, first epoch (1e-4)"
+    )
+    p.add_argument(
+        "--lr-final", type=float, default=3e-6, help="Adam learning rate, last epoch (3e-6)"
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
+    p.set_defaults(func=_cmd_train_hybrid)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command.
 
@@ -229,6 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     _add_demo(sub)
     _add_reproduce(sub)
+    _add_train_hybrid(sub)
     return parser
 
 
