@@ -10,7 +10,7 @@ plant varies. The cases were fixed before the shipped weights were (re)trained a
 to be tuned to:
 
 - H1-H7, held-out references on the nominal plant: a full-stroke sine, two inner sines, two
-  point-to-point duty cycles and two multi-sines (``HELD_OUT``);
+  point-to-point duty cycles and two multi-sines (``slidercrank.training.held_out``);
 - P1-P4, the paper's reference on plants with 0.7x, 1.3x and 1.5x the nominal masses and
   inertias and on a connecting rod 5% longer (``PLANTS``);
 - MC, the paper's reference on 100 plants, each of the six masses and inertias drawn
@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 import slidercrank as sc
+from slidercrank import training
 
 #: The controllers compared (tuned presets).
 CONTROLLERS: tuple[str, ...] = ("hybrid", "wnn", "pid")
@@ -58,24 +59,6 @@ TARGET_MAX_FORCE = 40.0
 TARGET_CHATTERING = 1000.0
 
 
-def duty_cycle(points: Sequence[float], move: float, dwell: float) -> sc.SampledReference:
-    """A cyclic point-to-point duty cycle: at each point in turn (then back to the first) a
-    dwell of ``dwell`` s, then a minimum-jerk move of ``move`` s to the next point; from t = 0
-    (at rest on the first point) over the whole run, sampled on the controller's 1 ms grid."""
-    t = np.arange(0.0, T_FINAL + 0.5 * DT, DT)
-    pts = [*points, points[0]]
-    period = len(points) * (dwell + move)
-    phase = np.mod(t, period)
-    a = np.empty_like(t)
-    for i in range(len(points)):
-        t0 = i * (dwell + move)
-        seg = (phase >= t0) & (phase < t0 + dwell + move)
-        tau = np.clip((phase[seg] - t0 - dwell) / move, 0.0, 1.0)
-        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-        a[seg] = pts[i] + (pts[i + 1] - pts[i]) * s
-    return sc.SampledReference(t, a)
-
-
 @dataclass(frozen=True)
 class Case:
     """One case of the study: a reference on a true plant (controllers on the nominal one)."""
@@ -87,24 +70,10 @@ class Case:
 
 
 def held_out() -> list[Case]:
-    """H1-H7: references of each kind, none in the training set, on the nominal plant."""
+    """H1-H7 of ``slidercrank.training.held_out`` (the one definition, which the training's
+    reference family avoids), on the nominal plant."""
     nom = sc.SliderCrank()
-    refs: list[tuple[str, str, Any]] = [
-        ("H1", "full-stroke sine 0.3 + 0.3 sin 3.1t",
-         sc.Sine(offset=0.3, amplitude=0.3, omega=3.1)),
-        ("H2", "sine 0.35 + 0.15 sin 1.9t", sc.Sine(offset=0.35, amplitude=0.15, omega=1.9)),
-        ("H3", "sine 0.20 + 0.08 sin 4.5t", sc.Sine(offset=0.20, amplitude=0.08, omega=4.5)),
-        ("H4", "p2p 0.10-0.50-0.10 m, 1.2 s moves, 0.5 s dwell",
-         duty_cycle([0.10, 0.50], move=1.2, dwell=0.5)),
-        ("H5", "p2p 0.30-0.55-0.05-0.30 m, 0.9 s moves, 0.3 s dwell",
-         duty_cycle([0.30, 0.55, 0.05], move=0.9, dwell=0.3)),
-        ("H6", "0.30 + 0.15 sin 2.0t + 0.08 sin(5.3t + 1)",
-         sc.MultiSine(offset=0.30, amplitudes=[0.15, 0.08], omegas=[2.0, 5.3], phases=[0.0, 1.0])),
-        ("H7", "0.25 + 0.10 sin 1.3t + 0.10 sin(3.7t + 0.5) + 0.03 sin 7.1t",
-         sc.MultiSine(offset=0.25, amplitudes=[0.10, 0.10, 0.03], omegas=[1.3, 3.7, 7.1],
-                      phases=[0.0, 0.5, 0.0])),
-    ]  # fmt: skip
-    return [Case(k, d, r, nom) for k, d, r in refs]
+    return [Case(m.name, m.describe(), m.reference, nom) for m in training.held_out(T_FINAL)]
 
 
 def plants() -> list[Case]:

@@ -37,10 +37,10 @@ def test_cases_are_the_fixed_held_out_set() -> None:
     assert cases["H3"].reference == sc.Sine(offset=0.2, amplitude=0.08, omega=4.5)
     assert isinstance(cases["H4"].reference, sc.SampledReference)
     assert isinstance(cases["H7"].reference, sc.MultiSine)
-    # H5's duty cycle: dwell at 0.30 m, then 0.9 s moves to 0.55, 0.05 and back.
-    t = np.array([0.0, 0.3, 1.2, 1.5, 2.4, 2.7, 3.6, 3.9])
+    # H5's duty cycle: from rest at 0.30 m, 0.9 s moves to 0.55, 0.05 and back, 0.3 s dwells.
+    t = np.array([0.0, 0.9, 1.2, 2.1, 2.4, 3.3, 3.6])
     a = cases["H5"].reference.sample(t)["a"]
-    np.testing.assert_allclose(a, [0.30, 0.30, 0.55, 0.55, 0.05, 0.05, 0.30, 0.30], atol=1e-9)
+    np.testing.assert_allclose(a, [0.30, 0.55, 0.55, 0.05, 0.05, 0.30, 0.30], atol=1e-9)
     plants = {c.key: c.plant for c in gen.plants()}
     nom = sc.SliderCrank()
     assert plants["P3"] == nom.scaled_inertia(1.5)
