@@ -216,6 +216,7 @@ def _cmd_train_hybrid(args: argparse.Namespace) -> int:
         validation_seed=args.validation_seed,
         epochs=args.epochs,
         n_references=args.references,
+        paper_runs=args.paper_runs,
         n_validation=args.validation,
         t_final=args.t_final,
         lr=(args.lr, args.lr_final),
@@ -225,8 +226,17 @@ def _cmd_train_hybrid(args: argparse.Namespace) -> int:
     # The header names the command with the settings that differ from the defaults.
     parts = ["slidercrank train-hybrid --out", str(args.out)]
     defaults = build_parser().parse_args(["train-hybrid", "--out", "x"])
-    names = ("seed", "validation_seed", "epochs", "references", "validation", "t_final", "lr",
-             "lr_final")
+    names = (
+        "seed",
+        "validation_seed",
+        "epochs",
+        "references",
+        "paper_runs",
+        "validation",
+        "t_final",
+        "lr",
+        "lr_final",
+    )
     for name in names:
         v = getattr(args, name)
         if v != getattr(defaults, name):
@@ -265,11 +275,12 @@ def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument(
         "--references", type=int, default=48, help="training references, one run each (48)"
     )
+    p.add_argument(
+        "--paper-runs", type=int, default=0, help="extra training runs on the paper's sine (0)"
+    )
     p.add_argument("--validation", type=int, default=8, help="validation runs (default: 8)")
     p.add_argument("--t-final", type=float, default=10.0, help="length of each run, s (10)")
-    p.add_argument(
-        "--lr", type=float, default=1e-4, help="Adam learning rate, first epoch (1e-4)"
-    )
+    p.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate, first epoch (1e-4)")
     p.add_argument(
         "--lr-final", type=float, default=3e-6, help="Adam learning rate, last epoch (3e-6)"
     )

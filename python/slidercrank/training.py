@@ -542,6 +542,8 @@ class HybridTraining:
         The same on the validation runs, N.
     untrained_validation_rms_N : float
         The same for the initial network, N.
+    paper_validation_rms_N : float
+        The same on two runs of the paper's sine on validation plants, N.
     force_rms_N : float
         RMS of the teacher force on the training data, N.
     references : list of FamilyMember
@@ -557,6 +559,7 @@ class HybridTraining:
     train_rms_N: float
     validation_rms_N: float
     untrained_validation_rms_N: float
+    paper_validation_rms_N: float
     force_rms_N: float
     references: list[FamilyMember]
     seconds: float
@@ -580,7 +583,8 @@ class HybridTraining:
         return (
             f"RMS teacher force {self.force_rms_N:.3f} N; RMS fit error: train "
             f"{self.train_rms_N:.3f} N, validation {self.validation_rms_N:.3f} N (untrained "
-            f"{self.untrained_validation_rms_N:.3f} N); {len(self.loss)} epochs, "
+            f"{self.untrained_validation_rms_N:.3f} N), paper's sine on validation plants "
+            f"{self.paper_validation_rms_N:.3f} N; {len(self.loss)} epochs, "
             f"{self.seconds:.0f} s"
         )
 
@@ -630,6 +634,7 @@ def train_hybrid(
     validation_seed: int = VALIDATION_SEED,
     epochs: int = 60,
     n_references: int = 48,
+    paper_runs: int = 0,
     n_validation: int = 8,
     t_final: float = 10.0,
     inertia_range: tuple[float, float] = (0.7, 1.5),
@@ -644,7 +649,11 @@ def train_hybrid(
     weights; ``slidercrank train-hybrid`` runs it and writes the Rust constant).
 
     Data: ``n_references`` references of :func:`reference_family` drawn with ``seed`` (sines,
-    duty cycles, multi-sines, none near the held-out set), one teacher run of ``t_final`` s
+    duty cycles, multi-sines, none near the held-out set) plus ``paper_runs`` runs of the
+    paper's sine (none by default: 16 of them improved the static fit on that sine, 4.3 to
+    2.6 N RMS on the nominal plant, but made the closed loop worse, 0.021 to 0.028 mm RMS e4
+    on the nominal plant and 0.080 to 0.121 mm on the 1.3x one), one teacher run of
+    ``t_final`` s
     at 1 kHz on each, the plant's masses and inertias drawn per run in ``inertia_range``,
     ``noise_std`` m of Gaussian noise on the measured slider position, the velocities of the
     tuned observer, each run started on its reference, the first ``skip`` s left out (the
@@ -665,7 +674,9 @@ def train_hybrid(
     epochs : int
         Passes over the training data.
     n_references, n_validation : int
-        Number of training and validation runs (one reference each).
+        Number of training and validation runs on family references (one reference each).
+    paper_runs : int
+        Number of training runs on the paper's sine (>= 0).
     t_final : float
         Length of each run, s.
     inertia_range : tuple of float
@@ -706,6 +717,7 @@ def train_hybrid(
         ("epochs", epochs, 0),
         ("n_references", n_references, 1),
         ("n_validation", n_validation, 1),
+        ("paper_runs", paper_runs, 0),
     ):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
             raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
@@ -719,11 +731,12 @@ def train_hybrid(
     t0 = time.perf_counter()
     say = log if log is not None else (lambda _s: None)
 
-    def data(s: int, n: int) -> tuple[Any, Any, list[FamilyMember]]:
+    def data(s: int, n: int, paper: int) -> tuple[Any, Any, list[FamilyMember]]:
         fam = reference_family(n=n, seed=s, t_final=t_final)
+        refs = [m.reference for m in fam] + [_native.Sine()] * paper
         x, y = teacher_data(
-            reference=[m.reference for m in fam],
-            runs=n,
+            reference=refs,
+            runs=len(refs),
             t_final=t_final,
             inertia_range=inertia_range,
             noise_std=[0.0, 0.0, 0.0, noise_std],
@@ -736,9 +749,11 @@ def train_hybrid(
         return x[:, k:], y[:, k:], fam
 
     say(f"drawing {n_references} training references (seed {seed}) and running the teacher")
-    x, y, fam = data(seed, n_references)
+    x, y, fam = data(seed, n_references, paper_runs)
     say(f"drawing {n_validation} validation references (seed {validation_seed})")
-    xv, yv, _ = data(validation_seed, n_validation)
+    xv, yv, _ = data(validation_seed, n_validation, 0)
+    # The paper's sine on other plants of the range (the validation seed's plants).
+    xp, yp = (a[n_validation:] for a in data(validation_seed, n_validation, 2)[:2])
     net = initial_network()
     untrained = math.sqrt(2 * net.evaluate(xv, yv)) * _OUTPUT_SCALE
     xs, ys = np.ascontiguousarray(x[:, ::stride]), np.ascontiguousarray(y[:, ::stride])
@@ -769,6 +784,7 @@ def train_hybrid(
         loss=loss,
         train_rms_N=math.sqrt(2 * net.evaluate(x, y)) * _OUTPUT_SCALE,
         validation_rms_N=math.sqrt(2 * net.evaluate(xv, yv)) * _OUTPUT_SCALE,
+        paper_validation_rms_N=math.sqrt(2 * net.evaluate(xp, yp)) * _OUTPUT_SCALE,
         untrained_validation_rms_N=untrained,
         force_rms_N=float(np.sqrt(np.mean(y**2))) * _OUTPUT_SCALE,
         references=fam,
@@ -778,6 +794,7 @@ def train_hybrid(
             "validation_seed": validation_seed,
             "epochs": epochs,
             "n_references": n_references,
+            "paper_runs": paper_runs,
             "n_validation": n_validation,
             "t_final": t_final,
             "inertia_range": tuple(inertia_range),
@@ -835,10 +852,12 @@ def tuned_weights_source(result: HybridTraining, command: str) -> str:
         f"//! `{command}`.\n"
         f"//! Inputs `InputSpec::extended()`, output scale {_OUTPUT_SCALE:g} N. Trained on "
         f"{len(result.references)} references of the\n"
-        f"//! family (seed {st.get('seed')}), plants {lo:g}-{hi:g}x the nominal masses and "
-        f"inertias, {st.get('epochs')} epochs;\n"
-        f"//! RMS fit error {result.train_rms_N:.3f} N (train), "
-        f"{result.validation_rms_N:.3f} N (validation, seed {st.get('validation_seed')}).\n"
+        f"//! family (seed {st.get('seed')}) and {st.get('paper_runs')} runs of the paper's "
+        f"sine, plants {lo:g}-{hi:g}x the nominal\n"
+        f"//! masses and inertias, {st.get('epochs')} epochs; "
+        f"RMS fit error {result.train_rms_N:.3f} N (train),\n"
+        f"//! {result.validation_rms_N:.3f} N (validation, seed {st.get('validation_seed')}), "
+        f"{result.paper_validation_rms_N:.3f} N on the paper's sine.\n"
         "//! Recipe: docs/tuning.md.\n"
     )
     return _rustfmt(header + "\nuse crate::srwnn::Weights;\n\n/// The weights.\n" + body)
