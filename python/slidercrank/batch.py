@@ -371,7 +371,7 @@ def _with_settings(base: Mapping[str, Any], settings: Mapping[str, Any]) -> dict
         if isinstance(c, ControllerConfig):
             merged_obs = {**dict(c.observer), **obs}
             try:
-                c = type(c)(preset=c.preset, observer=merged_obs, **{**c.settings(), **ctrl})
+                c = c._replaced(merged_obs, {**c.settings(), **ctrl})
             except TypeError as e:
                 raise ValueError(f"controller setting: {e}") from e
         elif isinstance(c, Mapping):

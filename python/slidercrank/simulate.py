@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slidercrank import _native
 from slidercrank._native import MultiSine, PointToPoint, SampledReference, Sine, SliderCrank
+from slidercrank.network import SRWNN
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -177,28 +178,42 @@ class ControllerConfig:
             out[f"observer.{k}"] = v
         return out
 
+    def _network_blob(self) -> bytes | None:
+        """The controller's network as passed to Rust (an f64 weight blob), or ``None``: the
+        preset's (only :class:`HybridConfig` takes a network)."""
+        return None
+
+    def _replaced(
+        self, observer: Mapping[str, float | bool | str], settings: Mapping[str, Any]
+    ) -> ControllerConfig:
+        """A config of the same kind and preset with these observer and controller settings
+        (what the config holds besides them, the hybrid's network, is kept unless
+        ``settings`` names it)."""
+        return type(self)(preset=self._preset, observer=observer, **settings)
+
+    def _key(self) -> tuple[Any, ...]:
+        return (
+            self.kind, self._preset, tuple(sorted(self._settings.items())),
+            tuple(sorted(self._observer.items())), self._network_blob(),
+        )  # fmt: skip
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, ControllerConfig):
             return NotImplemented
-        return (self.kind, self._preset, self._settings, self._observer) == (
-            other.kind,
-            other._preset,
-            other._settings,
-            other._observer,
-        )
+        return self._key() == other._key()
 
     def __hash__(self) -> int:
-        return hash(
-            (self.kind, self._preset, tuple(sorted(self._settings.items())),
-             tuple(sorted(self._observer.items())))
-        )  # fmt: skip
+        return hash(self._key())
 
-    def __repr__(self) -> str:
+    def _repr_parts(self) -> list[str]:
         parts = [f"preset={self._preset!r}"] if self._preset is not None else []
         parts += [f"{k}={v!r}" for k, v in self._settings.items()]
         if self._observer:
             parts.append(f"observer={self._observer!r}")
-        return f"{type(self).__name__}({', '.join(parts)})"
+        return parts
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(self._repr_parts())})"
 
 
 _C = TypeVar("_C", bound=ControllerConfig)
@@ -228,9 +243,96 @@ class SmcConfig(ControllerConfig):
 
 @_document
 class HybridConfig(ControllerConfig):
-    """The hybrid SRWNN + SMC controller, eq. (35), with online adaptation."""
+    """The hybrid SRWNN + SMC controller, eq. (35), with online adaptation.
+
+    Besides the numeric settings below, the hybrid takes the network it starts from:
+
+    Parameters
+    ----------
+    network : SRWNN, optional
+        The controller's SRWNN: its weights are the initial weights of the run and the centre
+        of the adaptation's leak (``sigma``) and projection (``radius``), and its ``d_min`` and
+        ``sensitivity_limit`` replace the preset's network configuration; the adaptation then
+        runs as configured (``adapt=False``: the network is used as it is). Its number of
+        inputs must be that of the preset's input spec (``"tuned"``: the 5 scaled inputs of
+        ``InputSpec::extended``, e4, de4, a_d, da_d, dda_d; ``"paper"``: (e4, de4), 2 inputs)
+        and its number of product nodes one of 1-6, 8, 10, 12, 16. ``None`` (the default): the
+        preset's network (``SRWNN.tuned()``, 5 inputs and 8 nodes, for ``"tuned"``;
+        ``SRWNN.paper()``, eq. (58), for ``"paper"``). The config keeps a copy of the weights
+        and the configuration, not the network's memory (every run starts from a reset
+        memory), so training ``network`` further does not change the config.
+
+        The network is not one of the numeric settings of the Rust schema (it is not a
+        number: it cannot be a ``name=value`` override of the command line, nor be checked
+        by a range), so it is named, documented and checked here, once. The run gives the
+        adapted network back as :attr:`SimulationResult.final_network`.
+
+    Raises
+    ------
+    TypeError
+        ``network`` is not an :class:`~slidercrank.SRWNN` (or ``None``).
+    ValueError
+        ``network`` does not fit the hybrid: its number of inputs is not the input spec's
+        (checked here when the config carries a preset, else when it runs), or its number
+        of nodes is not supported; the message names both sizes.
+
+    Examples
+    --------
+    Carry the learning of one run over into the next:
+
+    >>> import slidercrank as sc
+    >>> first = sc.simulate(sc.HybridConfig(network=sc.SRWNN.tuned()), t_final=2.0)
+    >>> first.final_network.n_inputs, first.final_network.n_wavelons
+    (5, 8)
+    >>> second = sc.simulate(sc.HybridConfig(network=first.final_network), t_final=2.0)
+    >>> second.completed
+    True
+    """
 
     kind = "hybrid"
+
+    def __init__(
+        self,
+        preset: str | None = None,
+        observer: Mapping[str, float | bool | str] | None = None,
+        network: SRWNN | None = None,
+        **settings: float | bool | str,
+    ) -> None:
+        blob: bytes | None = None
+        if network is not None:
+            if not isinstance(network, SRWNN):
+                raise TypeError(
+                    "network must be an sc.SRWNN (or None for the preset's network), got "
+                    f"{type(network).__name__}"
+                )
+            blob = network.to_bytes("f64")
+        self._network = blob
+        super().__init__(preset, observer, **settings)
+        if blob is not None:
+            _native.closed_loop_check(self.kind, {}, preset=preset, network=blob)
+
+    @property
+    def network(self) -> SRWNN | None:
+        """A copy of the network the controller starts from (memory reset), or ``None``: the
+        preset's network."""
+        return None if self._network is None else SRWNN.from_bytes(self._network)
+
+    def _network_blob(self) -> bytes | None:
+        return self._network
+
+    def _replaced(
+        self, observer: Mapping[str, float | bool | str], settings: Mapping[str, Any]
+    ) -> ControllerConfig:
+        own = dict(settings)
+        network = own.pop("network", self.network)
+        return HybridConfig(preset=self._preset, observer=observer, network=network, **own)
+
+    def _repr_parts(self) -> list[str]:
+        parts = super()._repr_parts()
+        net = self.network
+        if net is not None:
+            parts.append(f"network={net!r}")
+        return parts
 
 
 @_document
@@ -348,6 +450,12 @@ class SimulationResult:
     rhs_evals: int
     load_torque: FloatArray
     disturbance_force: FloatArray
+    #: The controller's SRWNN at the end of the run: the hybrid's adapted weights (its
+    #: configuration kept, its memory reset), to carry the learning over into another run with
+    #: ``sc.HybridConfig(network=res.final_network)``. ``None`` for the controllers without
+    #: an SRWNN: SMC, PID, both computed torques, and the WNN baseline, whose network is not an
+    #: SRWNN (no self-recurrent weights and no linear part, so it cannot seed a hybrid).
+    final_network: SRWNN | None = None
 
     @property
     def completed(self) -> bool:
@@ -401,7 +509,10 @@ class SimulationResult:
 
     def to_dict(self) -> dict[str, NDArray[Any]]:
         """One array per column, one row per sample, units in the names (``t_s``, ``a_m``,
-        ``force_N``, ``load_torque_Nm``, ...)."""
+        ``force_N``, ``load_torque_Nm``, ...).
+
+        The per-sample record only: :attr:`final_network` is one object for the whole run, not
+        a column (``res.final_network.to_dict()`` describes it, ``.save(path)`` writes it)."""
         out: dict[str, NDArray[Any]] = {}
         for col, attr, i in _COLUMNS:
             v = getattr(self, attr)
@@ -505,8 +616,9 @@ def _resolve_preset(own: Any, preset: str | None) -> str:
 
 def _spec(
     controller: ControllerLike, preset: str | None
-) -> tuple[str, str, dict[str, float | bool | str]]:
-    """(kind, preset, overrides) of the ``controller`` argument (preset rule: :func:`simulate`)."""
+) -> tuple[str, str, dict[str, float | bool | str], bytes | None]:
+    """(kind, preset, overrides, network blob) of the ``controller`` argument (preset rule:
+    :func:`simulate`)."""
     if preset is not None and not isinstance(preset, str):
         raise TypeError(f"preset must be a string or None, got {type(preset).__name__}")
     if isinstance(controller, str):
@@ -514,9 +626,10 @@ def _spec(
             raise ValueError(
                 f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}"
             )
-        return controller, _resolve_preset(None, preset), {}
+        return controller, _resolve_preset(None, preset), {}, None
     if isinstance(controller, ControllerConfig):
-        return controller.kind, _resolve_preset(controller.preset, preset), controller.overrides()
+        p = _resolve_preset(controller.preset, preset)
+        return controller.kind, p, controller.overrides(), controller._network_blob()
     if isinstance(controller, Mapping):
         d = dict(controller)
         kind = d.pop("kind", d.pop("controller", None))
@@ -527,7 +640,7 @@ def _spec(
         p = _resolve_preset(d.pop("preset", None), preset)
         obs = d.pop("observer", None)
         cfg = _CONFIG_TYPES[kind](preset=p, observer=obs, **d)
-        return kind, p, cfg.overrides()
+        return kind, p, cfg.overrides(), cfg._network_blob()
     raise TypeError(
         f"controller must be a name, a ControllerConfig or a dict, got {type(controller).__name__}"
     )
@@ -564,7 +677,7 @@ def _scenario(
 ) -> dict[str, Any]:
     """The native scenario of :func:`simulate`'s keyword arguments (checked by Rust now, so
     a bad argument raises here, before any run)."""
-    kind, p, overrides = _spec(controller, preset)
+    kind, p, overrides, network = _spec(controller, preset)
     if p not in PRESETS:
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {p!r}")
     if not isinstance(label, str):
@@ -577,6 +690,7 @@ def _scenario(
         "controller": kind,
         "preset": p,
         "overrides": overrides,
+        "network": network,
         "t_final": t_final,
         "dt": dt,
         "plant": plant,
@@ -644,6 +758,7 @@ def _result(d: dict[str, Any]) -> SimulationResult:
         rhs_evals=int(d["rhs_evals"]),
         load_torque=d["load_torque"],
         disturbance_force=d["disturbance_force"],
+        final_network=None if d["final_network"] is None else SRWNN._wrap(d["final_network"]),
     )
 
 

@@ -5,9 +5,10 @@
 //! happen with the GIL released (`py.detach`); a batch runs on rayon's thread pool.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyList, PyString};
 use slidercrank_control::model::Params;
 use slidercrank_control::reference::Reference;
+use slidercrank_sim::closed_loop::network::{check_hybrid_network, SrwnnWeights};
 use slidercrank_sim::closed_loop::presets::{
     run_batch, ControllerKind, ControllerSpec, Preset, Scenario,
 };
@@ -20,6 +21,7 @@ use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 use crate::arrays::{finite, positive, read_array, rows_to_py, vec_to_py1};
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
+use crate::network::{srwnn_of_weights, weights_of_blob};
 use crate::reference::extract_reference;
 
 /// The keys a scenario dict may have.
@@ -51,6 +53,7 @@ const KEYS: &[&str] = &[
     "coulomb_band",
     "load_torque",
     "disturbance_force",
+    "network",
 ];
 
 impl From<ClosedLoopError> for Error {
@@ -64,9 +67,11 @@ impl From<ClosedLoopError> for Error {
             ClosedLoopError::Plant(p) => Error::value(name, format!("is invalid: {p}")),
             ClosedLoopError::Reference(r) => Error::value("reference", format!("is invalid: {r}")),
             ClosedLoopError::OutOfMemory(_) => Error::Memory(e.to_string()),
-            ClosedLoopError::Length { .. } | ClosedLoopError::TooManySamples(_) => {
-                Error::Value(e.to_string())
-            }
+            ClosedLoopError::Length { .. }
+            | ClosedLoopError::TooManySamples(_)
+            | ClosedLoopError::NetworkInputs { .. }
+            | ClosedLoopError::NetworkNodes { .. }
+            | ClosedLoopError::NetworkLength { .. } => Error::Value(e.to_string()),
             other => Error::value(name, format!("is invalid: {other}")),
         }
     }
@@ -238,6 +243,39 @@ fn parse_overrides(kind: ControllerKind, o: &Bound<'_, PyAny>) -> Result<Vec<(St
     Ok(out)
 }
 
+/// Reads the hybrid's network (the bytes of `SRWNN.to_bytes`) and checks it against the
+/// controller: only the hybrid has one, and its sizes must fit the preset's input spec.
+fn parse_network(
+    kind: ControllerKind,
+    preset: Preset,
+    v: &Bound<'_, PyAny>,
+) -> Result<SrwnnWeights> {
+    let bytes = v.cast::<PyBytes>().map_err(|_| {
+        Error::type_(
+            "network",
+            format!(
+                "must be an SRWNN's weight blob (bytes), got {}",
+                v.get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
+            ),
+        )
+    })?;
+    if kind != ControllerKind::Hybrid {
+        return Err(Error::value(
+            "network",
+            format!(
+                "is a setting of the hybrid controller only, not of {}",
+                kind.name()
+            ),
+        ));
+    }
+    let net = weights_of_blob("network", bytes.as_bytes())?;
+    check_hybrid_network(preset, &net)?;
+    Ok(net)
+}
+
 /// Reads one scenario dict.
 pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig)> {
     for k in d.keys() {
@@ -266,6 +304,10 @@ pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig
     let overrides = match get(d, "overrides")? {
         Some(o) => parse_overrides(kind, &o)?,
         None => Vec::new(),
+    };
+    let network = match get(d, "network")? {
+        Some(v) => Some(parse_network(kind, preset, &v)?),
+        None => None,
     };
 
     let mut run = ClosedLoopConfig::paper();
@@ -389,6 +431,7 @@ pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig
                 kind,
                 preset,
                 overrides,
+                network,
             },
             nominal,
             run,
@@ -469,6 +512,10 @@ pub(crate) fn run_to_dict<'py>(
     )?;
     d.set_item("fault", vec_to_py1(py, col(|s| f64::from(s.fault))?))?;
     d.set_item("rhs_evals", run.stats.rhs_evals)?;
+    match &run.final_network {
+        Some(w) => d.set_item("final_network", Bound::new(py, srwnn_of_weights(w)?)?)?,
+        None => d.set_item("final_network", py.None())?,
+    }
     let m = PyDict::new(py);
     for (k, v) in metrics.fields() {
         if k == "samples" || k == "faults" {
@@ -571,9 +618,17 @@ fn closed_loop_parse(scenario_dict: &Bound<'_, PyDict>) -> Result<()> {
 }
 
 /// Checks a dict of settings of the controller `kind` (observer ones prefixed `observer.`)
-/// exactly as a run would; raises ValueError/TypeError naming the setting.
+/// exactly as a run would; raises ValueError/TypeError naming the setting. `network` (the
+/// bytes of `SRWNN.to_bytes`) is checked too: against the input spec of `preset` when one is
+/// given, else only as a blob (the preset, and so the input spec, is known at run time).
 #[pyfunction]
-fn closed_loop_check(kind: &str, settings: &Bound<'_, PyAny>) -> Result<()> {
+#[pyo3(signature = (kind, settings, *, preset=None, network=None))]
+fn closed_loop_check(
+    kind: &str,
+    settings: &Bound<'_, PyAny>,
+    preset: Option<&str>,
+    network: Option<&Bound<'_, PyAny>>,
+) -> Result<()> {
     let kind = ControllerKind::parse(kind).map_err(|_| {
         let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
         Error::value(
@@ -582,6 +637,30 @@ fn closed_loop_check(kind: &str, settings: &Bound<'_, PyAny>) -> Result<()> {
         )
     })?;
     parse_overrides(kind, settings)?;
+    let preset = preset
+        .map(|p| {
+            Preset::parse(p).map_err(|_| {
+                Error::value("preset", format!("must be 'paper' or 'tuned', got {p:?}"))
+            })
+        })
+        .transpose()?;
+    if let Some(v) = network.filter(|v| !v.is_none()) {
+        match preset {
+            Some(p) => {
+                parse_network(kind, p, v)?;
+            }
+            None => {
+                // Without a preset: everything but the input count (both presets are tried).
+                let ok = [Preset::Tuned, Preset::Paper]
+                    .into_iter()
+                    .map(|p| parse_network(kind, p, v))
+                    .find(|r| r.is_ok());
+                if ok.is_none() {
+                    parse_network(kind, Preset::Tuned, v)?;
+                }
+            }
+        }
+    }
     Ok(())
 }
 

@@ -15,6 +15,7 @@ use slidercrank_control::srwnn::{
     decode, encode, BlobError, BlobHeader, Dtype, GradientMode, LearningRates, Srwnn, SrwnnConfig,
     SrwnnError, SrwnnState, Weights,
 };
+use slidercrank_sim::closed_loop::network::SrwnnWeights;
 use slidercrank_sim::train::{
     self, OptimizerKind, Sequence, TeacherDataConfig, TrainConfig, TrainError, TrainReport,
 };
@@ -448,6 +449,36 @@ fn make_config(d_min: f64, sensitivity_limit: f64) -> Result<SrwnnConfig<f64>> {
     Ok(SrwnnConfig {
         d_min: positive("d_min", d_min)?,
         sensitivity_limit: positive("sensitivity_limit", sensitivity_limit)?,
+    })
+}
+
+/// The network of a weight blob (`SRWNN.to_bytes`, either dtype) as the plain data a
+/// closed-loop scenario carries; errors name the argument `name`.
+pub(crate) fn weights_of_blob(name: &str, bytes: &[u8]) -> Result<SrwnnWeights> {
+    let bad = |why: String| Error::value(name, format!("is not a valid SRWNN weight blob: {why}"));
+    let h = BlobHeader::parse(bytes).map_err(|e| bad(format!("it {e}")))?;
+    let net = build_dyn(
+        h.n_inputs,
+        h.n_wavelons,
+        Init::Blob(bytes, h.dtype),
+        SrwnnConfig::default(),
+    )
+    .map_err(|e| match e {
+        Error::Value(m) | Error::Type(m) => bad(m),
+        other => other,
+    })?;
+    Ok(SrwnnWeights {
+        n_inputs: net.n_inputs(),
+        n_wavelons: net.n_wavelons(),
+        config: net.config(),
+        weights: net.weights(),
+    })
+}
+
+/// The `SRWNN` object of a network's plain data (memory reset), e.g. a run's final network.
+pub(crate) fn srwnn_of_weights(w: &SrwnnWeights) -> Result<PySrwnn> {
+    Ok(PySrwnn {
+        inner: build_dyn(w.n_inputs, w.n_wavelons, Init::Given(&w.weights), w.config)?,
     })
 }
 

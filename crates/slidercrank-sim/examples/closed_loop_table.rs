@@ -58,6 +58,7 @@ fn main() {
                             })
                             .cloned()
                             .collect(),
+                        network: None,
                     },
                     nominal: Params::paper(),
                     run,

@@ -55,6 +55,7 @@ use slidercrank_control::srwnn::SplitMix64;
 use crate::integrate::Stats;
 use crate::plant::{Plant, PlantConfig, PlantError};
 
+pub mod network;
 pub mod presets;
 pub mod reference;
 pub mod schema;
@@ -293,6 +294,35 @@ pub enum ClosedLoopError {
     TooManySamples(usize),
     /// The record of the run could not be reserved (bytes asked for).
     OutOfMemory(usize),
+    /// The hybrid's network has another number of inputs than the preset's input spec.
+    NetworkInputs {
+        /// Inputs of the network given.
+        n_inputs: usize,
+        /// Its product nodes.
+        n_wavelons: usize,
+        /// The hybrid's preset.
+        preset: &'static str,
+        /// The name of the preset's input spec ([`network::hybrid_input_spec`]).
+        spec: &'static str,
+        /// The inputs the spec computes.
+        needs: usize,
+    },
+    /// The hybrid's network has a number of product nodes outside [`network::HYBRID_NODES`].
+    NetworkNodes {
+        /// Inputs of the network given.
+        n_inputs: usize,
+        /// Its product nodes.
+        n_wavelons: usize,
+    },
+    /// The hybrid's network has a weight vector of the wrong length for its sizes.
+    NetworkLength {
+        /// Inputs of the network given.
+        n_inputs: usize,
+        /// Its product nodes.
+        n_wavelons: usize,
+        /// The length of its weight vector.
+        got: usize,
+    },
 }
 
 impl ClosedLoopError {
@@ -309,6 +339,9 @@ impl ClosedLoopError {
             ClosedLoopError::Length { name, .. } => Some(name),
             ClosedLoopError::TooManySamples(_) => Some("t_final"),
             ClosedLoopError::OutOfMemory(_) => None,
+            ClosedLoopError::NetworkInputs { .. }
+            | ClosedLoopError::NetworkNodes { .. }
+            | ClosedLoopError::NetworkLength { .. } => Some("network"),
         }
     }
 }
@@ -340,6 +373,45 @@ impl fmt::Display for ClosedLoopError {
                 f,
                 "the record of the run needs {:.2} GB, more than this machine can give",
                 *b as f64 / 1e9
+            ),
+            ClosedLoopError::NetworkInputs {
+                n_inputs,
+                n_wavelons,
+                preset,
+                spec,
+                needs,
+            } => write!(
+                f,
+                "network has {n_inputs} inputs and {n_wavelons} nodes, the hybrid's input spec \
+                 '{spec}' (preset '{preset}') needs {needs} inputs"
+            ),
+            ClosedLoopError::NetworkNodes {
+                n_inputs,
+                n_wavelons,
+            } => {
+                write!(
+                    f,
+                    "network has {n_inputs} inputs and {n_wavelons} nodes; the hybrid supports "
+                )?;
+                let n = network::HYBRID_NODES;
+                for (i, k) in n.iter().enumerate() {
+                    let sep = match i {
+                        0 => "",
+                        _ if i + 1 == n.len() => " or ",
+                        _ => ", ",
+                    };
+                    write!(f, "{sep}{k}")?;
+                }
+                write!(f, " nodes")
+            }
+            ClosedLoopError::NetworkLength {
+                n_inputs,
+                n_wavelons,
+                got,
+            } => write!(
+                f,
+                "network has {got} weights, {n_inputs} inputs and {n_wavelons} nodes need {}",
+                network::weight_count(*n_inputs, *n_wavelons)
             ),
         }
     }
@@ -460,6 +532,11 @@ pub struct ClosedLoopRun {
     pub status: RunStatus,
     /// Integrator statistics of the run.
     pub stats: Stats,
+    /// The controller's SRWNN at the end of the run (its adapted weights and configuration,
+    /// not its memory), for a controller that has one: set by
+    /// [`presets::run_scenario`] for the hybrid; [`run_closed_loop`], which sees only the
+    /// [`Controller`] interface, leaves it `None`.
+    pub final_network: Option<network::SrwnnWeights>,
 }
 
 impl ClosedLoopRun {
@@ -476,6 +553,7 @@ impl ClosedLoopRun {
             samples,
             status: RunStatus::Completed,
             stats: Stats::default(),
+            final_network: None,
         })
     }
 

@@ -21,8 +21,10 @@ use slidercrank_control::observer::{
 };
 use slidercrank_control::pid::{Pid, PidConfig};
 use slidercrank_control::smc::{SlidingLaw, Smc, SmcConfig};
+use slidercrank_control::srwnn::{SrwnnConfig, Weights};
 use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
 
+use super::network::{check_hybrid_network, SrwnnWeights};
 use super::{run_closed_loop, schema, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Observer};
 use nalgebra::Vector4;
 
@@ -119,6 +121,14 @@ pub struct ControllerSpec {
     /// `name = value` pairs applied on top of the preset (names per kind: see
     /// [`override_names`]). Booleans and switches are `0.0`/`1.0`.
     pub overrides: Vec<(String, f64)>,
+    /// The hybrid's network: its weights replace the preset's offline weights (they are the
+    /// initial weights and the centre of the leak and the projection of the adaptation), its
+    /// configuration the preset's network configuration. Its number of inputs must be the
+    /// preset's input spec's and its number of nodes one of
+    /// [`HYBRID_NODES`](super::network::HYBRID_NODES)
+    /// ([`check_hybrid_network`]). `None`: the preset's network. Only the hybrid has one
+    /// (another kind with a network is an error).
+    pub network: Option<SrwnnWeights>,
 }
 
 impl ControllerSpec {
@@ -128,12 +138,35 @@ impl ControllerSpec {
             kind,
             preset,
             overrides: Vec::new(),
+            network: None,
         }
     }
 }
 
+/// A controller as a scenario runs it: the [`Controller`] interface, and its SRWNN for the
+/// record of the run.
+pub trait ScenarioController: Controller<f64> + Send {
+    /// The controller's SRWNN now (weights and configuration), if it has one. The WNN
+    /// baseline's network is not an SRWNN (no self-recurrent weights, no linear part) and
+    /// gives `None`, like the controllers without a network.
+    fn network(&self) -> Option<SrwnnWeights> {
+        None
+    }
+}
+
+impl ScenarioController for Smc<f64> {}
+impl ScenarioController for SlaveRowComputedTorque<f64> {}
+impl ScenarioController for FullComputedTorque<f64> {}
+impl ScenarioController for WaiWnn<f64, WNN_NW> {}
+impl ScenarioController for Pid<f64> {}
+impl<const NI: usize, const NW: usize> ScenarioController for Hybrid<f64, NI, NW> {
+    fn network(&self) -> Option<SrwnnWeights> {
+        Some(SrwnnWeights::of(Hybrid::network(self)))
+    }
+}
+
 /// A controller that can be sent to a worker thread.
-pub type BoxedController = Box<dyn Controller<f64> + Send>;
+pub type BoxedController = Box<dyn ScenarioController>;
 
 /// The names [`ControllerSpec::overrides`] accepts for a kind (observer names are separate:
 /// [`observer_override_names`]), from the one table of [`super::schema`].
@@ -227,6 +260,12 @@ pub fn build_controller(
         (None, Preset::Tuned) => Some(TUNED_FORCE_LIMIT),
         (None, Preset::Paper) => None,
     };
+    if spec.network.is_some() && spec.kind != ControllerKind::Hybrid {
+        return Err(ClosedLoopError::Setting(
+            "network",
+            "is a setting of the hybrid controller only",
+        ));
+    }
     let mut ctrl_overrides: Vec<(&'static str, f64)> = Vec::new();
     for (k, v) in &spec.overrides {
         if k.starts_with("observer.") {
@@ -291,20 +330,29 @@ pub fn build_controller(
                 FullComputedTorque::new(cfg).map_err(cfg_err("computed_torque_full"))?,
             ))
         }
-        ControllerKind::Hybrid => match spec.preset {
-            Preset::Paper => {
-                let mut cfg = HybridConfig::<f64, 2, 2>::paper();
-                cfg.observer = cfg.observer.with_model(model);
-                hybrid_common(&mut cfg, force_limit, &ctrl_overrides)?;
-                Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
+        ControllerKind::Hybrid => {
+            let h = HybridBuild {
+                model,
+                force_limit,
+                overrides: &ctrl_overrides,
+            };
+            match (spec.preset, &spec.network) {
+                (Preset::Paper, None) => h.build(HybridConfig::<f64, 2, 2>::paper()),
+                (Preset::Tuned, None) => {
+                    h.build(HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned_project())
+                }
+                (p, Some(net)) => {
+                    check_hybrid_network(p, net)?;
+                    match p {
+                        Preset::Paper => h.with_network(HybridConfig::<f64, 2, 2>::paper(), net),
+                        Preset::Tuned => h.with_network(
+                            HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned_project(),
+                            net,
+                        ),
+                    }
+                }
             }
-            Preset::Tuned => {
-                let mut cfg = HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned_project();
-                cfg.observer = cfg.observer.with_model(model);
-                hybrid_common(&mut cfg, force_limit, &ctrl_overrides)?;
-                Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
-            }
-        },
+        }
         ControllerKind::Wnn => {
             let mut cfg: WaiWnnConfig<f64, WNN_NW> = match spec.preset {
                 Preset::Paper => WaiWnnConfig::paper(),
@@ -351,6 +399,66 @@ pub fn build_controller(
             }
             Ok(Box::new(Pid::new(cfg).map_err(cfg_err("pid"))?))
         }
+    }
+}
+
+/// What the hybrid is built with besides its preset configuration.
+struct HybridBuild<'a> {
+    model: SliderCrank<f64>,
+    force_limit: Option<f64>,
+    overrides: &'a [(&'static str, f64)],
+}
+
+impl HybridBuild<'_> {
+    /// The controller of a preset configuration, on the nominal model, with the limit and
+    /// the overrides.
+    fn build<const NI: usize, const NW: usize>(
+        &self,
+        mut cfg: HybridConfig<f64, NI, NW>,
+    ) -> Result<BoxedController, ClosedLoopError> {
+        cfg.observer = cfg.observer.with_model(self.model);
+        hybrid_common(&mut cfg, self.force_limit, self.overrides)?;
+        Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
+    }
+
+    /// The controller of a preset configuration with its network replaced by `net` (of the
+    /// preset's input count `NI`, checked by [`check_hybrid_network`]).
+    fn with_network<const NI: usize, const NW0: usize>(
+        &self,
+        base: HybridConfig<f64, NI, NW0>,
+        net: &SrwnnWeights,
+    ) -> Result<BoxedController, ClosedLoopError> {
+        macro_rules! arm {
+            ($($n:literal),*) => {
+                match net.n_wavelons {
+                    $( $n => self.build(resized(&base, net.to_weights::<NI, $n>()?, net.config)), )*
+                    _ => Err(ClosedLoopError::NetworkNodes {
+                        n_inputs: net.n_inputs,
+                        n_wavelons: net.n_wavelons,
+                    }),
+                }
+            };
+        }
+        // The list is HYBRID_NODES (a test checks that both agree).
+        arm!(1, 2, 3, 4, 5, 6, 8, 10, 12, 16)
+    }
+}
+
+/// A hybrid configuration with everything of `base` but the network: `weights` (of any node
+/// count) and the network configuration `net`.
+fn resized<const NI: usize, const NW0: usize, const NW: usize>(
+    base: &HybridConfig<f64, NI, NW0>,
+    weights: Weights<f64, NI, NW>,
+    net: SrwnnConfig<f64>,
+) -> HybridConfig<f64, NI, NW> {
+    HybridConfig {
+        smc: base.smc,
+        observer: base.observer,
+        weights,
+        net,
+        inputs: base.inputs,
+        output_scale: base.output_scale,
+        adaptation: base.adaptation,
     }
 }
 
@@ -514,14 +622,17 @@ pub struct Scenario {
 
 /// Runs one scenario: builds the controller and the observer, then [`run_closed_loop`], with
 /// the crank reference taken from the nominal model (`run.reference_params` is set to
-/// `nominal`).
+/// `nominal`). The record's [`ClosedLoopRun::final_network`] is the controller's SRWNN at
+/// the end of the run (the hybrid's adapted weights; `None` for the other kinds).
 pub fn run_scenario(s: &Scenario) -> Result<ClosedLoopRun, ClosedLoopError> {
     let mut run = s.run.clone();
     run.reference_params = Some(s.nominal);
     run.validate()?;
     let mut ctrl = build_controller(&s.controller, &s.nominal, run.force_limit)?;
     let mut obs = build_observer(s.controller.preset, &s.nominal, &s.controller.overrides)?;
-    run_closed_loop(ctrl.as_mut(), Some(&mut obs), &run)
+    let mut record = run_closed_loop(ctrl.as_mut(), Some(&mut obs), &run)?;
+    record.final_network = ctrl.network();
+    Ok(record)
 }
 
 /// Runs scenarios in parallel (rayon), results in the order of `scenarios`.
