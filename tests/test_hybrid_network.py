@@ -56,6 +56,11 @@ def test_without_adaptation_the_final_network_is_the_start() -> None:
     small.weights = w
     res = sc.simulate(sc.HybridConfig(network=small, adapt=False), **_short())
     assert res.final_network == small
+    # The network's configuration comes along (here a larger dilation guard).
+    guarded = sc.SRWNN(5, 8, weights=net.weights, d_min=2e-3, sensitivity_limit=1e6)
+    res = sc.simulate(sc.HybridConfig(network=guarded, adapt=False), **_short())
+    assert res.final_network == guarded
+    assert (res.final_network.d_min, res.final_network.sensitivity_limit) == (2e-3, 1e6)
 
 
 def test_with_adaptation_the_final_network_moves_within_the_projection_radius() -> None:

@@ -422,7 +422,9 @@ class SimulationResult:
     codes: 0 none, 1 non-finite input, 2 non-finite output). ``metrics`` are taken over the
     window ``[metrics['window_start'], metrics['window_end']]``. ``status`` is
     ``'completed'``, ``'diverged'`` or ``'plant_failed'`` (the record then stops early;
-    ``message`` says when). ``==`` compares every field (arrays elementwise, NaN equal to NaN).
+    ``message`` says when). ``final_network`` is the hybrid's adapted SRWNN at the end of the
+    run (``None`` for the other controllers). ``==`` compares every field (arrays
+    elementwise, NaN equal to NaN, the final networks with ``SRWNN.__eq__``).
     """
 
     controller: str
@@ -800,8 +802,9 @@ def simulate(
     controller : str, ControllerConfig or dict
         A name (one of :data:`CONTROLLERS`: ``"hybrid"``, ``"smc"``, ``"computed_torque"``
         (paper form), ``"computed_torque_full"``, ``"wnn"``, ``"pid"``), a
-        :class:`ControllerConfig` (e.g. ``SmcConfig(kb=300.0)``) or a dict ``{"kind": "smc",
-        "kb": 300.0, ...}``.
+        :class:`ControllerConfig` (e.g. ``SmcConfig(kb=300.0)``, or
+        ``HybridConfig(network=net)`` for a hybrid that starts from the SRWNN ``net``) or a
+        dict ``{"kind": "smc", "kb": 300.0, ...}``.
     preset : {"paper", "tuned"}, optional
         For a controller given by name, or by a config or dict without a preset of its own
         (default ``"tuned"``). A config or dict that carries its own preset runs with it; a
@@ -854,7 +857,9 @@ def simulate(
     Returns
     -------
     SimulationResult
-        The record (one row per sample, :meth:`SimulationResult.to_pandas`) and its metrics.
+        The record (one row per sample, :meth:`SimulationResult.to_pandas`) and its metrics;
+        for the hybrid, :attr:`SimulationResult.final_network` is its adapted SRWNN at the end
+        of the run.
 
     Raises
     ------
