@@ -284,13 +284,13 @@ impl<T: Real> Adaptation<T> {
     /// whatever the size of the inputs), fastest on the linear weights `a` (`Gamma = 1e6`),
     /// fast on the output weights `w` (`Gamma = 2e5`), slower on the wavelet shapes
     /// `m, d, theta` (`Gamma = 20`), exact (RTRL) gradient, `s4` clipped at 0.05 m/s, leak
-    /// `sigma + e_modification |s4|` with `sigma = 0.02 /s` and `e_modification = 3000 /m`,
+    /// `sigma + e_modification |s4|` with `sigma = 0.02 /s` and `e_modification = 5000 /m`,
     /// projection radius 30 around the offline weights, dead zone `1e-4 m/s`, not frozen
     /// under saturation, no filter on `s4`, authority weighting off (measured: on, it slows
     /// the learning of the force near the dead centres and multiplies the RMS error by 2 to 4).
     ///
     /// The e-modification is what lets the law adapt while the force is clipped: the start-up
-    /// transient (|s4| up to 0.75 m/s) then meets a leak of 150 /s and cannot wind the weights
+    /// transient (|s4| up to 0.75 m/s) then meets a leak of 250 /s and cannot wind the weights
     /// up, where the earlier freeze under saturation also stopped the learning of the peaks of
     /// a heavier plant, and without either the wound-up weights doubled the force chattering
     /// under encoder noise. Choice and measurements: `docs/tuning.md` ("Generalization").
@@ -316,7 +316,7 @@ impl<T: Real> Adaptation<T> {
             freeze_when_saturated: false,
             freeze_delay: T::zero(),
             s4_filter: T::zero(),
-            e_modification: c(3000.0),
+            e_modification: c(5000.0),
             authority_weighting: false,
         }
     }
