@@ -107,7 +107,7 @@ fn hybrid_f32_closed_loop() {
     );
     println!("f32 hybrid: {r:?}");
     assert!(r.clean(), "{r:?}");
-    // Measured: 0.0058 mm RMS over 2.5-4 s.
+    // Measured: 0.0052 mm RMS over 2.5-4 s.
     assert!(
         r.metrics.rms_e4 < 1e-4 && r.metrics.max_force <= 40.0,
         "{r:?}"

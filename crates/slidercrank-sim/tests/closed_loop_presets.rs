@@ -239,7 +239,7 @@ fn observer_model_term_and_ki_overrides() {
     );
     // Bounded, not accurate: with the adaptation law's e-modification and no freeze under
     // saturation, the biased velocity estimate keeps the force at the limit 99% of the time
-    // and the loop tracks at 5.2 mm RMS (measured; the earlier, freezing law: 0.44 mm). A
+    // and the loop tracks at 4.9 mm RMS (measured; the earlier, freezing law: 0.44 mm). A
     // known regression of the law on this ablation (docs/controllers.md); the bound is the
     // reproduction's "poor tracking" line, 10 mm.
     assert!(
