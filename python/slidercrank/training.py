@@ -47,7 +47,9 @@ __all__ = [
     "FamilyMember",
     "HybridTraining",
     "duty_cycle",
+    "fit",
     "held_out",
+    "initial_network",
     "parameter_distance",
     "reference_family",
     "train_hybrid",
@@ -594,7 +596,7 @@ class HybridTraining:
 _OUTPUT_SCALE = 10.0
 
 
-def initial_network(seed: int = 7) -> SRWNN:
+def initial_network(seed: int = 7, d_min: float = 1e-3) -> SRWNN:
     """The untrained (5, 8) network the tuned recipe starts from.
 
     Weights uniform in: ``a`` [-0.2, 0.2], ``m`` [-1, 1], ``d`` [1, 3], ``theta`` 0 (no
@@ -605,6 +607,9 @@ def initial_network(seed: int = 7) -> SRWNN:
     ----------
     seed : int
         Seed of the weights.
+    d_min : float
+        Smallest allowed ``|d_jk|`` (the network's configuration, kept by training and by
+        the hybrid that runs it).
 
     Returns
     -------
@@ -617,7 +622,7 @@ def initial_network(seed: int = 7) -> SRWNN:
     >>> training.initial_network().n_weights
     133
     """
-    net = SRWNN(5, 8)
+    net = SRWNN(5, 8, d_min=d_min)
     rng = np.random.default_rng(seed)
     lay = net.layout()
     w = np.zeros(net.n_weights)
@@ -626,6 +631,97 @@ def initial_network(seed: int = 7) -> SRWNN:
         w[s] = rng.uniform(lo, hi, s.stop - s.start)
     net.weights = w
     return net
+
+
+def fit(
+    net: SRWNN,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    *,
+    epochs: int,
+    lr: tuple[float, float] = (1e-4, 3e-6),
+    stride: int = 5,
+    seed: int = 1,
+    progress: bool = True,
+) -> NDArray[np.float64]:
+    """Fits ``net`` to teacher data the way the tuned recipe does; returns the loss history.
+
+    Adam on ``a, m, d, w`` with ``theta`` kept at 0 (no self-recurrence: the network is then a
+    static map, so training on every ``stride``-th sample loses little of the strongly
+    correlated 1 kHz data), truncated gradients, whole runs shuffled (seeded), the learning
+    rate falling geometrically from ``lr[0]`` in the first epoch to ``lr[1]`` in the last: one
+    :func:`slidercrank.train` call per epoch (Adam's moments restart each epoch). A large
+    constant rate makes Adam chase the target sample by sample: a good online error, a bad
+    static map at the end.
+
+    Parameters
+    ----------
+    net : SRWNN
+        The network, trained in place (its ``theta`` group should be 0).
+    x : ndarray, shape (runs, N, n_inputs)
+        Inputs, as :func:`slidercrank.teacher_data` returns them.
+    y : ndarray, shape (runs, N)
+        Targets.
+    epochs : int
+        Passes over the data (>= 1).
+    lr : tuple of float
+        Learning rate in the first and the last epoch (> 0).
+    stride : int
+        Every ``stride``-th sample is used (>= 1).
+    seed : int
+        Seed of the shuffling (epoch ``e`` uses ``seed + e``).
+    progress : bool
+        Show a progress bar with the RMS fit error in network units.
+
+    Returns
+    -------
+    ndarray, shape (epochs,)
+        The loss of each epoch (mean e^2/2, online).
+
+    Raises
+    ------
+    ValueError
+        For a bad ``epochs``, ``lr`` or ``stride`` (named), or bad data (from ``train``).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> from slidercrank import training
+    >>> x, y = sc.teacher_data(runs=2, t_final=1.0)
+    >>> loss = training.fit(training.initial_network(), x, y, epochs=3, progress=False)
+    >>> loss.shape
+    (3,)
+    """
+    lr0, lr1 = (float(v) for v in lr)
+    if not all(math.isfinite(v) and v > 0 for v in (lr0, lr1)):
+        raise ValueError(f"lr must be two finite rates > 0, got {lr!r}")
+    if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
+        raise ValueError(f"stride must be an integer >= 1, got {stride!r}")
+    if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or epochs < 1:
+        raise ValueError(f"epochs must be an integer >= 1, got {epochs!r}")
+    xs = np.ascontiguousarray(np.asarray(x, dtype=np.float64)[:, ::stride])
+    ys = np.ascontiguousarray(np.asarray(y, dtype=np.float64)[:, ::stride])
+    bar: Any = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=int(epochs), desc="SRWNN training", unit="epoch")
+    losses: list[float] = []
+    try:
+        for e in range(int(epochs)):
+            rate = lr0 * (lr1 / lr0) ** (e / max(int(epochs) - 1, 1))
+            rates = {"a": rate, "m": rate, "d": rate, "theta": 0.0, "w": rate}
+            h = train(
+                net, xs, ys, epochs=1, lr=rates, optimizer="adam", mode="truncated", seed=seed + e
+            )
+            losses.append(float(h[-1]))
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(rms=f"{math.sqrt(2 * h[-1]):.4f}")
+    finally:
+        if bar is not None:
+            bar.close()
+    return np.asarray(losses)
 
 
 def train_hybrid(
@@ -714,7 +810,7 @@ def train_hybrid(
     (5, 2)
     """
     for name, v, low in (
-        ("epochs", epochs, 0),
+        ("epochs", epochs, 1),
         ("n_references", n_references, 1),
         ("n_validation", n_validation, 1),
         ("paper_runs", paper_runs, 0),
@@ -756,29 +852,8 @@ def train_hybrid(
     xp, yp = (a[n_validation:] for a in data(validation_seed, n_validation, 2)[:2])
     net = initial_network()
     untrained = math.sqrt(2 * net.evaluate(xv, yv)) * _OUTPUT_SCALE
-    xs, ys = np.ascontiguousarray(x[:, ::stride]), np.ascontiguousarray(y[:, ::stride])
-    say(f"training {epochs} epochs on {xs.shape[0] * xs.shape[1]} samples")
-    bar: Any = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=int(epochs), desc="train-hybrid", unit="epoch")
-    losses: list[float] = []
-    try:
-        for e in range(int(epochs)):
-            rate = lr0 * (lr1 / lr0) ** (e / max(int(epochs) - 1, 1))
-            rates = {"a": rate, "m": rate, "d": rate, "theta": 0.0, "w": rate}
-            h = train(
-                net, xs, ys, epochs=1, lr=rates, optimizer="adam", mode="truncated", seed=1 + e
-            )
-            losses.append(float(h[-1]))
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(rms_N=f"{math.sqrt(2 * h[-1]) * _OUTPUT_SCALE:.3f}")
-    finally:
-        if bar is not None:
-            bar.close()
-    loss = np.asarray(losses)
+    say(f"training {epochs} epochs on {x.shape[0] * len(range(0, x.shape[1], stride))} samples")
+    loss = fit(net, x, y, epochs=epochs, lr=(lr0, lr1), stride=stride, progress=progress)
     return HybridTraining(
         net=net,
         loss=loss,
