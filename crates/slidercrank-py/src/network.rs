@@ -29,11 +29,11 @@ fn tuned_hybrid_config() -> slidercrank_control::hybrid::HybridConfig<f64, 5, 8>
 }
 
 use crate::arrays::{positive, read_array, shape_str, vec_to_py1};
+use crate::errors::{Error, Result};
+use crate::mechanism::PySliderCrank;
 use crate::reference::extract_reference;
 use slidercrank_control::reference::Reference as _;
 use slidercrank_sim::closed_loop::ReferenceSpec;
-use crate::errors::{Error, Result};
-use crate::mechanism::PySliderCrank;
 
 /// The supported numbers of inputs, and of product nodes for each.
 const SUPPORTED_NI: &str = "1, 2, 3, 4, 5, 6";
@@ -1151,8 +1151,7 @@ fn teacher_references(
         Some(r) => (vec![extract_reference("reference", r)?], false),
     };
     for (i, r) in refs.iter().enumerate() {
-        r.validate(mech)
-            .map_err(|e| reference_err(i, listed, e))?;
+        r.validate(mech).map_err(|e| reference_err(i, listed, e))?;
     }
     Ok((refs, listed))
 }
@@ -1184,17 +1183,22 @@ type TeacherArrays<'py> = (
 fn teacher_record<'py>(py: Python<'py>, runs: &[train::TeacherRun]) -> Result<Bound<'py, PyDict>> {
     let r = runs.len();
     let n = runs.first().map_or(0, |x| x.samples.len());
-    let shape_err = |e: numpy::ndarray::ShapeError| Error::Runtime(format!("internal shape error: {e}"));
+    let shape_err =
+        |e: numpy::ndarray::ShapeError| Error::Runtime(format!("internal shape error: {e}"));
     let col = |f: &dyn Fn(&train::TeacherSample) -> f64| -> Result<Bound<'py, PyArray2<f64>>> {
         let v: Vec<f64> = runs.iter().flat_map(|x| x.samples.iter().map(f)).collect();
         let a = numpy::ndarray::Array2::from_shape_vec((r, n), v).map_err(shape_err)?;
         Ok(numpy::IntoPyArray::into_pyarray(a, py))
     };
-    let vec4 = |f: &dyn Fn(&train::TeacherSample) -> [f64; 4]| -> Result<Bound<'py, PyArray3<f64>>> {
-        let v: Vec<f64> = runs.iter().flat_map(|x| x.samples.iter().flat_map(f)).collect();
-        let a = numpy::ndarray::Array3::from_shape_vec((r, n, 4), v).map_err(shape_err)?;
-        Ok(numpy::IntoPyArray::into_pyarray(a, py))
-    };
+    let vec4 =
+        |f: &dyn Fn(&train::TeacherSample) -> [f64; 4]| -> Result<Bound<'py, PyArray3<f64>>> {
+            let v: Vec<f64> = runs
+                .iter()
+                .flat_map(|x| x.samples.iter().flat_map(f))
+                .collect();
+            let a = numpy::ndarray::Array3::from_shape_vec((r, n, 4), v).map_err(shape_err)?;
+            Ok(numpy::IntoPyArray::into_pyarray(a, py))
+        };
     let d = PyDict::new(py);
     d.set_item("t", col(&|s| s.t)?)?;
     d.set_item("a_ref", col(&|s| s.reference.a)?)?;

@@ -444,7 +444,10 @@ fn one_reference_per_run() {
     for (a, b) in runs.iter().zip(&single) {
         assert_eq!(a.inertia_scale, b.inertia_scale);
     }
-    assert_eq!(single[1].samples[10].reference, runs[0].samples[10].reference);
+    assert_eq!(
+        single[1].samples[10].reference,
+        runs[0].samples[10].reference
+    );
     // Two references for three runs.
     assert_eq!(
         generate_teacher_runs(&TeacherDataConfig {
