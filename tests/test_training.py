@@ -4,6 +4,7 @@ and the tuned network's recipe (``slidercrank train-hybrid``)."""
 
 from __future__ import annotations
 
+import inspect
 import math
 import re
 from pathlib import Path
@@ -185,8 +186,10 @@ def test_held_out_set_is_the_fixed_one() -> None:
 
 def test_the_training_family_is_valid_reproducible_and_excludes_the_held_out_set() -> None:
     mech = sc.SliderCrank()
-    fam = training.reference_family(n=24, seed=training.TRAIN_SEED)
-    again = training.reference_family(n=24, seed=training.TRAIN_SEED)
+    # The family of the shipped network: the size and seed slidercrank train-hybrid draws.
+    n = inspect.signature(training.train_hybrid).parameters["n_references"].default
+    fam = training.reference_family(n=n, seed=training.TRAIN_SEED)
+    again = training.reference_family(n=n, seed=training.TRAIN_SEED)
     assert [m.params for m in fam] == [m.params for m in again]
     assert [m.params for m in training.reference_family(n=24, seed=1)] != [m.params for m in fam]
     assert {m.kind for m in fam} == set(training.FAMILY_KINDS)
@@ -204,7 +207,7 @@ def test_the_training_family_is_valid_reproducible_and_excludes_the_held_out_set
     # The teacher follows every reference within 40 N on the 1.5x plant (the family's bound).
     _x, _y, rec = sc.teacher_data(
         reference=[m.reference for m in fam],
-        runs=24,
+        runs=n,
         t_final=10.0,
         dt=2e-3,
         inertia_range=(1.5, 1.5),
