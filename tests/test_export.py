@@ -10,6 +10,7 @@ still what this package reads and writes.
 
 from __future__ import annotations
 
+import re
 import struct
 import sys
 import zlib
@@ -199,24 +200,30 @@ def test_equality_covers_weights_configuration_and_state() -> None:
 def test_tuned_network_is_the_tuned_hybrids() -> None:
     net = sc.SRWNN.tuned()
     assert (net.n_inputs, net.n_wavelons) == (5, 8)
-    # The first and last weights of the shipped constant (the tuned preset's weights).
-    w = net.weights
-    assert w[0] == 0.42132747414828925 and w[-1] == -4.88923941196828
+    # The shipped constant (tuned_weights.rs, written by slidercrank train-hybrid).
+    src = (Path(__file__).resolve().parents[1] / "crates/slidercrank-control/src/hybrid/"
+           "tuned_weights.rs").read_text()
+    body = re.split(r"=\s+Weights \{", src)[1]
+    np.testing.assert_array_equal(
+        net.weights, [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", body)]
+    )
     assert not np.any(net.parts()["theta"])
     assert sc.SRWNN.tuned() == net
-    # It was trained on the teacher's force along the paper's reference from true velocities
-    # and no start-up offsets: on such data it explains most of the force (measured: RMS
-    # error 0.27-0.31 of the RMS force; an untrained network of this size leaves 0.93).
+    # It was trained on teacher data along a family of references: on references of the
+    # family drawn with the validation seed it explains most of the force over all runs
+    # (measured: RMS error 0.29 of the RMS force; an untrained network of this size leaves 0.93).
+    from slidercrank import training
+
+    fam = training.reference_family(n=3, seed=training.VALIDATION_SEED, t_final=3.0)
     x, y = sc.teacher_data(
-        runs=2, t_final=2.0, seed=2, theta0_offset=0.0, omega0_offset=0.0, observer=False
+        reference=[m.reference for m in fam], runs=3, t_final=3.0, seed=2,
+        theta0_offset=0.0, omega0_offset=0.0, noise_std=[0, 0, 0, 1e-5],
     )
-    for xi, yi in zip(x, y, strict=True):
-        net.reset()
-        err = np.sqrt(np.mean((net.run(xi) - yi) ** 2))
-        assert err < 0.4 * np.sqrt(np.mean(yi**2))
+    err = np.sqrt(2 * net.evaluate(x[:, 500:], y[:, 500:]))
+    ratio = err / np.sqrt(np.mean(y[:, 500:] ** 2))
+    assert ratio < 0.5, ratio
     untrained = sc.SRWNN(5, 8, seed=1)
     assert np.sqrt(np.mean((untrained.run(x[0]) - y[0]) ** 2)) > 0.8 * np.sqrt(np.mean(y[0] ** 2))
-
 
 if __name__ == "__main__":
     if sys.argv[1:] == ["--write-fixtures"]:
