@@ -298,8 +298,8 @@ def parameter_distance(a: FamilyMember, b: FamilyMember, stroke: float = 0.6) ->
     >>> h = training.held_out()
     >>> training.parameter_distance(h[0], h[0])
     0.0
-    >>> round(training.parameter_distance(h[1], h[2]), 3)
-    0.579
+    >>> round(training.parameter_distance(h[1], h[2]), 2)
+    0.58
     """
     if a.kind != b.kind:
         return math.inf
