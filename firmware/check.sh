@@ -114,11 +114,9 @@ for t in "${TARGETS[@]}"; do
     say "$t: building with the $m core library"
 done
 
-# --- 3. The host's report -------------------------------------------------------------------------
+# --- 3. The host's binary (it prints, per target, what that target's closed-loop prints) ---------
 cargo build --release --quiet --bin host
-host=$(target/release/host)
-host_f32=$(grep '^f32 ' <<<"$host")
-[[ -n "$host_f32" ]] || fail "the host printed no f32 line"
+STEPS_RUN=$(target/release/host | sed -n '1s/.*steps=\([0-9]*\).*/\1/p')
 
 qemu_run() {
     local target=$1 elf=$2
@@ -153,6 +151,9 @@ for t in "${TARGETS[@]}"; do
     say "$t: panic-never links (f32 + f64 and f32-only): no panic path survives"
 
     # --- 5. Under QEMU, against the host ----------------------------------------------------------
+    host=$(target/release/host "$t")
+    host_f32=$(grep '^f32 ' <<<"$host")
+    [[ -n "$host_f32" ]] || fail "the host printed no f32 line"
     got=$(qemu_run "$t" "$keep/closed-loop") || fail "$t: closed-loop exited non-zero: $got"
     [[ "$got" == "$host" ]] || fail "$t: the forces differ from the host's:
 host:
@@ -164,7 +165,11 @@ $got"
 $host_f32
 $got32"
     qemu_run "$t" "$keep/panic-never" >/dev/null || fail "$t: panic-never exited non-zero"
-    say "$t: QEMU matches the host bit for bit ($(wc -l <<<"$host") runs of $(awk '{print $3}' <<<"$host_f32" | cut -d= -f2) samples)"
+    ran=$(grep -v does-not-fit <<<"$host" | awk '{print $1 " " $2}' | paste -sd, - | sed 's/,/, /g')
+    say "$t: QEMU matches the host bit for bit ($ran, $STEPS_RUN samples each)"
+    if grep -q does-not-fit <<<"$host"; then
+        say "$t: the tuned 5x8 hybrid does not fit this board; it runs the paper-size 2x2 instead"
+    fi
 
     # --- 6. No software double in the f32-only firmware ---------------------------------------------
     for b in closed-loop panic-never; do

@@ -1,18 +1,20 @@
 //! The computation the firmware runs, shared by the Cortex-M binaries and the host binary that
 //! checks them bit for bit.
 //!
-//! A closed loop at 1 kHz: the observer + hybrid controller of `slidercrank-control` against a
-//! stand-in plant (the model's reduced equation, semi-implicit Euler, in the same precision),
+//! A closed loop at 1 kHz: the project's tuned observer + hybrid controller
+//! (`HybridConfig::tuned_project()`, 5 x 8 SRWNN) of `slidercrank-control` against a stand-in
+//! plant (the model's reduced equation, semi-implicit Euler, in the same precision),
 //! tracking the paper's sine reference. Every commanded force goes into an FNV-1a hash of its
 //! bit pattern, so two runs agree only if every force is bit-identical.
 //!
-//! The controller the firmware runs is named once, in [`firmware_config`].
+//! The controller the firmware runs is named once, in [`firmware_config`]. The Cortex-M0 board
+//! (16 KB of RAM) cannot hold it and runs the paper-size hybrid instead ([`tuned_fits`]).
 #![no_std]
 
 use nalgebra::Vector4;
 use slidercrank_control::control::{ConfigError, ControlOutput, Controller};
 use slidercrank_control::hybrid::{
-    Hybrid, HybridConfig, InputSpec, ObservedController, TUNED_WEIGHTS,
+    Hybrid, HybridConfig, ObservedController, TUNED_NI, TUNED_NW, TUNED_WEIGHTS,
 };
 use slidercrank_control::model::SliderCrank;
 use slidercrank_control::reference::{ReferenceSample, SineReference};
@@ -24,28 +26,34 @@ pub const STEPS: usize = 2000;
 /// The sample time, s.
 pub const DT_S: f64 = 1e-3;
 
-/// Input and product-node counts of the network the firmware runs.
-pub const FW_NI: usize = 2;
+/// Input and product-node counts of the network the firmware runs (the tuned hybrid's).
+pub const FW_NI: usize = TUNED_NI;
 /// See [`FW_NI`].
-pub const FW_NW: usize = 2;
+pub const FW_NW: usize = TUNED_NW;
 
-/// The controller configuration the firmware runs: the paper's hybrid (2 x 2 SRWNN). Switching
-/// the firmware to the tuned controller is this function's body (and the sizes above).
-pub fn firmware_config<T: Real>() -> HybridConfig<T, FW_NI, FW_NW> {
+/// The controller configuration the firmware runs: the project's tuned hybrid,
+/// [`HybridConfig::tuned_project`] (5 x 8 SRWNN, its gains, 40 N limit and tuned observer), the
+/// controller the README reports. In `f32` its offline weights are the same table rounded once
+/// at compile time ([`Bits::tuned_weights`]), which is what `tuned_project()` computes at run
+/// time; every other value is `tuned_project()`'s own.
+pub fn firmware_config<T: Bits>() -> HybridConfig<T, FW_NI, FW_NW> {
+    HybridConfig {
+        weights: T::tuned_weights(),
+        ..HybridConfig::tuned_project()
+    }
+}
+
+/// The paper-size (2 x 2) hybrid, `HybridConfig::paper()`: the step-cost probe measures the
+/// paper-size step's instruction budget on it, and boards too small for the tuned controller
+/// run it ([`tuned_fits`]).
+pub fn paper_size_config<T: Real>() -> HybridConfig<T, 2, 2> {
     HybridConfig::paper()
 }
 
-/// The tuned-size (5 x 8) hybrid on the tuned weights and inputs, for its step cost. Gains do
-/// not change the cost of a step, so `HybridConfig::tuned`'s are used as they are.
-pub fn tuned_size_config<T: Bits>() -> Option<HybridConfig<T, 5, 8>> {
-    Some(HybridConfig::tuned(
-        T::tuned_weights(),
-        InputSpec::extended(),
-    ))
-}
-
-/// An `f64` weight table rounded to `f32` at compile time (a run-time conversion would link
-/// the software `__aeabi_d2f` into an f32-only image).
+/// An `f64` weight table rounded to `f32` at compile time, so that the f32-only image does not
+/// rely on the optimiser folding a run-time conversion (which would link the software
+/// `__aeabi_d2f`). `as f32` rounds to nearest, as `tuned_project()`'s `c()` does, so the
+/// values are the same.
 const fn weights_f32<const NI: usize, const NW: usize>(
     w: &Weights<f64, NI, NW>,
 ) -> Weights<f32, NI, NW> {
@@ -149,8 +157,9 @@ impl<T: Real> Plant<T> {
 pub trait Bits: Real {
     /// `to_bits` as a `u64`.
     fn bits64(self) -> u64;
-    /// The tuned-size weights in this precision.
-    fn tuned_weights() -> Weights<Self, 5, 8>;
+    /// The tuned hybrid's offline weights in this precision (for `f32`, rounded at compile
+    /// time).
+    fn tuned_weights() -> Weights<Self, TUNED_NI, TUNED_NW>;
 }
 impl Bits for f32 {
     fn bits64(self) -> u64 {
@@ -234,7 +243,7 @@ pub fn run<T: Bits, C: Controller<T>>(
 }
 
 /// One line of the report both the firmware and the host print, e.g.
-/// `f32 hybrid-2x2 steps=2000 hash=0x... last=0x... faults=0 non_finite=0`.
+/// `f32 hybrid-tuned-5x8 steps=2000 hash=0x... last=0x... faults=0 non_finite=0`.
 pub struct Line<'a> {
     /// `f32` or `f64`.
     pub precision: &'a str,
@@ -242,39 +251,103 @@ pub struct Line<'a> {
     pub name: &'a str,
     /// Samples run.
     pub steps: usize,
-    /// The run's result (or the configuration error).
-    pub summary: Result<Summary, ConfigError>,
+    /// The run's result.
+    pub summary: Outcome,
+}
+
+/// What became of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// It ran.
+    Ran(Summary),
+    /// The configuration was rejected.
+    Config(ConfigError),
+    /// Not run: the controller does not fit the board (the step probe reports its state size).
+    DoesNotFit,
+}
+
+impl Outcome {
+    /// True if it ran and every force was finite.
+    pub fn ok(&self) -> bool {
+        matches!(self, Outcome::Ran(s) if s.non_finite == 0)
+    }
+}
+
+impl From<Result<Summary, ConfigError>> for Outcome {
+    fn from(r: Result<Summary, ConfigError>) -> Self {
+        match r {
+            Ok(s) => Outcome::Ran(s),
+            Err(e) => Outcome::Config(e),
+        }
+    }
 }
 
 impl core::fmt::Display for Line<'_> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(f, "{} {} steps={} ", self.precision, self.name, self.steps)?;
         match &self.summary {
-            Ok(s) => write!(
+            Outcome::Ran(s) => write!(
                 f,
                 "hash={:#018x} last={:#018x} faults={} non_finite={}",
                 s.hash, s.last, s.faults, s.non_finite
             ),
-            Err(e) => write!(f, "config-error={e:?}"),
+            Outcome::Config(e) => write!(f, "config-error={e:?}"),
+            Outcome::DoesNotFit => write!(f, "does-not-fit"),
         }
     }
 }
 
-/// Runs the firmware's controller in precision `T` and returns its report line.
+/// Runs the firmware's controller (the tuned hybrid) in precision `T`; its report line.
 pub fn firmware_run<T: Bits>(precision: &'static str) -> Line<'static> {
     let summary =
         observed(firmware_config::<T>()).and_then(|mut ctrl| run(&mut ctrl, STEPS, |_| {}));
     Line {
         precision,
-        name: "hybrid-2x2",
+        name: "hybrid-tuned-5x8",
         steps: STEPS,
-        summary,
+        summary: summary.into(),
     }
 }
 
-/// Every line the firmware prints, in order (`f64` unless the `f32-only` build).
-pub fn report(mut emit: impl FnMut(&Line<'_>)) {
-    emit(&firmware_run::<f32>("f32"));
-    #[cfg(not(feature = "f32-only"))]
-    emit(&firmware_run::<f64>("f64"));
+/// Runs the paper-size (2 x 2) hybrid in precision `T`: what a board too small for the tuned
+/// controller runs instead.
+pub fn paper_size_run<T: Bits>(precision: &'static str) -> Line<'static> {
+    let summary =
+        observed(paper_size_config::<T>()).and_then(|mut ctrl| run(&mut ctrl, STEPS, |_| {}));
+    Line {
+        precision,
+        name: "hybrid-paper-2x2",
+        steps: STEPS,
+        summary: summary.into(),
+    }
+}
+
+/// Whether the tuned controller fits the board of `target` (a target triple), for the host's
+/// mirror of a board's program (the firmware binaries test `cfg!(target_abi = "eabihf")`, the
+/// same rule as a compile-time constant). It does not on
+/// the Cortex-M0 board (`microbit`, 16 KB of RAM): constructing it moves its 6 KB (f32) state
+/// through the stack by value, and the stack overflows (measured: a lockup under QEMU).
+pub fn tuned_fits(target: &str) -> bool {
+    !target.starts_with("thumbv6m")
+}
+
+/// Every line the firmware prints, in order (`f64` unless the `f32-only` build). Where the
+/// tuned controller does not fit (`tuned_fits` false) the paper-size hybrid runs instead, after
+/// a line saying so.
+pub fn report(tuned_fits: bool, mut emit: impl FnMut(&Line<'_>)) {
+    if tuned_fits {
+        emit(&firmware_run::<f32>("f32"));
+        #[cfg(not(feature = "f32-only"))]
+        emit(&firmware_run::<f64>("f64"));
+    } else {
+        emit(&Line {
+            precision: "f32",
+            name: "hybrid-tuned-5x8",
+            steps: 0,
+            summary: Outcome::DoesNotFit,
+        });
+        emit(&paper_size_run::<f32>("f32"));
+        #[cfg(not(feature = "f32-only"))]
+        emit(&paper_size_run::<f64>("f64"));
+    }
 }

@@ -6,12 +6,17 @@
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
+use slidercrank_firmware::Outcome;
 
 #[entry]
 fn main() -> ! {
     let mut ok = true;
-    slidercrank_firmware::report(|line| {
-        ok &= matches!(&line.summary, Ok(s) if s.non_finite == 0);
+    // The Cortex-M0 board is too small for the tuned controller (see `tuned_fits`). A
+    // compile-time constant, so that the branch not taken (and its stack frame) is not linked:
+    // a run-time test here overflows the M0's stack even though it skips the tuned run.
+    let tuned_fits = cfg!(target_abi = "eabihf");
+    slidercrank_firmware::report(tuned_fits, |line| {
+        ok &= line.summary.ok() || matches!(line.summary, Outcome::DoesNotFit);
         hprintln!("{}", line);
     });
     debug::exit(if ok {

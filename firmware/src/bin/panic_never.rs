@@ -23,7 +23,7 @@ use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::pid::{Pid, PidConfig};
 use slidercrank_control::smc::{Smc, SmcConfig};
 use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
-use slidercrank_firmware::{observed, run, tuned_size_config, Bits};
+use slidercrank_firmware::{firmware_config, observed, run, Bits};
 
 /// A closed loop of `steps` samples behind the paper's observer; true if it ran and every
 /// force was finite.
@@ -44,16 +44,14 @@ fn tuned_fits() -> bool {
     black_box(cfg!(target_abi = "eabihf"))
 }
 
-/// The tuned-size hybrid's closed loop (out of line: its 6-12 KB frame is used only here).
+/// The tuned hybrid's closed loop, the firmware's controller (out of line: its 6-12 KB
+/// frame is used only here).
 #[inline(never)]
 fn tuned<T: Bits>(steps: usize) -> bool {
-    match tuned_size_config::<T>() {
-        Some(cfg) => matches!(
-            observed(cfg).and_then(|mut c| run(&mut c, steps, |_| {})),
-            Ok(s) if s.non_finite == 0
-        ),
-        None => false,
-    }
+    matches!(
+        observed(firmware_config::<T>()).and_then(|mut c| run(&mut c, steps, |_| {})),
+        Ok(s) if s.non_finite == 0
+    )
 }
 
 fn every_controller<T: Bits>(steps: usize) -> bool {

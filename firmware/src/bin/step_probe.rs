@@ -17,7 +17,7 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use slidercrank_control::control::Controller;
 use slidercrank_control::hybrid::ObservedController;
-use slidercrank_firmware::{firmware_config, observed, tuned_size_config, Bits, Plant};
+use slidercrank_firmware::{firmware_config, observed, paper_size_config, Bits, Plant};
 
 /// One observer + controller step, kept out of line: its entry and the entry of
 /// [`stack_used`] (called right after it returns) delimit a step in the instruction trace.
@@ -123,22 +123,26 @@ fn main() -> ! {
     } else {
         (20, 3)
     };
-    report("f32-hybrid-2x2", observed(firmware_config::<f32>()), n32);
+    report("f32-hybrid-2x2", observed(paper_size_config::<f32>()), n32);
     // The tuned-size controllers do not fit the Cortex-M0 board's 16 KB of RAM: their
     // construction moves the 6 KB (f32) / 12 KB (f64) state through the stack by value.
     let fits = cfg!(target_abi = "eabihf");
-    match tuned_size_config::<f32>() {
-        Some(cfg) if fits => report("f32-hybrid-5x8", observed(cfg), n32 / 4 + 1),
-        Some(_) => nofit::<f32>("f32-hybrid-5x8"),
-        None => hprintln!("section f32-hybrid-5x8 error weights"),
+    if fits {
+        report(
+            "f32-hybrid-5x8",
+            observed(firmware_config::<f32>()),
+            n32 / 4 + 1,
+        );
+    } else {
+        nofit::<f32>("f32-hybrid-5x8");
     }
     #[cfg(not(feature = "f32-only"))]
     {
-        report("f64-hybrid-2x2", observed(firmware_config::<f64>()), n64);
-        match tuned_size_config::<f64>() {
-            Some(cfg) if fits => report("f64-hybrid-5x8", observed(cfg), 3),
-            Some(_) => nofit::<f64>("f64-hybrid-5x8"),
-            None => hprintln!("section f64-hybrid-5x8 error weights"),
+        report("f64-hybrid-2x2", observed(paper_size_config::<f64>()), n64);
+        if fits {
+            report("f64-hybrid-5x8", observed(firmware_config::<f64>()), 3);
+        } else {
+            nofit::<f64>("f64-hybrid-5x8");
         }
     }
     debug::exit(debug::EXIT_SUCCESS);
