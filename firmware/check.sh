@@ -116,7 +116,9 @@ done
 
 # --- 3. The host's binary (it prints, per target, what that target's closed-loop prints) ---------
 cargo build --release --quiet --bin host
-STEPS_RUN=$(target/release/host | sed -n '1s/.*steps=\([0-9]*\).*/\1/p')
+# The host binary also checks that firmware_config() is tuned_project() (status 2 if not).
+host_any=$(target/release/host) || fail "the host binary failed (see its message above)"
+STEPS_RUN=$(sed -n '1s/.*steps=\([0-9]*\).*/\1/p' <<<"$host_any")
 
 qemu_run() {
     local target=$1 elf=$2
@@ -151,7 +153,7 @@ for t in "${TARGETS[@]}"; do
     say "$t: panic-never links (f32 + f64 and f32-only): no panic path survives"
 
     # --- 5. Under QEMU, against the host ----------------------------------------------------------
-    host=$(target/release/host "$t")
+    host=$(target/release/host "$t") || fail "the host binary failed for $t"
     host_f32=$(grep '^f32 ' <<<"$host")
     [[ -n "$host_f32" ]] || fail "the host printed no f32 line"
     got=$(qemu_run "$t" "$keep/closed-loop") || fail "$t: closed-loop exited non-zero: $got"
