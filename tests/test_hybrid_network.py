@@ -99,11 +99,21 @@ def test_learning_carries_over_on_the_heavier_plant() -> None:
     second = sc.simulate(sc.HybridConfig(network=first.final_network), **kw)
     assert first.completed and second.completed
     rms1, rms2 = first.metrics["rms_e4"], second.metrics["rms_e4"]
-    # A real improvement (measured: see docs/python.md; 0.080 -> 0.069 mm with the
-    # family-trained tuned network, 0.082 -> 0.059 mm with the former sine-only one), under
-    # the same 40 N limit.
-    assert rms2 < 0.9 * rms1, (rms1, rms2)
+    # The tuned law learns the heavier plant within the first run (e-modification, no freeze
+    # under saturation), so a second adaptive run gains little (measured 0.0562 -> 0.0529 mm):
+    # it must not be worse.
+    assert rms2 < rms1, (rms1, rms2)
     assert second.metrics["max_force"] <= 40.0
+    # What the first run learned is in its final network: with adaptation off, that network
+    # tracks the heavier plant far better than the offline one (measured 0.121 against
+    # 0.265 mm).
+    frozen = {**kw}
+    fresh = sc.simulate(sc.HybridConfig(adapt=False), **frozen)
+    carried = sc.simulate(sc.HybridConfig(network=first.final_network, adapt=False), **frozen)
+    assert carried.metrics["rms_e4"] < 0.6 * fresh.metrics["rms_e4"], (
+        fresh.metrics["rms_e4"],
+        carried.metrics["rms_e4"],
+    )
 
 
 def test_a_network_of_the_wrong_size_is_a_value_error_naming_both() -> None:
