@@ -19,6 +19,7 @@ sets ``func`` to the function that runs it (returning the exit status).
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import sys
 import time
@@ -261,28 +262,52 @@ def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "(crates/slidercrank-control/src/hybrid/tuned_weights.rs is generated this way). "
         "Prints the fit: RMS force error on the training and validation runs, N.",
     )
+    # The recipe's defaults are train_hybrid's, stated once there.
+    d = {k: v.default for k, v in inspect.signature(training.train_hybrid).parameters.items()}
+    lr, lr_final = d["lr"]
     p.add_argument("--out", required=True, help="the Rust file to write")
-    p.add_argument(
-        "--seed", type=int, default=training.TRAIN_SEED, help="seed of the training data"
-    )
+    p.add_argument("--seed", type=int, default=d["seed"], help="seed of the training data")
     p.add_argument(
         "--validation-seed",
         type=int,
-        default=training.VALIDATION_SEED,
+        default=d["validation_seed"],
         help="seed of the validation data",
     )
-    p.add_argument("--epochs", type=int, default=60, help="training epochs (default: 60)")
     p.add_argument(
-        "--references", type=int, default=48, help="training references, one run each (48)"
+        "--epochs", type=int, default=d["epochs"], help=f"training epochs ({d['epochs']})"
     )
     p.add_argument(
-        "--paper-runs", type=int, default=0, help="extra training runs on the paper's sine (0)"
+        "--references",
+        type=int,
+        default=d["n_references"],
+        help=f"training references, one run each ({d['n_references']})",
     )
-    p.add_argument("--validation", type=int, default=8, help="validation runs (default: 8)")
-    p.add_argument("--t-final", type=float, default=10.0, help="length of each run, s (10)")
-    p.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate, first epoch (1e-4)")
     p.add_argument(
-        "--lr-final", type=float, default=3e-6, help="Adam learning rate, last epoch (3e-6)"
+        "--paper-runs",
+        type=int,
+        default=d["paper_runs"],
+        help=f"extra training runs on the paper's sine ({d['paper_runs']})",
+    )
+    p.add_argument(
+        "--validation",
+        type=int,
+        default=d["n_validation"],
+        help=f"validation runs ({d['n_validation']})",
+    )
+    p.add_argument(
+        "--t-final",
+        type=float,
+        default=d["t_final"],
+        help=f"length of each run, s ({d['t_final']:g})",
+    )
+    p.add_argument(
+        "--lr", type=float, default=lr, help=f"Adam learning rate, first epoch ({lr:g})"
+    )
+    p.add_argument(
+        "--lr-final",
+        type=float,
+        default=lr_final,
+        help=f"Adam learning rate, last epoch ({lr_final:g})",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
     p.set_defaults(func=_cmd_train_hybrid)
