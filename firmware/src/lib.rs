@@ -2,7 +2,7 @@
 //! checks them bit for bit.
 //!
 //! A closed loop at 1 kHz: the project's tuned observer + hybrid controller
-//! (`HybridConfig::tuned_project()`, 5 x 8 SRWNN) of `slidercrank-control` against a stand-in
+//! (`HybridConfig::tuned()`, 5 x 8 SRWNN) of `slidercrank-control` against a stand-in
 //! plant (the model's reduced equation, semi-implicit Euler, in the same precision),
 //! tracking the paper's sine reference. Every commanded force goes into an FNV-1a hash of its
 //! bit pattern, so two runs agree only if every force is bit-identical.
@@ -13,10 +13,10 @@
 
 use nalgebra::Vector4;
 use slidercrank_control::control::{ConfigError, ControlOutput, Controller};
-use slidercrank_control::hybrid::{
-    Hybrid, HybridConfig, ObservedController, TUNED_NI, TUNED_NW, TUNED_WEIGHTS,
-};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig, TUNED_NI, TUNED_NW, TUNED_WEIGHTS};
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::model::SliderCrank;
+use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::srwnn::Weights;
 use slidercrank_control::{c, Real};
@@ -31,28 +31,29 @@ pub const FW_NI: usize = TUNED_NI;
 /// See [`FW_NI`].
 pub const FW_NW: usize = TUNED_NW;
 
-/// The controller configuration the firmware runs: the project's tuned hybrid,
-/// [`HybridConfig::tuned_project`] (5 x 8 SRWNN, its gains, 40 N limit and tuned observer), the
-/// controller the README reports. In `f32` its offline weights are the same table rounded once
-/// at compile time ([`Bits::tuned_weights`]), which is what `tuned_project()` computes at run
-/// time; every other value is `tuned_project()`'s own.
-pub fn firmware_config<T: Bits>() -> HybridConfig<T, FW_NI, FW_NW> {
-    HybridConfig {
+/// The controller and observer configuration the firmware runs: the project's tuned hybrid,
+/// [`HybridConfig::tuned`] (5 x 8 SRWNN, its gains and 40 N limit) behind
+/// [`ObserverConfig::tuned`], the controller the README reports. In `f32` its offline weights
+/// are the same table rounded once at compile time ([`Bits::tuned_weights`]), which is what
+/// `tuned()` computes at run time; every other value is `tuned()`'s own.
+pub fn firmware_config<T: Bits>() -> (HybridConfig<T, FW_NI, FW_NW>, ObserverConfig<T>) {
+    let hybrid = HybridConfig {
         weights: T::tuned_weights(),
-        ..HybridConfig::tuned_project()
-    }
+        ..HybridConfig::tuned()
+    };
+    (hybrid, ObserverConfig::tuned())
 }
 
-/// The paper-size (2 x 2) hybrid, `HybridConfig::paper()`: the step-cost probe measures the
-/// paper-size step's instruction budget on it, and boards too small for the tuned controller
-/// run it ([`tuned_fits`]).
-pub fn paper_size_config<T: Real>() -> HybridConfig<T, 2, 2> {
-    HybridConfig::paper()
+/// The paper-size (2 x 2) hybrid, `HybridConfig::paper()` behind the paper's observer: the
+/// step-cost probe measures the paper-size step's instruction budget on it, and boards too
+/// small for the tuned controller run it ([`tuned_fits`]).
+pub fn paper_size_config<T: Real>() -> (HybridConfig<T, 2, 2>, ObserverConfig<T>) {
+    (HybridConfig::paper(), ObserverConfig::paper())
 }
 
 /// An `f64` weight table rounded to `f32` at compile time, so that the f32-only image does not
 /// rely on the optimiser folding a run-time conversion (which would link the software
-/// `__aeabi_d2f`). `as f32` rounds to nearest, as `tuned_project()`'s `c()` does, so the
+/// `__aeabi_d2f`). `as f32` rounds to nearest, as `tuned()`'s `c()` does, so the
 /// values are the same.
 const fn weights_f32<const NI: usize, const NW: usize>(
     w: &Weights<f64, NI, NW>,
@@ -86,12 +87,12 @@ const fn weights_f32<const NI: usize, const NW: usize>(
 
 const TUNED_WEIGHTS_F32: Weights<f32, 5, 8> = weights_f32(&TUNED_WEIGHTS);
 
-/// The observer (from the configuration's own observer settings) in front of the hybrid.
+/// The composition of a `(controller, observer)` configuration pair: the observer in front of
+/// the hybrid.
 pub fn observed<T: Real, const NI: usize, const NW: usize>(
-    cfg: HybridConfig<T, NI, NW>,
+    (hybrid, observer): (HybridConfig<T, NI, NW>, ObserverConfig<T>),
 ) -> Result<ObservedController<T, Hybrid<T, NI, NW>>, ConfigError> {
-    let observer = cfg.observer;
-    ObservedController::new(observer, Hybrid::new(cfg)?)
+    ObservedController::new(observer, Hybrid::new(hybrid)?)
 }
 
 /// The stand-in plant and the reference: the model's reduced equation

@@ -28,6 +28,7 @@ from slidercrank._native import (
     __version__,
 )
 from slidercrank.batch import BatchError, SweepResult, simulate_many, sweep
+from slidercrank.faults import SensorFault, random_bursts
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, teacher_data, train
 from slidercrank.reproduce import Reproduction, reproduce
@@ -42,6 +43,7 @@ from slidercrank.simulate import (
     SmcConfig,
     WnnConfig,
     observer_settings,
+    run_settings,
     settings,
     simulate,
 )
@@ -58,6 +60,7 @@ __all__ = [
     "PidConfig",
     "PointToPoint",
     "Reproduction",
+    "SensorFault",
     "SampledReference",
     "Setting",
     "SimulationResult",
@@ -70,7 +73,9 @@ __all__ = [
     "default_initial_state",
     "observer_settings",
     "open_loop",
+    "random_bursts",
     "reproduce",
+    "run_settings",
     "settings",
     "simulate",
     "simulate_many",

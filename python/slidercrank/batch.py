@@ -90,7 +90,7 @@ def _specs(scenarios: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         if not isinstance(s, Mapping):
             raise TypeError(f"scenarios[{i}] must be a dict, got {type(s).__name__}")
         try:
-            specs.append(_scenario(**dict(s)))
+            specs.append(_scenario(s))
         except (TypeError, ValueError) as e:
             raise type(e)(f"scenarios[{i}]: {e}") from e
     return specs

@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slidercrank import _native
 from slidercrank._native import MultiSine, PointToPoint, SampledReference, Sine, SliderCrank
+from slidercrank.faults import SensorFault
 from slidercrank.network import SRWNN
 
 if TYPE_CHECKING:
@@ -58,6 +59,7 @@ __all__ = [
     "SmcConfig",
     "WnnConfig",
     "observer_settings",
+    "run_settings",
     "settings",
     "simulate",
 ]
@@ -79,36 +81,67 @@ PRESETS: tuple[str, ...] = tuple(_SCHEMA["presets"])
 
 @dataclass(frozen=True)
 class Setting:
-    """One setting of a controller kind or of the observer, as the Rust schema declares it."""
+    """One setting of a controller kind or of the observer, as the Rust schema declares it:
+    name, unit, meaning, type, the tuner's search interval ``(low, high, log)`` (``None``:
+    not tuned) and its value in each preset (a switch as 0/1, a choice as its index)."""
 
     name: str
     unit: str
     doc: str
     type: str
     choices: tuple[str, ...] = ()
+    search: tuple[float, float, bool] | None = None
+    paper: float | None = None
+    tuned: float | None = None
 
     def line(self) -> str:
-        """A one-line description: ``name [unit] (type): doc``."""
+        """A one-line description: ``name [unit] (type; paper P, tuned T): doc``."""
         unit = f" [{self.unit}]" if self.unit else ""
-        return f"{self.name}{unit} ({self.type}): {self.doc}"
+        presets = "".join(
+            f"; {p} {v:g}" for p, v in (("paper", self.paper), ("tuned", self.tuned)) if v is not None
+        )
+        return f"{self.name}{unit} ({self.type}{presets}): {self.doc}"
 
 
-def _settings_of(raw: Sequence[Mapping[str, Any]]) -> tuple[Setting, ...]:
+def _settings_of(
+    raw: Sequence[Mapping[str, Any]], kind: str, prefix: str = ""
+) -> tuple[Setting, ...]:
+    values = _SCHEMA["values"]
     return tuple(
-        Setting(s["name"], s["unit"], s["doc"], s["type"], tuple(s["choices"])) for s in raw
+        Setting(
+            s["name"],
+            s["unit"],
+            s["doc"],
+            s["type"],
+            tuple(s["choices"]),
+            None if s["search"] is None else tuple(s["search"]),
+            values["paper"][kind].get(prefix + s["name"]),
+            values["tuned"][kind].get(prefix + s["name"]),
+        )
+        for s in raw
     )
 
 
 def settings(kind: str) -> tuple[Setting, ...]:
-    """The settings of the controller ``kind`` (name, unit, doc, type), from the Rust schema."""
+    """The settings of the controller ``kind`` (name, unit, doc, type, search interval, and
+    the value in each preset), from the Rust schema."""
     if kind not in CONTROLLERS:
         raise ValueError(f"kind must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
-    return _settings_of(_SCHEMA["controllers"][kind])
+    return _settings_of(_SCHEMA["controllers"][kind], kind)
 
 
 def observer_settings() -> tuple[Setting, ...]:
     """The settings of the observer paired with every controller, from the Rust schema."""
-    return _settings_of(_SCHEMA["observer"])
+    return _settings_of(_SCHEMA["observer"], "smc", "observer.")
+
+
+def run_settings() -> tuple[Setting, ...]:
+    """The settings of a run (the keywords of :func:`simulate` that are not the controller,
+    the mechanisms, the reference, the faults, the window or the label), from the Rust
+    schema; their defaults are the Rust runner's (:func:`simulate`'s docs list them)."""
+    return tuple(
+        Setting(s["name"], s["unit"], s["doc"], s["type"], (), None) for s in _SCHEMA["run"]
+    )
 
 
 class ControllerConfig:
@@ -409,6 +442,7 @@ _COLUMNS: tuple[tuple[str, str, int | None], ...] = (
     ("weight_norm", "weight_norm", None),
     ("saturated", "saturated", None),
     ("fault", "fault", None),
+    ("sensor_fault", "sensor_fault", None),
 )
 
 
@@ -419,9 +453,11 @@ class SimulationResult:
     ``reference`` has the columns ``(a_d, da_d, theta1_d)`` (m, m/s, rad); ``e4 = a_d - a`` is
     the true slider error; ``load_torque`` (N m) and ``disturbance_force`` (N) are the
     disturbances held over each sample; ``saturated`` and ``fault`` are per-sample flags (fault
-    codes: 0 none, 1 non-finite input, 2 non-finite output). ``metrics`` are taken over the
+    codes: 0 none, 1 non-finite input, 2 non-finite output); ``sensor_fault`` flags the
+    samples whose measurement an injected :class:`SensorFault` corrupted. ``metrics`` are taken over the
     window ``[metrics['window_start'], metrics['window_end']]``. ``status`` is
-    ``'completed'``, ``'diverged'`` or ``'plant_failed'`` (the record then stops early;
+    ``'completed'``, ``'diverged'``, ``'plant_failed'`` or ``'cancelled'`` (the record then
+    stops early;
     ``message`` says when). ``final_network`` is the hybrid's adapted SRWNN at the end of the
     run (``None`` for the other controllers). ``==`` compares every field (arrays
     elementwise, NaN equal to NaN, the final networks with ``SRWNN.__eq__``).
@@ -452,6 +488,7 @@ class SimulationResult:
     rhs_evals: int
     load_torque: FloatArray
     disturbance_force: FloatArray
+    sensor_fault: NDArray[np.bool_]
     #: The controller's SRWNN at the end of the run: the hybrid's adapted weights (its
     #: configuration kept, its memory reset), to carry the learning over into another run with
     #: ``sc.HybridConfig(network=res.final_network)``. ``None`` for the controllers without
@@ -648,77 +685,31 @@ def _spec(
     )
 
 
-def _scenario(
-    controller: ControllerLike = "hybrid",
-    preset: str | None = None,
-    t_final: float | None = None,
-    dt: float | None = None,
-    plant: SliderCrank | None = None,
-    nominal: SliderCrank | None = None,
-    noise_std: float | Sequence[float] = 0.0,
-    force_limit: float | None = None,
-    seed: int = 0,
-    true_velocity: bool = False,
-    *,
-    reference: Reference | None = None,
-    friction: float = 0.0,
-    coulomb: float = 0.0,
-    coulomb_band: float | None = None,
-    load_torque: float | ArrayLike = 0.0,
-    disturbance_force: float | ArrayLike = 0.0,
-    quant_rad: float = 0.0,
-    quant_m: float = 0.0,
-    theta0: float | None = None,
-    omega0: float | None = None,
-    observer_qd0: Sequence[float] | None = None,
-    window: tuple[float, float] | None = None,
-    observer_after: float | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    label: str = "",
-) -> dict[str, Any]:
-    """The native scenario of :func:`simulate`'s keyword arguments (checked by Rust now, so
-    a bad argument raises here, before any run)."""
-    kind, p, overrides, network = _spec(controller, preset)
+def _scenario(args: Mapping[str, Any]) -> dict[str, Any]:
+    """The native scenario of :func:`simulate`'s keyword arguments ``args`` (a mapping of
+    them, as the caller spelled them; checked by Rust now, so a bad argument raises here,
+    before any run). Keys left at ``None`` are dropped, so that Rust's one default applies."""
+    sc = {k: v for k, v in args.items() if v is not None}
+    kind, p, overrides, network = _spec(sc.pop("controller", "hybrid"), sc.pop("preset", None))
     if p not in PRESETS:
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {p!r}")
+    label = sc.get("label", "")
     if not isinstance(label, str):
         raise TypeError(f"label must be a string, got {type(label).__name__}")
-    if window is not None and (
-        isinstance(window, (str, bytes)) or not isinstance(window, Sequence) or len(window) != 2
-    ):
-        raise TypeError(f"window must be a pair (t_start, t_end) or None, got {window!r}")
-    sc: dict[str, Any] = {
-        "controller": kind,
-        "preset": p,
-        "overrides": overrides,
-        "network": network,
-        "t_final": t_final,
-        "dt": dt,
-        "plant": plant,
-        "nominal": nominal,
-        "noise_std": noise_std,
-        "force_limit": force_limit,
-        "seed": seed,
-        "true_velocity": true_velocity,
-        "reference": reference,
-        "friction": friction,
-        "coulomb": coulomb,
-        "coulomb_band": coulomb_band,
-        "load_torque": load_torque,
-        "disturbance_force": disturbance_force,
-        "quant_rad": quant_rad,
-        "quant_m": quant_m,
-        "theta0": theta0,
-        "omega0": omega0,
-        "observer_qd0": observer_qd0,
-        "window": None if window is None else tuple(window),
-        "observer_after": observer_after,
-        "rtol": rtol,
-        "atol": atol,
-        "label": label,
-    }
-    # None: Rust's default (the keys are dropped so the one default applies).
+    window = sc.get("window")
+    if window is not None:
+        if isinstance(window, (str, bytes)) or not isinstance(window, Sequence) or len(window) != 2:
+            raise TypeError(f"window must be a pair (t_start, t_end) or None, got {window!r}")
+        sc["window"] = tuple(window)
+    faults = sc.get("sensor_faults")
+    if faults is not None:
+        if isinstance(faults, SensorFault) or not isinstance(faults, Sequence):
+            raise TypeError("sensor_faults must be a list of SensorFault")
+        for i, f in enumerate(faults):
+            if not isinstance(f, SensorFault):
+                raise TypeError(f"sensor_faults[{i}] must be a SensorFault, got {type(f).__name__}")
+        sc["sensor_faults"] = [f._native() for f in faults]
+    sc.update(controller=kind, preset=p, overrides=overrides, network=network)
     sc = {k: v for k, v in sc.items() if v is not None}
     _native.closed_loop_parse(sc)
     return sc
@@ -760,6 +751,7 @@ def _result(d: dict[str, Any]) -> SimulationResult:
         rhs_evals=int(d["rhs_evals"]),
         load_torque=d["load_torque"],
         disturbance_force=d["disturbance_force"],
+        sensor_fault=d["sensor_fault"].astype(bool),
         final_network=None if d["final_network"] is None else SRWNN._wrap(d["final_network"]),
     )
 
@@ -791,6 +783,7 @@ def simulate(
     observer_after: float | None = None,
     rtol: float | None = None,
     atol: float | None = None,
+    sensor_faults: Sequence[SensorFault] | None = None,
     label: str = "",
 ) -> SimulationResult:
     """Runs one closed loop and returns its record and metrics.
@@ -851,6 +844,9 @@ def simulate(
         The observer's error is measured from this time on, s.
     rtol, atol : float, optional
         Tolerances of the plant's integrator (defaults {rtol} and {atol}).
+    sensor_faults : list of SensorFault, optional
+        Faults injected into the measurement the controller sees (never into the plant):
+        dropouts, a frozen sensor, bias, drift, spikes, zeros, a stuck value.
     label : str
         A label carried into the result.
 
@@ -886,14 +882,7 @@ def simulate(
     >>> list(df.columns[:5])
     ['t_s', 'theta1_rad', 'theta2_rad', 'theta3_rad', 'a_m']
     """
-    sc = _scenario(
-        controller, preset, t_final, dt, plant, nominal, noise_std, force_limit, seed,
-        true_velocity, reference=reference, friction=friction, coulomb=coulomb,
-        coulomb_band=coulomb_band, load_torque=load_torque,
-        disturbance_force=disturbance_force, quant_rad=quant_rad, quant_m=quant_m,
-        theta0=theta0, omega0=omega0, observer_qd0=observer_qd0, window=window,
-        observer_after=observer_after, rtol=rtol, atol=atol, label=label,
-    )  # fmt: skip
+    sc = _scenario(locals())
     return _result(_native.closed_loop_batch([sc])[0])
 
 

@@ -11,8 +11,9 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector4;
 use slidercrank_control::control::Controller;
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, InputSpec, ObservedController};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig, InputSpec};
 use slidercrank_control::model::SliderCrank;
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::{constrained_acceleration, Observer, ObserverConfig};
 use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::srwnn::{GradientMode, InitRanges, Srwnn, SrwnnConfig, Weights};
@@ -67,7 +68,7 @@ fn bench_type<T: Real>(cr: &mut Criterion, ty: &str) {
     let group = format!("hybrid_step_{ty}");
     // The paper preset (2x2 network, truncated gradient, paper observer).
     let cfg = HybridConfig::<T, 2, 2>::paper();
-    let oc = ObservedController::new(cfg.observer, Hybrid::new(cfg).unwrap()).unwrap();
+    let oc = ObservedController::new(ObserverConfig::paper(), Hybrid::new(cfg).unwrap()).unwrap();
     run(cr, &group, "paper_2x2_truncated", oc);
     // The tuned law on the extended inputs, 5x4 and 5x8, exact and truncated gradients.
     for mode in [GradientMode::Exact, GradientMode::Truncated] {
@@ -75,19 +76,21 @@ fn bench_type<T: Real>(cr: &mut Criterion, ty: &str) {
             GradientMode::Exact => "exact",
             GradientMode::Truncated => "truncated",
         };
-        let mut cfg = HybridConfig::tuned(weights::<T, 5, 4>(), InputSpec::extended());
+        let mut cfg = HybridConfig::with_weights(weights::<T, 5, 4>(), InputSpec::extended());
         cfg.adaptation.gradient = mode;
-        let oc = ObservedController::new(cfg.observer, Hybrid::new(cfg).unwrap()).unwrap();
+        let oc =
+            ObservedController::new(ObserverConfig::tuned(), Hybrid::new(cfg).unwrap()).unwrap();
         run(cr, &group, &format!("tuned_5x4_{tag}"), oc);
-        let mut cfg = HybridConfig::tuned(weights::<T, 5, 8>(), InputSpec::extended());
+        let mut cfg = HybridConfig::with_weights(weights::<T, 5, 8>(), InputSpec::extended());
         cfg.adaptation.gradient = mode;
-        let oc = ObservedController::new(cfg.observer, Hybrid::new(cfg).unwrap()).unwrap();
+        let oc =
+            ObservedController::new(ObserverConfig::tuned(), Hybrid::new(cfg).unwrap()).unwrap();
         run(cr, &group, &format!("tuned_5x8_{tag}"), oc);
     }
     // Adaptation off: observer + forward + SMC only.
-    let mut cfg = HybridConfig::tuned(weights::<T, 5, 4>(), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(weights::<T, 5, 4>(), InputSpec::extended());
     cfg.adaptation.enabled = false;
-    let oc = ObservedController::new(cfg.observer, Hybrid::new(cfg).unwrap()).unwrap();
+    let oc = ObservedController::new(ObserverConfig::tuned(), Hybrid::new(cfg).unwrap()).unwrap();
     run(cr, &group, "tuned_5x4_no_adaptation", oc);
 
     // Components: the tuned observer alone, the 5x4 network forward and forward + gradient.

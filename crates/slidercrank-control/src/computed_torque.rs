@@ -66,7 +66,7 @@ use nalgebra::Vector4;
 
 use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
-    Fault, ForceLimit, Measurement,
+    Fault, ForceLimit, Measurement, TUNED_FORCE_LIMIT,
 };
 use crate::model::SliderCrank;
 use crate::reference::ReferenceSample;
@@ -118,11 +118,13 @@ impl<T: Real> SlaveRowComputedTorqueConfig<T> {
     /// force at or below 40 N (the force target of the proposed controller) on the nominal
     /// plant with true velocities, `kp = 1600 1/s^2`, `kv = 110 1/s` (natural frequency
     /// 40 rad/s and damping ratio 1.4 on the nominal 1 kg; the slider really feels at least
-    /// 3.55 kg, so at most about 21 rad/s and 0.73 on the plant); paper model, no force limit.
+    /// 3.55 kg, so at most about 21 rad/s and 0.73 on the plant); paper model, force limit
+    /// [`TUNED_FORCE_LIMIT`].
     pub fn tuned() -> Self {
         SlaveRowComputedTorqueConfig {
             kp: c(1600.0),
             kv: c(110.0),
+            force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
             ..Self::paper()
         }
     }
@@ -275,13 +277,14 @@ impl<T: Real> FullComputedTorqueConfig<T> {
 
     /// The project's tuning (see `docs/baselines.md`): natural frequency 50 rad/s, critically
     /// damped, in both spaces (`kp = kp_c = 2500 1/s^2`, `kv = kv_c = 100 1/s`), same blend and
-    /// damping as [`FullComputedTorqueConfig::paper`].
+    /// damping as [`FullComputedTorqueConfig::paper`], force limit [`TUNED_FORCE_LIMIT`].
     pub fn tuned() -> Self {
         FullComputedTorqueConfig {
             kp: c(2500.0),
             kv: c(100.0),
             kp_crank: c(2500.0),
             kv_crank: c(100.0),
+            force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
             ..Self::paper()
         }
     }

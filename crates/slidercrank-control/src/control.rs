@@ -17,6 +17,10 @@ use nalgebra::Vector4;
 use crate::reference::ReferenceSample;
 use crate::Real;
 
+/// Actuator limit of every controller's `tuned()` configuration, N (so that the tuned
+/// controllers are compared on the same actuator).
+pub const TUNED_FORCE_LIMIT: f64 = 40.0;
+
 /// What a controller measures at one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measurement<T: Real> {
@@ -103,6 +107,22 @@ pub trait Controller<T: Real> {
 
     /// Returns the controller to its initial state (memories, adapted weights, last output).
     fn reset(&mut self);
+}
+
+/// A controller borrowed mutably is a controller (so a caller can keep and inspect it).
+impl<T: Real, C: Controller<T> + ?Sized> Controller<T> for &mut C {
+    fn update(
+        &mut self,
+        measurement: &Measurement<T>,
+        reference: &ReferenceSample<T>,
+        dt: T,
+    ) -> ControlOutput<T> {
+        (**self).update(measurement, reference, dt)
+    }
+
+    fn reset(&mut self) {
+        (**self).reset();
+    }
 }
 
 /// A symmetric actuator force limit |F1| <= max, N. `None`-like behaviour with infinity.

@@ -51,13 +51,12 @@ use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
     Fault, Measurement,
 };
+use crate::model::SliderCrank;
 use crate::observer::gt;
-use crate::observer::{Observer, ObserverConfig, ObserverOutput};
 use crate::reference::ReferenceSample;
 use crate::smc::{slider_errors, SmcConfig, SmcState};
 use crate::srwnn::{sum_sq, sum_sq_diff, GradientMode, PerGroup, Srwnn, SrwnnConfig, Weights};
 use crate::{c, Real};
-use nalgebra::Vector4;
 
 /// One network input feature.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -352,9 +351,10 @@ impl<T: Real> Adaptation<T> {
 pub struct HybridConfig<T, const NI: usize, const NW: usize> {
     /// The sliding-mode part (gains, law, boundary layer, force limit).
     pub smc: SmcConfig<T>,
-    /// The observer to pair the controller with (used by [`ObservedController`] and by the
-    /// closed-loop runner; the controller itself takes velocities from its measurement).
-    pub observer: ObserverConfig<T>,
+    /// The nominal model (the authority weighting of the adaptation evaluates its
+    /// `a'(theta1)^2 / J(theta1)`). The observer that gives the controller its velocities is
+    /// configured apart ([`crate::observed`]).
+    pub model: SliderCrank<T>,
     /// Offline-trained weights `W0` (initial weights, centre of the leak and projection).
     pub weights: Weights<T, NI, NW>,
     /// Network configuration (dilation guard, sensitivity limit).
@@ -369,8 +369,8 @@ pub struct HybridConfig<T, const NI: usize, const NW: usize> {
 
 impl<T: Real> HybridConfig<T, 2, 2> {
     /// The paper: SRWNN with the weights of eq. (58) on `(e4, de4)`, `ka = kb = 0.01`
-    /// (eq. 36 as printed, [`SmcConfig::paper`]), the paper's observer, and
-    /// [`Adaptation::paper`]. No force limit.
+    /// (eq. 36 as printed, [`SmcConfig::paper`]) and [`Adaptation::paper`], on the paper's
+    /// mechanism. No force limit. (Its observer: `ObserverConfig::paper`.)
     ///
     /// ```
     /// let cfg = slidercrank_control::hybrid::HybridConfig::<f64, 2, 2>::paper();
@@ -380,7 +380,7 @@ impl<T: Real> HybridConfig<T, 2, 2> {
         let net = Srwnn::<T, 2, 2>::paper();
         HybridConfig {
             smc: SmcConfig::paper(),
-            observer: ObserverConfig::paper(),
+            model: SliderCrank::paper(),
             weights: *net.weights(),
             net: *net.config(),
             inputs: InputSpec::paper(),
@@ -391,27 +391,26 @@ impl<T: Real> HybridConfig<T, 2, 2> {
 }
 
 impl<T: Real, const NI: usize, const NW: usize> HybridConfig<T, NI, NW> {
-    /// The project's tuning around offline-trained `weights` for the given `inputs` (they must
-    /// be the inputs the weights were trained on): [`SmcConfig::tuned`] with `kb = 300 N s/m`,
-    /// [`ObserverConfig::tuned`], [`Adaptation::tuned`], output scale 1 N.
-    pub fn tuned(weights: Weights<T, NI, NW>, inputs: InputSpec<T, NI>) -> Self {
-        let mut smc = SmcConfig::tuned();
-        smc.kb = c(300.0);
+    /// The project's tuning ([`HybridConfig::tuned`]: gains, adaptation law, output scale,
+    /// force limit) around other offline-trained `weights` for the given `inputs` (they must
+    /// be the inputs the weights were trained on), with any number of inputs and nodes.
+    pub fn with_weights(weights: Weights<T, NI, NW>, inputs: InputSpec<T, NI>) -> Self {
+        let t = HybridConfig::<T, TUNED_NI, TUNED_NW>::tuned();
         HybridConfig {
-            smc,
-            observer: ObserverConfig::tuned(),
+            smc: t.smc,
+            model: t.model,
             weights,
-            net: SrwnnConfig::default(),
+            net: t.net,
             inputs,
-            output_scale: T::one(),
-            adaptation: Adaptation::tuned(),
+            output_scale: t.output_scale,
+            adaptation: t.adaptation,
         }
     }
 
     /// Checks every part.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.smc.validate()?;
-        self.observer.validate()?;
+        self.model.params().validate()?;
         self.inputs.validate()?;
         self.adaptation.validate()?;
         if !self.output_scale.is_finite() {
@@ -449,7 +448,7 @@ pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
 }
 
 /// `1 / max_theta a'(theta)^2 / J(theta)` of a model, sampled at 512 crank angles.
-fn inverse_max_authority<T: Real>(model: &crate::model::SliderCrank<T>) -> T {
+fn inverse_max_authority<T: Real>(model: &SliderCrank<T>) -> T {
     let mut b_max = T::zero();
     for i in 0..512 {
         // i / 512 is exact in f32 (and so in f64): no f64 arithmetic in the f32 build.
@@ -474,7 +473,7 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             smc: SmcState::new(),
             last: ControlOutput::zero(),
             rejected: 0,
-            inv_b_max: inverse_max_authority(&cfg.observer.model),
+            inv_b_max: inverse_max_authority(&cfg.model),
             weight_norm: net.weights().norm_squared().native_sqrt(),
             grad: Weights::zeros(),
             next: Weights::zeros(),
@@ -656,7 +655,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
                 self.grad.scale(self.cfg.output_scale);
             }
             if ad.authority_weighting {
-                let r = self.cfg.observer.model.reduced(measurement.q[0]);
+                let r = self.cfg.model.reduced(measurement.q[0]);
                 s *= r.da * r.da / r.j * self.inv_b_max;
             }
             let next = adapted(
@@ -710,76 +709,9 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
     }
 }
 
-/// An observer and a controller run together at one sample: the observer estimates the
-/// velocities from the measured positions (and the force it held over the last interval),
-/// the controller sees the measured positions and the estimated velocities.
-///
-/// If the observer reports a fault, the controller is not called and its last output is
-/// returned with the observer's fault; after a non-finite estimate the observer restarts from
-/// the measured positions at rest.
-#[derive(Clone, Copy, Debug)]
-pub struct ObservedController<T: Real, C> {
-    /// The observer.
-    pub observer: Observer<T>,
-    /// The controller.
-    pub controller: C,
-    last: ControlOutput<T>,
-}
-
-impl<T: Real, C: Controller<T>> ObservedController<T, C> {
-    /// Pairs an observer (built from `observer`) with `controller`.
-    pub fn new(observer: ObserverConfig<T>, controller: C) -> Result<Self, ConfigError> {
-        Ok(ObservedController {
-            observer: Observer::new(observer)?,
-            controller,
-            last: ControlOutput::zero(),
-        })
-    }
-
-    /// Resets both; the observer starts from `(q0, qd0)` at the next measurement.
-    pub fn reset(&mut self, q0: &Vector4<T>, qd0: &Vector4<T>) -> Result<(), ConfigError> {
-        self.observer.reset(q0, qd0)?;
-        self.controller.reset();
-        self.last = ControlOutput::zero();
-        Ok(())
-    }
-
-    /// One sample: measured positions at `t_k`, the reference at `t_k`, the sample time.
-    /// Returns the observer's estimate and the controller's output (the force to hold until
-    /// the next sample; it is also what the observer is given at the next call).
-    pub fn update(
-        &mut self,
-        q_measured: &Vector4<T>,
-        reference: &ReferenceSample<T>,
-        dt: T,
-    ) -> (ObserverOutput<T>, ControlOutput<T>) {
-        let est = self.observer.update(q_measured, self.last.force, dt);
-        if est.fault == Fault::NonFiniteOutput {
-            // Finite but absurd inputs (e.g. 1e30 rad) drove the observer's state where it can
-            // no longer give a finite estimate; it would stay there. Re-acquire from this
-            // measurement at rest, so that tracking recovers once the inputs are sane again.
-            let _ = self.observer.reset(q_measured, &Vector4::zeros());
-        }
-        if est.fault != Fault::None {
-            let mut out = self.last;
-            out.fault = est.fault;
-            return (est, out);
-        }
-        let m = Measurement {
-            q: *q_measured,
-            qd: est.qd_hat,
-        };
-        let out = self.controller.update(&m, reference, dt);
-        self.last = out;
-        (est, out)
-    }
-}
-
 #[cfg(test)]
 mod tests;
 mod tuned;
 mod tuned_weights;
 
-pub use tuned::{
-    tuned_weights, TUNED_FORCE_LIMIT, TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE, TUNED_WEIGHTS,
-};
+pub use tuned::{tuned_weights, TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE, TUNED_WEIGHTS};

@@ -27,6 +27,7 @@ pub mod control;
 pub mod hybrid;
 pub mod kernels;
 pub mod model;
+pub mod observed;
 pub mod observer;
 pub mod pid;
 pub mod reference;

@@ -41,7 +41,7 @@
 
 use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
-    Fault, ForceLimit, Measurement,
+    Fault, ForceLimit, Measurement, TUNED_FORCE_LIMIT,
 };
 use crate::reference::ReferenceSample;
 use crate::{c, Real};
@@ -115,7 +115,7 @@ impl<T: Real> PidConfig<T> {
     /// at most 40 N, also with 10 um slider noise, chattering with that noise at most
     /// 1000 N/s, peak force at most 60 N on a 30% heavier plant);
     /// measured velocity, back-calculation anti-windup (`kt = 50 1/s`), integral term bounded
-    /// by 40 N; no force limit.
+    /// by 40 N; force limit [`TUNED_FORCE_LIMIT`].
     pub fn tuned() -> Self {
         PidConfig {
             kp: c(49152.0),
@@ -123,8 +123,8 @@ impl<T: Real> PidConfig<T> {
             kd: c(1536.0),
             derivative: Derivative::Measured,
             anti_windup: AntiWindup::BackCalculation { kt: c(50.0) },
-            integral_limit: ForceLimit::new(c(40.0)).unwrap_or(ForceLimit::none()),
-            force_limit: ForceLimit::none(),
+            integral_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or(ForceLimit::none()),
+            force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
         }
     }
 

@@ -38,7 +38,7 @@
 
 use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
-    Fault, ForceLimit, Measurement,
+    Fault, ForceLimit, Measurement, TUNED_FORCE_LIMIT,
 };
 use crate::observer::gt;
 use crate::observer::Switching;
@@ -117,7 +117,7 @@ impl<T: Real> SmcConfig<T> {
                 boundary_layer: c(0.02),
             },
             ds4_filter: c(5e-3),
-            force_limit: ForceLimit::new(c(40.0)).unwrap_or_default(),
+            force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
         }
     }
 

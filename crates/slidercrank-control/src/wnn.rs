@@ -55,7 +55,7 @@
 
 use crate::control::{
     check_non_negative, check_positive, inputs_finite, ConfigError, ControlOutput, Controller,
-    Fault, ForceLimit, Measurement,
+    Fault, ForceLimit, Measurement, TUNED_FORCE_LIMIT,
 };
 use crate::reference::ReferenceSample;
 use crate::{c, Real};
@@ -200,7 +200,8 @@ impl<T: Real, const NW: usize> WaiWnnConfig<T, NW> {
     /// 0.01 m/s boundary layer, a damping term `kd = 20 N s/m` (no `kp`): the best of a scan
     /// (at `NW = 5`) under the criterion all tuned baselines share (in the runner with the
     /// tuned observer: peak force at most 40 N, also with 10 um slider noise, chattering with
-    /// that noise at most 1000 N/s, peak force at most 60 N on a 30% heavier plant).
+    /// that noise at most 1000 N/s, peak force at most 60 N on a 30% heavier plant); force
+    /// limit [`TUNED_FORCE_LIMIT`].
     pub fn tuned() -> Self {
         WaiWnnConfig {
             inputs: WnnInputs::SlidingError,
@@ -220,7 +221,7 @@ impl<T: Real, const NW: usize> WaiWnnConfig<T, NW> {
             kp: T::zero(),
             kd: c(20.0),
             adapt: true,
-            force_limit: ForceLimit::none(),
+            force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
         }
     }
 

@@ -12,8 +12,9 @@ use slidercrank_control::computed_torque::{
     SlaveRowComputedTorqueConfig,
 };
 use slidercrank_control::control::{Controller, Fault, ForceLimit};
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, ObservedController};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig};
 use slidercrank_control::model::SliderCrank;
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::pid::{Pid, PidConfig};
 use slidercrank_control::reference::{ReferenceSample, SineReference};

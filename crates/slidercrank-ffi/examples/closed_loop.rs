@@ -3,8 +3,9 @@
 //! Run: `cargo run --release -p slidercrank-ffi --example closed_loop`.
 use nalgebra::Vector4;
 use slidercrank_control::control::Controller;
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, ObservedController};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig};
 use slidercrank_control::model::SliderCrank;
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::reference::SineReference;
 use slidercrank_control::smc::{Smc, SmcConfig};
@@ -43,8 +44,11 @@ fn run<C: Controller<f32>>(mut ctrl: ObservedController<f32, C>) -> (u64, u32) {
 
 fn main() {
     let cfg = HybridConfig::<f32, 2, 2>::paper();
-    let hybrid = ObservedController::new(cfg.observer, Hybrid::new(cfg).expect("paper preset"))
-        .expect("paper observer");
+    let hybrid = ObservedController::new(
+        ObserverConfig::paper(),
+        Hybrid::new(cfg).expect("paper preset"),
+    )
+    .expect("paper observer");
     let smc = ObservedController::new(
         ObserverConfig::paper(),
         Smc::new(SmcConfig::<f32>::paper()).expect("paper preset"),

@@ -29,8 +29,9 @@ use core::mem::{align_of, size_of};
 use nalgebra::Vector4;
 use slidercrank_control::control::ForceLimit;
 use slidercrank_control::control::{ControlOutput, Controller, Fault};
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, ObservedController};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig};
 use slidercrank_control::model::SliderCrank;
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::smc::{Smc, SmcConfig};
@@ -300,7 +301,7 @@ pub unsafe extern "C" fn sc_hybrid_init(
         Ok(l) => l,
         Err(e) => return e,
     };
-    let observer = cfg.observer;
+    let observer = ObserverConfig::paper();
     let ctrl = match Hybrid::new(cfg).and_then(|h| ObservedController::new(observer, h)) {
         Ok(c) => c,
         Err(_) => return ScStatus::InvalidArgument,

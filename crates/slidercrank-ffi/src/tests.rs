@@ -98,7 +98,8 @@ fn steps_equal_the_rust_api_and_faults_hold_the_force() {
     let mut b = buf();
     let p = b.0.as_mut_ptr().cast::<c_void>();
     let cfg = HybridConfig::<f32, 2, 2>::paper();
-    let mut rust = ObservedController::new(cfg.observer, Hybrid::new(cfg).unwrap()).unwrap();
+    let mut rust =
+        ObservedController::new(ObserverConfig::paper(), Hybrid::new(cfg).unwrap()).unwrap();
     let q0 = q_at(reference(0.0).theta1_rad);
     let zero = [0.0f32; 4];
     rust.reset(&Vector4::from(q0), &Vector4::zeros()).unwrap();

@@ -5,55 +5,44 @@
 //! happen with the GIL released (`py.detach`); a batch runs on rayon's thread pool.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyBytes, PyDict, PyList, PyString};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyInt, PyList, PyString};
 use slidercrank_control::model::Params;
 use slidercrank_control::reference::Reference;
 use slidercrank_sim::closed_loop::network::{check_hybrid_network, SrwnnWeights};
 use slidercrank_sim::closed_loop::presets::{
-    run_batch, ControllerKind, ControllerSpec, Preset, Scenario,
+    preset_values, run_batch_until, settings_of_kind, ControllerKind, ControllerSpec, Preset,
+    Scenario,
 };
-use slidercrank_sim::closed_loop::schema::{self, Setting, SettingType};
+use slidercrank_sim::closed_loop::schema::{
+    self, Info, RunSetting, RunType, RunValue, SettingError, SettingType,
+};
 use slidercrank_sim::closed_loop::{
-    ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Held, RunStatus, Sample, VelocitySource,
+    Channel, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, FaultKind, Held, RunStatus, Sample,
+    SensorFault,
 };
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
-use crate::arrays::{finite, positive, read_array, rows_to_py, vec_to_py1};
+use crate::arrays::{finite, read_array, rows_to_py, vec_to_py1};
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
 use crate::network::{srwnn_of_weights, weights_of_blob};
 use crate::reference::extract_reference;
 
-/// The keys a scenario dict may have.
-const KEYS: &[&str] = &[
+/// The keys of a scenario dict that are not run settings: the controller, the mechanisms,
+/// the reference, the faults, the metrics window and the label. Every other key is a run
+/// setting of [`schema::RUN`].
+const STRUCTURAL: &[&str] = &[
     "controller",
     "preset",
     "overrides",
-    "t_final",
-    "dt",
+    "network",
     "plant",
     "nominal",
-    "noise_std",
-    "quant_rad",
-    "quant_m",
-    "force_limit",
-    "seed",
-    "true_velocity",
-    "theta0",
-    "omega0",
-    "observer_qd0",
+    "reference",
+    "sensor_faults",
     "window",
     "observer_after",
-    "rtol",
-    "atol",
     "label",
-    "reference",
-    "friction",
-    "coulomb",
-    "coulomb_band",
-    "load_torque",
-    "disturbance_force",
-    "network",
 ];
 
 impl From<ClosedLoopError> for Error {
@@ -110,36 +99,160 @@ fn nonneg(name: &str, x: f64) -> Result<f64> {
     Ok(x)
 }
 
-fn four(name: &str, obj: &Bound<'_, PyAny>, scalar_ok: bool) -> Result<[f64; 4]> {
-    let (shape, data) = read_array(name, obj)?;
-    match (shape.as_slice(), data.as_slice()) {
-        ([], [x]) if scalar_ok => Ok([*x; 4]),
-        ([4], d) => Ok([d[0], d[1], d[2], d[3]]),
-        _ => Err(Error::value(
-            name,
-            format!(
-                "must be {}a sequence of 4 numbers, got shape {}",
-                if scalar_ok { "a number or " } else { "" },
-                crate::arrays::shape_str(&shape)
-            ),
-        )),
+/// A number as a run setting takes it: not a bool, not a string (a string would otherwise
+/// pass through NumPy as a number).
+fn number(name: &str, v: &Bound<'_, PyAny>) -> Result<f64> {
+    let shown = v.repr()?;
+    if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() {
+        return Err(Error::type_(name, format!("must be a number, got {shown}")));
+    }
+    v.extract::<f64>()
+        .map_err(|_| Error::type_(name, format!("must be a number, got {shown}")))
+}
+
+/// Reads the value of the run setting `s` from a Python object (its kind: [`RunType`]).
+fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
+    let name = s.info.name;
+    let no_text = |v: &Bound<'_, PyAny>| -> Result<()> {
+        if v.is_instance_of::<PyString>() || v.is_instance_of::<PyBytes>() {
+            return Err(Error::type_(
+                name,
+                format!("must be a number or an array of numbers, got {}", v.repr()?),
+            ));
+        }
+        Ok(())
+    };
+    Ok(match s.ty {
+        RunType::Float => RunValue::Float(number(name, v)?),
+        RunType::Switch => {
+            if !v.is_instance_of::<PyBool>() {
+                return Err(Error::type_(
+                    name,
+                    format!("must be a bool, got {}", v.repr()?),
+                ));
+            }
+            RunValue::Switch(v.extract()?)
+        }
+        RunType::Count => {
+            if v.is_instance_of::<PyBool>() || !v.is_instance_of::<PyInt>() {
+                return Err(Error::type_(
+                    name,
+                    format!("must be an integer, got {}", v.repr()?),
+                ));
+            }
+            RunValue::Count(v.extract::<u64>().map_err(|_| {
+                Error::value(
+                    name,
+                    format!(
+                        "must be an integer in [0, 2**64), got {}",
+                        v.repr().map(|r| r.to_string()).unwrap_or_default()
+                    ),
+                )
+            })?)
+        }
+        RunType::FloatOrFour | RunType::Four => {
+            no_text(v)?;
+            let (shape, data) = read_array(name, v)?;
+            match (shape.as_slice(), data.as_slice()) {
+                ([], [x]) if s.ty == RunType::FloatOrFour => RunValue::Four([*x; 4]),
+                ([4], d) => RunValue::Four([d[0], d[1], d[2], d[3]]),
+                _ => {
+                    return Err(Error::value(
+                        name,
+                        format!(
+                            "must be {}a sequence of 4 numbers, got shape {}",
+                            if s.ty == RunType::FloatOrFour {
+                                "a number or "
+                            } else {
+                                ""
+                            },
+                            crate::arrays::shape_str(&shape)
+                        ),
+                    ))
+                }
+            }
+        }
+        RunType::Held => {
+            no_text(v)?;
+            let (shape, data) = read_array(name, v)?;
+            match shape.as_slice() {
+                [] => RunValue::Held(Held::Constant(data[0])),
+                [_] => RunValue::Held(Held::PerSample(data)),
+                _ => {
+                    return Err(Error::value(
+                        name,
+                        format!(
+                            "must be a number or one value per controller sample, got shape {}",
+                            crate::arrays::shape_str(&shape)
+                        ),
+                    ))
+                }
+            }
+        }
+    })
+}
+
+/// What a bad run value is called in a message: the number, or the array's shape.
+fn shown(v: &RunValue) -> String {
+    match v {
+        RunValue::Float(x) => format!("{x}"),
+        RunValue::Four(x) => format!("{x:?}"),
+        RunValue::Held(Held::Constant(x)) => format!("{x}"),
+        RunValue::Held(Held::PerSample(x)) => format!("an array of {} values", x.len()),
+        RunValue::Count(n) => format!("{n}"),
+        RunValue::Switch(b) => format!("{b}"),
     }
 }
 
-/// A held signal: a number for the whole run or one value per controller sample.
-fn held(name: &str, obj: &Bound<'_, PyAny>, steps: usize) -> Result<Held> {
-    let (shape, data) = read_array(name, obj)?;
-    match shape.as_slice() {
-        [] => Ok(Held::Constant(data[0])),
-        [n] if *n == steps => Ok(Held::PerSample(data)),
-        _ => Err(Error::value(
-            name,
-            format!(
-                "must be a number or hold one value per controller sample ({steps}), got shape {}",
-                crate::arrays::shape_str(&shape)
-            ),
-        )),
-    }
+/// Reads one sensor fault: `(kind, channel, start, duration, value)`.
+fn sensor_fault(i: usize, v: &Bound<'_, PyAny>) -> Result<SensorFault> {
+    let name = format!("sensor_faults[{i}]");
+    let (kind, channel, start, duration, value): (String, String, f64, f64, f64) =
+        v.extract().map_err(|_| {
+            Error::type_(
+                &name,
+                "must be a SensorFault (kind, channel, start, duration, value)",
+            )
+        })?;
+    let kind = match kind.as_str() {
+        "dropout" => FaultKind::Dropout,
+        "dropout_nan" => FaultKind::DropoutNan,
+        "freeze" => FaultKind::Freeze,
+        "bias" => FaultKind::Bias(value),
+        "drift" => FaultKind::Drift(value),
+        "spike" => FaultKind::Spike(value),
+        "zero" => FaultKind::Zero,
+        "stuck" => FaultKind::Stuck(value),
+        other => {
+            return Err(Error::value(
+                &name,
+                format!(
+                    "kind must be one of dropout, dropout_nan, freeze, bias, drift, spike, \
+                     zero, stuck, got {other:?}"
+                ),
+            ))
+        }
+    };
+    let channel = match channel.as_str() {
+        "theta1" => Channel::Theta1,
+        "a" => Channel::Slider,
+        "both" => Channel::Both,
+        other => {
+            return Err(Error::value(
+                &name,
+                format!("channel must be 'theta1', 'a' or 'both', got {other:?}"),
+            ))
+        }
+    };
+    let f = SensorFault {
+        kind,
+        channel,
+        start,
+        duration,
+    };
+    f.validate()
+        .map_err(|e| Error::value(&name, format!("is invalid: {e}")))?;
+    Ok(f)
 }
 
 fn mech(d: &Bound<'_, PyDict>, key: &str) -> Result<Option<Params<f64>>> {
@@ -163,7 +276,7 @@ fn spelled(key: &str) -> String {
 }
 
 /// Reads one setting's value by its schema type; errors name the setting.
-fn setting_value(key: &str, s: &Setting, v: &Bound<'_, PyAny>) -> Result<f64> {
+fn setting_value(key: &str, s: &Info, v: &Bound<'_, PyAny>) -> Result<f64> {
     let name = spelled(key);
     let is_bool = v.is_instance_of::<PyBool>() || v.get_type().name()? == "bool_";
     let x = match s.ty {
@@ -222,16 +335,18 @@ fn parse_overrides(kind: ControllerKind, o: &Bound<'_, PyAny>) -> Result<Vec<(St
         let k: String = k
             .extract()
             .map_err(|_| Error::type_("overrides", "keys must be strings"))?;
-        let Some(s) = schema::find(kind, &k) else {
+        let own = settings_of_kind(kind);
+        let found = match k.strip_prefix("observer.") {
+            Some(rest) => schema::find(schema::OBSERVER, rest).map(|s| &s.info),
+            None => own.iter().copied().find(|i| i.name == k),
+        };
+        let Some(s) = found else {
             let (owner, names): (String, Vec<&str>) = match k.strip_prefix("observer.") {
                 Some(_) => (
                     "the observer".to_owned(),
-                    schema::OBSERVER_SETTINGS.iter().map(|s| s.name).collect(),
+                    schema::infos(schema::OBSERVER).map(|s| s.name).collect(),
                 ),
-                None => (
-                    kind.name().to_owned(),
-                    schema::settings(kind).iter().map(|s| s.name).collect(),
-                ),
+                None => (kind.name().to_owned(), own.iter().map(|s| s.name).collect()),
             };
             return Err(Error::value(
                 &spelled(&k),
@@ -282,7 +397,7 @@ pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig
         let k: String = k
             .extract()
             .map_err(|_| Error::type_("scenario", "keys must be strings"))?;
-        if !KEYS.contains(&k.as_str()) {
+        if !STRUCTURAL.contains(&k.as_str()) && !schema::RUN.iter().any(|s| s.info.name == k) {
             return Err(Error::value(&k, "is not a known argument"));
         }
     }
@@ -311,11 +426,18 @@ pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig
     };
 
     let mut run = ClosedLoopConfig::paper();
-    if let Some(x) = get_f64(d, "t_final")? {
-        run.t_final = positive("t_final", x)?;
-    }
-    if let Some(x) = get_f64(d, "dt")? {
-        run.dt = positive("dt", x)?;
+    // The run settings first, in the table's order (t_final before the tables whose length
+    // it decides), each checked by its table entry.
+    for setting in schema::RUN {
+        let Some(v) = get(d, setting.info.name)? else {
+            continue;
+        };
+        let value = run_value(setting, &v)?;
+        let text = shown(&value);
+        schema::apply_run(&mut run, setting.info.name, value).map_err(|e| match e {
+            SettingError::Invalid(n, why) => Error::value(n, format!("{why}, got {text}")),
+            SettingError::Unknown => Error::value(setting.info.name, "is not a run setting"),
+        })?;
     }
     if run.dt > run.t_final {
         return Err(Error::value("dt", "must not exceed t_final"));
@@ -326,82 +448,16 @@ pub(crate) fn scenario(d: &Bound<'_, PyDict>) -> Result<(Scenario, MetricsConfig
     let plant = mech(d, "plant")?.unwrap_or_else(Params::paper);
     run.plant_params = plant;
     let nominal = mech(d, "nominal")?.unwrap_or_else(Params::paper);
-    if let Some(v) = get(d, "noise_std")? {
-        run.noise_std = four("noise_std", &v, true)?;
-        for s in run.noise_std {
-            nonneg("noise_std", s)?;
-        }
-    }
-    if let Some(x) = get_f64(d, "quant_rad")? {
-        run.quant_rad = nonneg("quant_rad", x)?;
-    }
-    if let Some(x) = get_f64(d, "quant_m")? {
-        run.quant_m = nonneg("quant_m", x)?;
-    }
-    if let Some(x) = get_f64(d, "force_limit")? {
-        if x.is_nan() {
-            return Err(Error::value("force_limit", "must not be NaN"));
-        }
-        // +inf: no limit at all, also not the preset's own (None would keep that).
-        run.force_limit = if x == f64::INFINITY {
-            Some(x)
-        } else {
-            Some(positive("force_limit", x)?)
-        };
-    }
-    if let Some(v) = get(d, "seed")? {
-        run.seed = v.extract::<u64>().map_err(|_| {
-            Error::type_("seed", format!("must be a non-negative integer, got {v}"))
-        })?;
-    }
-    if let Some(v) = get(d, "true_velocity")? {
-        let b: bool = v
-            .extract()
-            .map_err(|_| Error::type_("true_velocity", format!("must be a bool, got {v}")))?;
-        run.velocity = if b {
-            VelocitySource::True
-        } else {
-            VelocitySource::Observer
-        };
-    }
     if let Some(v) = get(d, "reference")? {
         run.reference = extract_reference("reference", &v)?;
     }
-    if let Some(x) = get_f64(d, "friction")? {
-        run.plant_config.friction_viscous = nonneg("friction", x)?;
-    }
-    if let Some(x) = get_f64(d, "coulomb")? {
-        run.plant_config.friction_coulomb = nonneg("coulomb", x)?;
-    }
-    if let Some(x) = get_f64(d, "coulomb_band")? {
-        run.plant_config.coulomb_band = positive("coulomb_band", x)?;
-    }
-    let steps = run.steps();
-    if let Some(v) = get(d, "load_torque")? {
-        run.load_torque = held("load_torque", &v, steps)?;
-    }
-    if let Some(v) = get(d, "disturbance_force")? {
-        run.disturbance_force = held("disturbance_force", &v, steps)?;
-    }
-    let theta0 = get_f64(d, "theta0")?
-        .map(|x| finite("theta0", x))
-        .transpose()?;
-    let omega0 = get_f64(d, "omega0")?
-        .map(|x| finite("omega0", x))
-        .transpose()?;
-    if theta0.is_some() || omega0.is_some() {
-        let model = slidercrank_control::model::SliderCrank::new(plant)?;
-        let (th, om) = run.reference.initial_state(&model);
-        run.initial_state = Some((theta0.unwrap_or(th), omega0.unwrap_or(om)));
-    }
-    if let Some(v) = get(d, "observer_qd0")? {
-        run.observer_qd0 = four("observer_qd0", &v, false)?;
-    }
-    if let Some(x) = get_f64(d, "rtol")? {
-        run.plant_config.rtol = positive("rtol", x)?;
-    }
-    if let Some(x) = get_f64(d, "atol")? {
-        run.plant_config.atol = nonneg("atol", x)?;
+    if let Some(v) = get(d, "sensor_faults")? {
+        let list = v
+            .cast::<PyList>()
+            .map_err(|_| Error::type_("sensor_faults", "must be a list of SensorFault"))?;
+        for (i, f) in list.iter().enumerate() {
+            run.sensor_faults.push(sensor_fault(i, &f)?);
+        }
     }
     let mut mcfg = MetricsConfig::for_run(run.t_final, run.reference.peak_speed());
     if let Some(v) = get(d, "window")? {
@@ -444,6 +500,7 @@ fn status_str(s: &RunStatus) -> &'static str {
     match s {
         RunStatus::Completed => "completed",
         RunStatus::Diverged { .. } => "diverged",
+        RunStatus::Cancelled { .. } => "cancelled",
         RunStatus::PlantFailed { .. } => "plant_failed",
     }
 }
@@ -511,6 +568,10 @@ pub(crate) fn run_to_dict<'py>(
         vec_to_py1(py, col(|s| f64::from(u8::from(s.saturated)))?),
     )?;
     d.set_item("fault", vec_to_py1(py, col(|s| f64::from(s.fault))?))?;
+    d.set_item(
+        "sensor_fault",
+        vec_to_py1(py, col(|s| f64::from(u8::from(s.sensor_fault)))?),
+    )?;
     d.set_item("rhs_evals", run.stats.rhs_evals)?;
     match &run.final_network {
         Some(w) => d.set_item("final_network", Bound::new(py, srwnn_of_weights(w)?)?)?,
@@ -546,9 +607,9 @@ fn closed_loop_batch<'py>(
             .map_err(|_| Error::type_("scenarios", format!("item {i} must be a dict")))?;
         parsed.push(scenario(&d)?);
     }
-    // The whole batch is held at once: its records and, after, their arrays (36 columns of
+    // The whole batch is held at once: its records and, after, their arrays (37 columns of
     // f64 per sample). A batch beyond the machine's memory is a MemoryError before any run.
-    let per_sample = size_of::<Sample>() + 36 * size_of::<f64>();
+    let per_sample = size_of::<Sample>() + 37 * size_of::<f64>();
     let bytes = parsed
         .iter()
         .map(|(s, _)| s.run.steps().saturating_mul(per_sample))
@@ -560,7 +621,7 @@ fn closed_loop_batch<'py>(
         ))
     })?;
     let specs: Vec<Scenario> = parsed.iter().map(|(s, _)| s.clone()).collect();
-    let results = py.detach(|| run_batch(&specs));
+    let results = run_interruptible(py, &specs)?;
     let out = PyList::empty(py);
     for ((s, mcfg), r) in parsed.iter().zip(results) {
         let run = r?;
@@ -569,7 +630,40 @@ fn closed_loop_batch<'py>(
     Ok(out)
 }
 
-fn setting_dict<'py>(py: Python<'py>, s: &Setting) -> Result<Bound<'py, PyDict>> {
+/// Runs the batch with the GIL released, answering Ctrl-C: the runs go on a worker thread
+/// while this (the main) thread checks Python's signals every 50 ms; a pending
+/// `KeyboardInterrupt` (or any signal handler's exception) cancels every run within
+/// [`CANCEL_CHECK_SAMPLES`](slidercrank_sim::closed_loop::CANCEL_CHECK_SAMPLES) samples and is
+/// raised here, the results thrown away.
+fn run_interruptible(
+    py: Python<'_>,
+    specs: &[Scenario],
+) -> Result<Vec<core::result::Result<ClosedLoopRun, ClosedLoopError>>> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let cancel = AtomicBool::new(false);
+    let mut raised: Option<PyErr> = None;
+    let results = py.detach(|| {
+        std::thread::scope(|scope| {
+            let worker = scope.spawn(|| run_batch_until(specs, &|| cancel.load(Ordering::Relaxed)));
+            while !worker.is_finished() {
+                std::thread::sleep(std::time::Duration::from_millis(50));
+                if raised.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        raised = Some(e);
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                }
+            }
+            worker.join()
+        })
+    });
+    if let Some(e) = raised {
+        return Err(Error::Python(e));
+    }
+    results.map_err(|_| Error::Runtime("a closed-loop run panicked".into()))
+}
+
+fn setting_dict<'py>(py: Python<'py>, s: &Info) -> Result<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("name", s.name)?;
     d.set_item("unit", s.unit)?;
@@ -581,30 +675,66 @@ fn setting_dict<'py>(py: Python<'py>, s: &Setting) -> Result<Bound<'py, PyDict>>
     };
     d.set_item("type", ty)?;
     d.set_item("choices", choices)?;
+    match s.search {
+        Some(r) => d.set_item("search", (r.low, r.high, r.log))?,
+        None => d.set_item("search", py.None())?,
+    }
     Ok(d)
 }
 
 /// The schema of every setting, from the Rust tables: `{"controllers": {kind: [setting,
-/// ...]}, "observer": [setting, ...], "presets": [...]}`, each setting a dict `name`, `unit`,
-/// `doc`, `type` (`float`, `bool`, `choice`) and `choices`.
+/// ...]}, "observer": [setting, ...], "run": [setting, ...], "presets": [...], "values":
+/// {preset: {kind: {name: value}}}}`, each setting a dict `name`, `unit`, `doc`, `type`
+/// (`float`, `bool`, `choice`), `choices` and `search` (`(low, high, log)` or `None`); a run
+/// setting's `type` is its kind of value (`float`, `float_or_four`, `four`, `held`,
+/// `count`, `switch`). `values` holds each preset's value of every setting (observer ones
+/// prefixed `observer.`; a switch as 0/1, a choice as its index).
 #[pyfunction]
 fn closed_loop_schema(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     let kinds = PyDict::new(py);
     for k in ControllerKind::ALL {
         let list = PyList::empty(py);
-        for s in schema::settings(k) {
+        for s in settings_of_kind(k) {
             list.append(setting_dict(py, s)?)?;
         }
         kinds.set_item(k.name(), list)?;
     }
     d.set_item("controllers", kinds)?;
     let obs = PyList::empty(py);
-    for s in schema::OBSERVER_SETTINGS {
+    for s in schema::infos(schema::OBSERVER) {
         obs.append(setting_dict(py, s)?)?;
     }
     d.set_item("observer", obs)?;
+    let run = PyList::empty(py);
+    for s in schema::RUN {
+        let e = setting_dict(py, &s.info)?;
+        let ty = match s.ty {
+            RunType::Float => "float",
+            RunType::FloatOrFour => "float_or_four",
+            RunType::Four => "four",
+            RunType::Held => "held",
+            RunType::Count => "count",
+            RunType::Switch => "switch",
+        };
+        e.set_item("type", ty)?;
+        run.append(e)?;
+    }
+    d.set_item("run", run)?;
     d.set_item("presets", vec![Preset::Paper.name(), Preset::Tuned.name()])?;
+    let values = PyDict::new(py);
+    for p in [Preset::Paper, Preset::Tuned] {
+        let per_kind = PyDict::new(py);
+        for k in ControllerKind::ALL {
+            let v = PyDict::new(py);
+            for (n, x) in preset_values(k, p) {
+                v.set_item(n, x)?;
+            }
+            per_kind.set_item(k.name(), v)?;
+        }
+        values.set_item(p.name(), per_kind)?;
+    }
+    d.set_item("values", values)?;
     Ok(d)
 }
 

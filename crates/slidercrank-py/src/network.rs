@@ -11,6 +11,7 @@ use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use pyo3::types::{PyDict, PyList, PyTuple};
+use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::srwnn::{
     decode, encode, BlobError, BlobHeader, Dtype, GradientMode, LearningRates, Srwnn, SrwnnConfig,
     SrwnnError, SrwnnState, Weights,
@@ -25,7 +26,7 @@ use slidercrank_control::model::SliderCrank;
 /// The tuned hybrid's configuration (its network, input spec, output scale and observer): the
 /// one constructor firmware uses too.
 fn tuned_hybrid_config() -> slidercrank_control::hybrid::HybridConfig<f64, 5, 8> {
-    slidercrank_control::hybrid::HybridConfig::tuned_project()
+    slidercrank_control::hybrid::HybridConfig::tuned()
 }
 
 use crate::arrays::{positive, read_array, shape_str, vec_to_py1};
@@ -1274,11 +1275,11 @@ fn hybrid_teacher_data<'py>(
     let (lambda, output_scale, mut obs_cfg) = match inputs {
         "tuned" => {
             let c = tuned_hybrid_config();
-            (c.smc.lambda, c.output_scale, c.observer)
+            (c.smc.lambda, c.output_scale, ObserverConfig::tuned())
         }
         "paper" => {
             let c = slidercrank_control::hybrid::HybridConfig::<f64, 2, 2>::paper();
-            (c.smc.lambda, c.output_scale, c.observer)
+            (c.smc.lambda, c.output_scale, ObserverConfig::paper())
         }
         other => {
             return Err(Error::value(

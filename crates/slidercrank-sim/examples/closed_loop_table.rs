@@ -53,8 +53,9 @@ fn main() {
                             .iter()
                             .filter(|(k, _)| {
                                 k.starts_with("observer.")
-                                    || slidercrank_sim::closed_loop::presets::override_names(kind)
-                                        .contains(&k.as_str())
+                                    || slidercrank_sim::closed_loop::presets::settings_of_kind(kind)
+                                        .iter()
+                                        .any(|i| i.name == k.as_str())
                             })
                             .cloned()
                             .collect(),

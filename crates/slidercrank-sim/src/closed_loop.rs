@@ -47,7 +47,7 @@
 use std::fmt;
 
 use nalgebra::Vector4;
-use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
+use slidercrank_control::control::Fault;
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_control::reference::{Reference, ReferenceError, ReferenceSample};
 use slidercrank_control::srwnn::SplitMix64;
@@ -55,33 +55,18 @@ use slidercrank_control::srwnn::SplitMix64;
 use crate::integrate::Stats;
 use crate::plant::{Plant, PlantConfig, PlantError};
 
+pub mod controller;
 pub mod network;
 pub mod presets;
 pub mod reference;
 pub mod schema;
+pub mod sensor_faults;
 
+pub use controller::{LoopController, LoopStep, NetworkOf, Unobserved};
 pub use reference::{Held, ReferenceSpec, MULTISINE_MAX};
+pub use sensor_faults::{Channel, FaultKind, SensorFault};
 
 pub use crate::plant::MAX_SAMPLES;
-
-/// A velocity observer as the runner drives it: it sees only the measured positions and the
-/// force that was held over the last sample interval.
-///
-/// Implementations adapt the observers of `slidercrank-control` (see [`presets`]); a test can
-/// implement it with anything.
-pub trait Observer {
-    /// Restarts the observer at the estimate `(q_hat, qd_hat)`.
-    fn reset_to(&mut self, q_hat: &Vector4<f64>, qd_hat: &Vector4<f64>);
-
-    /// One sample: `q_meas` measured now, `force` held over the interval of length `dt` that
-    /// just ended. Returns the estimate `(q_hat, qd_hat)` at the current sample.
-    fn observe(
-        &mut self,
-        q_meas: &Vector4<f64>,
-        force: f64,
-        dt: f64,
-    ) -> (Vector4<f64>, Vector4<f64>);
-}
 
 /// Where the controller's velocities come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -124,8 +109,10 @@ pub struct ClosedLoopConfig {
     /// recorded `theta1_d` (and the crank-angle metric) always uses the plant's geometry, the
     /// crank angle at which the true mechanism puts the slider at `a_d`.
     pub reference_params: Option<Params<f64>>,
-    /// Initial plant state `(theta1, omega1)`; `None`: the reference-consistent state of the spec.
-    pub initial_state: Option<(f64, f64)>,
+    /// Initial crank angle of the plant, rad; `None`: on the reference at `t = 0`.
+    pub theta0: Option<f64>,
+    /// Initial crank speed of the plant, rad/s; `None`: the reference's at `t = 0`.
+    pub omega0: Option<f64>,
     /// Initial velocity estimate of the observer, rad/s and m/s (the spec: zero).
     pub observer_qd0: [f64; 4],
     /// Standard deviation of the Gaussian measurement noise on each coordinate (rad, rad, rad, m).
@@ -147,6 +134,8 @@ pub struct ClosedLoopConfig {
     /// The run also stops as diverged when the crank speed exceeds this, rad/s (> 0; the
     /// reference needs at most about 4 rad/s), before the integrator grinds on a runaway.
     pub divergence_speed: f64,
+    /// Faults injected into the measurement the controller sees ([`SensorFault`]).
+    pub sensor_faults: Vec<SensorFault>,
 }
 
 impl ClosedLoopConfig {
@@ -162,7 +151,8 @@ impl ClosedLoopConfig {
             load_torque: Held::default(),
             disturbance_force: Held::default(),
             reference_params: None,
-            initial_state: None,
+            theta0: None,
+            omega0: None,
             observer_qd0: [0.0; 4],
             noise_std: [0.0; 4],
             quant_rad: 0.0,
@@ -172,6 +162,7 @@ impl ClosedLoopConfig {
             velocity: VelocitySource::Observer,
             divergence_bound: 0.5,
             divergence_speed: 1000.0,
+            sensor_faults: Vec::new(),
         }
     }
 
@@ -180,28 +171,24 @@ impl ClosedLoopConfig {
         (self.t_final / self.dt).round().max(0.0) as usize
     }
 
-    /// Checks every field; the error names the first one out of range.
+    /// Checks every setting against its table entry ([`schema::RUN`]), then what ties them
+    /// together (the number of samples, the reference on both mechanisms, the tables' lengths,
+    /// the faults); the error names the first one out of range.
     pub fn validate(&self) -> Result<(), ClosedLoopError> {
-        let pos = |v: f64, n: &'static str| {
-            if !v.is_finite() {
-                Err(ClosedLoopError::NonFinite(n))
-            } else if v <= 0.0 {
-                Err(ClosedLoopError::OutOfRange(n))
-            } else {
-                Ok(())
+        for s in schema::RUN {
+            if let Some(v) = (s.get)(self) {
+                s.check(&v)
+                    .map_err(|why| ClosedLoopError::Setting(s.info.name, why))?;
             }
-        };
-        let nonneg = |v: f64, n: &'static str| {
-            if !v.is_finite() {
-                Err(ClosedLoopError::NonFinite(n))
-            } else if v < 0.0 {
-                Err(ClosedLoopError::OutOfRange(n))
-            } else {
-                Ok(())
+        }
+        for (v, n) in [
+            (self.divergence_bound, "divergence_bound"),
+            (self.divergence_speed, "divergence_speed"),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ClosedLoopError::OutOfRange(n));
             }
-        };
-        pos(self.dt, "dt")?;
-        pos(self.t_final, "t_final")?;
+        }
         if self.steps() == 0 {
             return Err(ClosedLoopError::OutOfRange("t_final"));
         }
@@ -227,32 +214,9 @@ impl ClosedLoopConfig {
         self.load_torque.validate("load_torque", self.steps())?;
         self.disturbance_force
             .validate("disturbance_force", self.steps())?;
-        if let Some((th, om)) = self.initial_state {
-            if !th.is_finite() {
-                return Err(ClosedLoopError::NonFinite("theta0"));
-            }
-            if !om.is_finite() {
-                return Err(ClosedLoopError::NonFinite("omega0"));
-            }
+        for f in &self.sensor_faults {
+            f.validate()?;
         }
-        if self.observer_qd0.iter().any(|v| !v.is_finite()) {
-            return Err(ClosedLoopError::NonFinite("observer_qd0"));
-        }
-        for &s in &self.noise_std {
-            nonneg(s, "noise_std")?;
-        }
-        nonneg(self.quant_rad, "quant_rad")?;
-        nonneg(self.quant_m, "quant_m")?;
-        if let Some(l) = self.force_limit {
-            if l.is_nan() {
-                return Err(ClosedLoopError::NonFinite("force_limit"));
-            }
-            if l <= 0.0 {
-                return Err(ClosedLoopError::OutOfRange("force_limit"));
-            }
-        }
-        pos(self.divergence_bound, "divergence_bound")?;
-        pos(self.divergence_speed, "divergence_speed")?;
         Ok(())
     }
 }
@@ -436,6 +400,11 @@ pub enum RunStatus {
         /// Time of the sample that crossed the bound, s.
         t: f64,
     },
+    /// The run was cancelled (by the caller's callback) before the sample at `t`.
+    Cancelled {
+        /// Time of the first sample not run, s.
+        t: f64,
+    },
     /// The plant's integrator failed at time `t` (for example on a huge force); the record
     /// stops there.
     PlantFailed {
@@ -458,6 +427,7 @@ impl fmt::Display for RunStatus {
         match self {
             RunStatus::Completed => write!(f, "completed"),
             RunStatus::Diverged { t } => write!(f, "diverged at t = {t:.3} s"),
+            RunStatus::Cancelled { t } => write!(f, "cancelled at t = {t:.3} s"),
             RunStatus::PlantFailed { t, error } => {
                 write!(f, "plant integration failed at t = {t:.3} s: {error}")
             }
@@ -517,6 +487,9 @@ pub struct Sample {
     pub saturated: bool,
     /// Fault code ([`fault_code`]).
     pub fault: u8,
+    /// Whether an injected sensor fault ([`ClosedLoopConfig::sensor_faults`]) corrupted the
+    /// measurement of this sample.
+    pub sensor_fault: bool,
 }
 
 /// The record of a closed-loop run: one [`Sample`] per controller sample `t_k = k dt`, in
@@ -533,9 +506,7 @@ pub struct ClosedLoopRun {
     /// Integrator statistics of the run.
     pub stats: Stats,
     /// The controller's SRWNN at the end of the run (its adapted weights and configuration,
-    /// not its memory), for a controller that has one: set by
-    /// [`presets::run_scenario`] for the hybrid; [`run_closed_loop`], which sees only the
-    /// [`Controller`] interface, leaves it `None`.
+    /// not its memory), for a controller that has one (the hybrid).
     pub final_network: Option<network::SrwnnWeights>,
 }
 
@@ -620,24 +591,35 @@ fn arr(v: &Vector4<f64>) -> [f64; 4] {
     [v[0], v[1], v[2], v[3]]
 }
 
-/// Runs one closed loop from `t = 0`. The controller is reset first; the observer (if any) is
-/// restarted at the first measurement with the velocity estimate `cfg.observer_qd0`.
+/// Runs one closed loop from `t = 0`: `ctl` (the observer + controller composition, or a bare
+/// controller) is started at the first measurement with the velocity estimate
+/// `cfg.observer_qd0`.
 ///
-/// With [`VelocitySource::Observer`] an observer must be given (else
+/// With [`VelocitySource::Observer`] the composition must have an observer (else
 /// [`ClosedLoopError::Unsupported`]`("observer")`). The run never panics on a bad controller:
 /// a non-finite force is replaced by the last applied one and flagged as a fault; a run whose
 /// tracking error exceeds `cfg.divergence_bound` or whose plant fails stops early, and
 /// [`ClosedLoopRun::status`] says so.
-pub fn run_closed_loop<C>(
-    controller: &mut C,
-    mut observer: Option<&mut dyn Observer>,
+pub fn run_closed_loop(
+    ctl: &mut dyn LoopController,
     cfg: &ClosedLoopConfig,
-) -> Result<ClosedLoopRun, ClosedLoopError>
-where
-    C: Controller<f64> + ?Sized,
-{
+) -> Result<ClosedLoopRun, ClosedLoopError> {
+    run_closed_loop_until(ctl, cfg, &|| false)
+}
+
+/// How many samples pass between two calls of the `cancelled` callback of
+/// [`run_closed_loop_until`] (about 0.1 s of computing).
+pub const CANCEL_CHECK_SAMPLES: usize = 4096;
+
+/// [`run_closed_loop`] that calls `cancelled` every [`CANCEL_CHECK_SAMPLES`] samples and
+/// stops with [`RunStatus::Cancelled`] when it returns `true` (Ctrl-C from Python).
+pub fn run_closed_loop_until(
+    ctl: &mut dyn LoopController,
+    cfg: &ClosedLoopConfig,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<ClosedLoopRun, ClosedLoopError> {
     cfg.validate()?;
-    if cfg.velocity == VelocitySource::Observer && observer.is_none() {
+    if cfg.velocity == VelocitySource::Observer && !ctl.has_observer() {
         return Err(ClosedLoopError::Unsupported("observer"));
     }
     let model = SliderCrank::new(cfg.plant_params).map_err(PlantError::Model)?;
@@ -651,11 +633,8 @@ where
         _ => None,
     };
     let mut plant = Plant::new(model, cfg.plant_config)?;
-    let (th, om) = match cfg.initial_state {
-        Some(s) => s,
-        None => cfg.reference.initial_state(plant.model()),
-    };
-    plant.set_state(th, om)?;
+    let (th_ref, om_ref) = cfg.reference.initial_state(plant.model());
+    plant.set_state(cfg.theta0.unwrap_or(th_ref), cfg.omega0.unwrap_or(om_ref))?;
     let n = cfg.steps();
     let dt = cfg.dt;
     let mut run = ClosedLoopRun::with_capacity(n, dt)?;
@@ -663,13 +642,17 @@ where
     let noisy = cfg.noise_std.iter().any(|&s| s > 0.0);
     let limit = cfg.force_limit.unwrap_or(f64::INFINITY);
     let qd0 = Vector4::from(cfg.observer_qd0);
-    controller.reset();
+    let mut faults = sensor_faults::Injector::new(&cfg.sensor_faults);
     let mut last_force = 0.0;
 
     for k in 0..n {
+        if k % CANCEL_CHECK_SAMPLES == CANCEL_CHECK_SAMPLES - 1 && cancelled() {
+            run.status = RunStatus::Cancelled { t: k as f64 * dt };
+            break;
+        }
         let t = k as f64 * dt;
         let (q, qd) = plant.state();
-        // Measurement: noise, then the encoder's quantization.
+        // Measurement: noise, then the encoder's quantization, then any sensor fault.
         let mut q_meas = q;
         if noisy {
             for i in 0..4 {
@@ -682,35 +665,30 @@ where
             q_meas[i] = quantize(q_meas[i], cfg.quant_rad);
         }
         q_meas[3] = quantize(q_meas[3], cfg.quant_m);
-
-        let (q_hat, qd_hat) = match observer.as_deref_mut() {
-            Some(obs) => {
-                if k == 0 {
-                    obs.reset_to(&q_meas, &qd0);
-                    (q_meas, qd0)
-                } else {
-                    obs.observe(&q_meas, last_force, dt)
-                }
-            }
-            None => (q_meas, qd),
-        };
-        let qd_ctrl = match cfg.velocity {
-            VelocitySource::Observer => qd_hat,
-            VelocitySource::True => qd,
-        };
+        let mut m = arr(&q_meas);
+        let sensor_fault = faults.apply(t, &mut m);
+        let q_meas = Vector4::from(m);
+        if k == 0 {
+            // The first measurement starts the observer; a corrupt one starts it from the
+            // true state's finite reading instead (a real start-up waits for a sane sample).
+            let q0 = if q_meas.iter().all(|v| v.is_finite()) {
+                q_meas
+            } else {
+                q
+            };
+            ctl.start(&q0, &qd0);
+        }
         let r_true: ReferenceSample<f64> = cfg.reference.sample(plant.model(), t);
         let r = match &reference_model {
             Some(m) => cfg.reference.sample(m, t),
             None => r_true,
         };
-        let out: ControlOutput<f64> = controller.update(
-            &Measurement {
-                q: q_meas,
-                qd: qd_ctrl,
-            },
-            &r,
-            dt,
-        );
+        let qd_true = match cfg.velocity {
+            VelocitySource::Observer => None,
+            VelocitySource::True => Some(&qd),
+        };
+        let step = ctl.step(&q_meas, qd_true, &r, dt);
+        let out = step.out;
         let mut fault = out.fault;
         let mut force = out.force;
         if !force.is_finite() {
@@ -729,9 +707,9 @@ where
             t,
             q: arr(&q),
             qd: arr(&qd),
-            q_meas: arr(&q_meas),
-            q_hat: arr(&q_hat),
-            qd_hat: arr(&qd_hat),
+            q_meas: m,
+            q_hat: arr(&step.q_hat),
+            qd_hat: arr(&step.qd_hat),
             a_d: r.a,
             da_d: r.da,
             theta1_d: r_true.theta1,
@@ -745,6 +723,7 @@ where
             disturbance_force: dist,
             saturated,
             fault: fault_code(fault),
+            sensor_fault,
         });
         let within = e4.abs() <= cfg.divergence_bound && qd[0].abs() <= cfg.divergence_speed;
         if !within {
@@ -764,6 +743,7 @@ where
         last_force = force;
     }
     run.stats = plant.stats();
+    run.final_network = ctl.network();
     Ok(run)
 }
 

@@ -5,9 +5,11 @@
 use nalgebra::Vector4;
 use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
 use slidercrank_control::model::{Params, SliderCrank};
+use slidercrank_control::observed::ObservedController;
+use slidercrank_control::observer::{Observer, ObserverConfig, VelocityProjection};
 use slidercrank_control::reference::{Reference, ReferenceSample};
 use slidercrank_sim::closed_loop::{
-    run_closed_loop, ClosedLoopConfig, ClosedLoopError, Observer, RunStatus, VelocitySource,
+    run_closed_loop, ClosedLoopConfig, ClosedLoopError, RunStatus, Unobserved, VelocitySource,
 };
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
@@ -92,32 +94,7 @@ impl Controller<f64> for Constant {
     fn reset(&mut self) {}
 }
 
-/// A backward-difference "observer" that records what the runner gives it.
-#[derive(Default)]
-struct Differencer {
-    last: Vector4<f64>,
-    forces: Vec<f64>,
-    resets: usize,
-}
-
-impl Observer for Differencer {
-    fn reset_to(&mut self, q_hat: &Vector4<f64>, _qd_hat: &Vector4<f64>) {
-        self.last = *q_hat;
-        self.resets += 1;
-    }
-
-    fn observe(
-        &mut self,
-        q_meas: &Vector4<f64>,
-        force: f64,
-        dt: f64,
-    ) -> (Vector4<f64>, Vector4<f64>) {
-        self.forces.push(force);
-        let v = (q_meas - self.last) / dt;
-        self.last = *q_meas;
-        (*q_meas, v)
-    }
-}
+impl slidercrank_sim::closed_loop::NetworkOf for PdFf {}
 
 fn short(t_final: f64) -> ClosedLoopConfig {
     let mut c = ClosedLoopConfig::paper();
@@ -129,7 +106,7 @@ fn short(t_final: f64) -> ClosedLoopConfig {
 #[test]
 fn records_every_sample_preallocated() {
     let cfg = short(2.0);
-    let run = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    let run = run_closed_loop(&mut Unobserved(&mut PdFf::new(None)), &cfg).unwrap();
     assert_eq!(run.status, RunStatus::Completed);
     assert_eq!(run.len(), 2000);
     // One allocation per array: the capacity is exactly the number of steps.
@@ -155,8 +132,12 @@ fn feed_forward_on_the_true_model_tracks_better_than_pd_alone() {
         t_end: 5.0,
         ..MetricsConfig::default()
     };
-    let pd = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
-    let ff = run_closed_loop(&mut PdFf::new(Some(SliderCrank::paper())), None, &cfg).unwrap();
+    let pd = run_closed_loop(&mut Unobserved(&mut PdFf::new(None)), &cfg).unwrap();
+    let ff = run_closed_loop(
+        &mut Unobserved(&mut PdFf::new(Some(SliderCrank::paper()))),
+        &cfg,
+    )
+    .unwrap();
     let (mp, mf) = (Metrics::of_run(&pd, &mcfg), Metrics::of_run(&ff, &mcfg));
     assert!(mp.rms_e4.is_finite() && mf.rms_e4.is_finite());
     assert!(mp.rms_e4 < 0.02, "PD rms e4 {}", mp.rms_e4);
@@ -169,7 +150,11 @@ fn feed_forward_on_the_true_model_tracks_better_than_pd_alone() {
     // Model mismatch: the same controller on a 30% heavier plant tracks worse.
     let mut heavy = cfg;
     heavy.plant_params = Params::paper().scaled_inertia(1.3);
-    let fh = run_closed_loop(&mut PdFf::new(Some(SliderCrank::paper())), None, &heavy).unwrap();
+    let fh = run_closed_loop(
+        &mut Unobserved(&mut PdFf::new(Some(SliderCrank::paper()))),
+        &heavy,
+    )
+    .unwrap();
     let mh = Metrics::of_run(&fh, &mcfg);
     assert!(
         mh.rms_e4 > 1.2 * mf.rms_e4,
@@ -184,30 +169,37 @@ fn zero_order_hold_timing_and_observer_wiring() {
     let mut cfg = short(0.5);
     cfg.velocity = VelocitySource::Observer;
     cfg.observer_qd0 = [1.0, 2.0, 3.0, 4.0];
-    let mut obs = Differencer::default();
-    let mut ctrl = PdFf::new(None);
-    let run = run_closed_loop(&mut ctrl, Some(&mut obs), &cfg).unwrap();
-    assert_eq!(obs.resets, 1);
-    // The observer at sample k sees the force held over [t_{k-1}, t_k].
-    assert_eq!(obs.forces.len(), run.len() - 1);
-    for k in 1..run.len() {
-        assert_eq!(obs.forces[k - 1], run.samples[k - 1].force);
-    }
-    // The first velocity estimate is the configured one; later ones are the differences.
+    // No projection, so the configured first estimate reaches the controller as it is.
+    let mut ocfg = ObserverConfig::<f64>::tuned();
+    ocfg.projection = VelocityProjection::None;
+    let mut oc = ObservedController::new(ocfg, PdFf::new(None)).unwrap();
+    let run = run_closed_loop(&mut oc, &cfg).unwrap();
+    // The first velocity estimate is the configured one and reaches the controller.
     assert_eq!(run.samples[0].qd_hat, [1.0, 2.0, 3.0, 4.0]);
-    assert_eq!(ctrl.seen[0].0.qd, Vector4::new(1.0, 2.0, 3.0, 4.0));
-    for k in 1..run.len() {
-        let v = (run.samples[k].q_meas[3] - run.samples[k - 1].q_meas[3]) / 1e-3;
-        assert!((run.samples[k].qd_hat[3] - v).abs() < 1e-9);
-        // ... and reach the controller.
-        assert_eq!(ctrl.seen[k].0.qd[3], run.samples[k].qd_hat[3]);
-        assert_eq!(ctrl.seen[k].1, run.samples[k].t);
+    let seen = &oc.controller().seen;
+    assert_eq!(seen[0].0.qd, Vector4::new(1.0, 2.0, 3.0, 4.0));
+    // The observer at sample k sees q_meas[k] and the force held over [t_{k-1}, t_k]: an
+    // observer fed exactly that reproduces every recorded estimate bit for bit.
+    let mut obs = Observer::new(ocfg).unwrap();
+    obs.reset(
+        &Vector4::from(run.samples[0].q_meas),
+        &Vector4::from(cfg.observer_qd0),
+    )
+    .unwrap();
+    let mut held = 0.0;
+    for (k, s) in run.samples.iter().enumerate() {
+        let est = obs.update(&Vector4::from(s.q_meas), held, 1e-3);
+        assert_eq!(<[f64; 4]>::from(est.qd_hat), s.qd_hat, "k = {k}");
+        // ... and reach the controller, with the sample's time.
+        assert_eq!(seen[k].0.qd, est.qd_hat);
+        assert_eq!(seen[k].1, s.t);
+        held = s.force;
     }
     // The force at t_k changes the state only after t_k: the state at t_1 depends on F_0 only.
     let mut c2 = short(0.002);
     c2.velocity = VelocitySource::True;
-    let a = run_closed_loop(&mut Constant(5.0), None, &c2).unwrap();
-    let b = run_closed_loop(&mut Constant(-5.0), None, &c2).unwrap();
+    let a = run_closed_loop(&mut Unobserved(&mut Constant(5.0)), &c2).unwrap();
+    let b = run_closed_loop(&mut Unobserved(&mut Constant(-5.0)), &c2).unwrap();
     assert_eq!(a.samples[0].q, b.samples[0].q);
     assert!(a.samples[1].q[3] != b.samples[1].q[3]);
 }
@@ -216,7 +208,7 @@ fn zero_order_hold_timing_and_observer_wiring() {
 fn observer_required_unless_true_velocities() {
     let mut cfg = short(0.1);
     cfg.velocity = VelocitySource::Observer;
-    let e = run_closed_loop(&mut Constant(0.0), None, &cfg).unwrap_err();
+    let e = run_closed_loop(&mut Unobserved(&mut Constant(0.0)), &cfg).unwrap_err();
     assert_eq!(e, ClosedLoopError::Unsupported("observer"));
     assert_eq!(e.argument(), Some("observer"));
 }
@@ -226,11 +218,11 @@ fn noise_is_seeded_and_has_the_requested_spread() {
     let mut cfg = short(2.0);
     cfg.noise_std = [1e-3, 0.0, 0.0, 1e-4];
     cfg.seed = 11;
-    let r1 = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
-    let r2 = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    let r1 = run_closed_loop(&mut Unobserved(&mut PdFf::new(None)), &cfg).unwrap();
+    let r2 = run_closed_loop(&mut Unobserved(&mut PdFf::new(None)), &cfg).unwrap();
     assert_eq!(r1, r2, "same seed, same run");
     cfg.seed = 12;
-    let r3 = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    let r3 = run_closed_loop(&mut Unobserved(&mut PdFf::new(None)), &cfg).unwrap();
     assert!(r1.signal(|s| s.force).ne(r3.signal(|s| s.force)));
     let n = r1.len() as f64;
     let sd = |i: usize| {
@@ -247,7 +239,7 @@ fn encoder_quantization() {
     let mut cfg = short(0.5);
     cfg.quant_m = 1e-5;
     cfg.quant_rad = 2.0 * std::f64::consts::PI / 4096.0;
-    let run = run_closed_loop(&mut PdFf::new(None), None, &cfg).unwrap();
+    let run = run_closed_loop(&mut Unobserved(&mut PdFf::new(None)), &cfg).unwrap();
     for (m, q) in run.signal(|s| (s.q_meas, s.q)) {
         let a = m[3] / 1e-5;
         assert!((a - a.round()).abs() < 1e-6);
@@ -262,7 +254,7 @@ fn encoder_quantization() {
 fn force_limit_clips_and_flags() {
     let mut cfg = short(0.3);
     cfg.force_limit = Some(10.0);
-    let run = run_closed_loop(&mut Constant(1000.0), None, &cfg).unwrap();
+    let run = run_closed_loop(&mut Unobserved(&mut Constant(1000.0)), &cfg).unwrap();
     assert!(run.signal(|s| s.force).all(|f| f == 10.0));
     assert!(run.signal(|s| s.saturated).all(|b| b));
     let m = Metrics::of_run(
@@ -279,7 +271,7 @@ fn force_limit_clips_and_flags() {
 #[test]
 fn non_finite_controller_output_is_held_and_flagged() {
     let cfg = short(0.2);
-    let run = run_closed_loop(&mut Constant(f64::NAN), None, &cfg).unwrap();
+    let run = run_closed_loop(&mut Unobserved(&mut Constant(f64::NAN)), &cfg).unwrap();
     assert!(run.status.is_completed());
     assert!(run.signal(|s| s.force).all(|f| f == 0.0));
     assert!(run.signal(|s| s.fault).all(|f| f == 2));
@@ -294,7 +286,7 @@ fn divergence_stops_the_run_and_says_so() {
     bad.kd = -50.0;
     let mut cfg = short(10.0);
     cfg.divergence_bound = 0.05;
-    let run = run_closed_loop(&mut bad, None, &cfg).unwrap();
+    let run = run_closed_loop(&mut Unobserved(&mut bad), &cfg).unwrap();
     match run.status {
         RunStatus::Diverged { t } => {
             assert!(t < 10.0);
@@ -309,19 +301,19 @@ fn divergence_stops_the_run_and_says_so() {
 fn bad_settings_are_rejected_by_name() {
     let mut cfg = short(1.0);
     cfg.plant_params.m1 = -1.0;
-    let e = run_closed_loop(&mut Constant(0.0), None, &cfg).unwrap_err();
+    let e = run_closed_loop(&mut Unobserved(&mut Constant(0.0)), &cfg).unwrap_err();
     assert_eq!(e.argument(), Some("m1"));
     let mut cfg = short(1.0);
-    cfg.initial_state = Some((f64::NAN, 0.0));
-    let e = run_closed_loop(&mut Constant(0.0), None, &cfg).unwrap_err();
+    cfg.theta0 = Some(f64::NAN);
+    let e = run_closed_loop(&mut Unobserved(&mut Constant(0.0)), &cfg).unwrap_err();
     assert_eq!(e.argument(), Some("theta0"));
 }
 
 #[test]
 fn dyn_controller_works() {
     let cfg = short(0.1);
-    let mut c: Box<dyn Controller<f64>> = Box::new(PdFf::new(None));
-    let run = run_closed_loop(c.as_mut(), None, &cfg).unwrap();
+    let mut c: Box<dyn Controller<f64> + Send> = Box::new(PdFf::new(None));
+    let run = run_closed_loop(&mut Unobserved(c.as_mut()), &cfg).unwrap();
     assert_eq!(run.len(), 100);
 }
 
@@ -360,7 +352,7 @@ fn crank_reference_from_the_nominal_geometry() {
     };
     cfg.reference_params = Some(nominal);
     let mut spy = RefSpy(Vec::new());
-    let run = run_closed_loop(&mut spy, None, &cfg).unwrap();
+    let run = run_closed_loop(&mut Unobserved(&mut spy), &cfg).unwrap();
     assert_eq!(spy.0.len(), run.len());
     let (m_nom, m_true) = (
         SliderCrank::new(nominal).unwrap(),
@@ -388,6 +380,6 @@ fn crank_reference_from_the_nominal_geometry() {
 
     // Without reference_params (or with the plant's own) both are the plant's.
     cfg.reference_params = None;
-    let run = run_closed_loop(&mut spy, None, &cfg).unwrap();
+    let run = run_closed_loop(&mut Unobserved(&mut spy), &cfg).unwrap();
     assert_eq!(spy.0, run.signal(|s| s.theta1_d).collect::<Vec<_>>());
 }

@@ -18,7 +18,7 @@ use slidercrank_sim::metrics::Metrics;
 type Wnn5 = WaiWnn<f64, 5>;
 
 /// 10 s on the nominal plant, window `[2.5, 10] s`.
-fn nominal<C: slidercrank_control::control::Controller<f64>>(c: &mut C) -> Metrics {
+fn nominal<C: slidercrank_control::control::Controller<f64> + Send>(c: &mut C) -> Metrics {
     run_true_velocities(c, Params::paper(), 10.0, 2.5)
 }
 

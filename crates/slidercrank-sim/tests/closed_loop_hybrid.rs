@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{heavy, random_weights, run_observed, F32Controller};
+use common::{heavy, random_weights, run_observed};
 use slidercrank_control::hybrid::{Hybrid, HybridConfig, InputSpec};
 use slidercrank_control::model::Params;
 use slidercrank_control::observer::ObserverConfig;
@@ -34,9 +34,9 @@ fn tuned_smc_tracks_in_closed_loop_with_the_observer() {
 
 #[test]
 fn tuned_smc_f32() {
-    let smc = Smc::new(SmcConfig::<f32>::tuned()).unwrap();
+    let mut smc = Smc::new(SmcConfig::<f32>::tuned()).unwrap();
     let r = run_observed(
-        &mut F32Controller::new(smc),
+        &mut smc,
         ObserverConfig::<f32>::tuned(),
         Params::paper(),
         4.0,
@@ -54,10 +54,9 @@ fn paper_preset_hybrid_closed_loop_is_finite() {
     // fault-free up to there, and the error is large (documented, not hidden): ka = kb =
     // 0.01 N and a PD-like network of gains 0.2 and 3.5 cannot produce the ~20 N the
     // reference needs.
-    let r = run_observed(&mut ctl, cfg.observer, Params::paper(), 10.0);
+    let r = run_observed(&mut ctl, ObserverConfig::paper(), Params::paper(), 10.0);
     println!("paper hybrid: {r:?}");
     assert_eq!(r.metrics.faults, 0, "{r:?}");
-    assert_eq!(r.observer_faults, 0, "{r:?}");
     assert!(
         r.metrics.samples > 0 && r.metrics.max_force.is_finite(),
         "{r:?}"
@@ -70,13 +69,13 @@ fn online_adaptation_lowers_the_tracking_error() {
     // From small random offline weights (an untrained network), adaptation must do better
     // than the same controller with adaptation off, on the nominal and on a 30% heavier plant.
     for plant in [Params::paper(), heavy()] {
-        let cfg = HybridConfig::tuned(random_weights(11), InputSpec::extended());
+        let cfg = HybridConfig::with_weights(random_weights(11), InputSpec::extended());
         let mut on = H5::new(cfg).unwrap();
         let mut off_cfg = cfg;
         off_cfg.adaptation.enabled = false;
         let mut off = H5::new(off_cfg).unwrap();
-        let r_on = run_observed(&mut on, cfg.observer, plant, 10.0);
-        let r_off = run_observed(&mut off, cfg.observer, plant, 10.0);
+        let r_on = run_observed(&mut on, ObserverConfig::tuned(), plant, 10.0);
+        let r_off = run_observed(&mut off, ObserverConfig::tuned(), plant, 10.0);
         println!("adaptation on {r_on:?}\n  off {r_off:?}");
         assert!(r_on.clean() && r_off.clean());
         let (m_on, m_off) = (r_on.metrics, r_off.metrics);
@@ -97,14 +96,9 @@ fn hybrid_f32_closed_loop() {
     w.copy_to_slice(&mut flat).unwrap();
     let flat32: Vec<f32> = flat.iter().map(|v| *v as f32).collect();
     let w32 = Weights::<f32, 5, 4>::from_slice(&flat32).unwrap();
-    let cfg = HybridConfig::tuned(w32, InputSpec::extended());
-    let ctl = Hybrid::new(cfg).unwrap();
-    let r = run_observed(
-        &mut F32Controller::new(ctl),
-        cfg.observer,
-        Params::paper(),
-        4.0,
-    );
+    let cfg = HybridConfig::with_weights(w32, InputSpec::extended());
+    let mut ctl = Hybrid::new(cfg).unwrap();
+    let r = run_observed(&mut ctl, ObserverConfig::tuned(), Params::paper(), 4.0);
     println!("f32 hybrid: {r:?}");
     assert!(r.clean(), "{r:?}");
     // Measured: 0.0052 mm RMS over 2.5-4 s.

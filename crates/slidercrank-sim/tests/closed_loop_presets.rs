@@ -5,8 +5,8 @@
 use slidercrank_control::model::Params;
 use slidercrank_control::observer::ModelTerm;
 use slidercrank_sim::closed_loop::presets::{
-    build_controller, build_observer, observer_config, override_names, run_batch, run_scenario,
-    ControllerKind, ControllerSpec, Preset, Scenario,
+    build_controller, configure, run_batch, run_scenario, settings_of_kind, ControllerKind,
+    ControllerSpec, HybridPreset, Preset, Scenario,
 };
 use slidercrank_sim::closed_loop::{ClosedLoopConfig, ClosedLoopError};
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
@@ -47,9 +47,9 @@ fn every_kind_and_preset_builds() {
             assert!(build_controller(&spec, &Params::paper(), Some(10.0)).is_ok());
             // Every advertised override is accepted.
             let mut spec = spec.clone();
-            spec.overrides = override_names(k)
+            spec.overrides = settings_of_kind(k)
                 .iter()
-                .map(|n| (n.to_string(), 1.0))
+                .map(|i| (i.name.to_string(), 1.0))
                 .collect();
             let r = build_controller(&spec, &Params::paper(), None);
             assert!(
@@ -58,7 +58,6 @@ fn every_kind_and_preset_builds() {
                 r.err()
             );
         }
-        assert!(build_observer(Preset::Paper, &Params::paper(), &[]).is_ok());
     }
 }
 
@@ -68,7 +67,7 @@ fn bad_overrides_are_named() {
     spec.overrides = vec![("kv".into(), 1.0)];
     assert_eq!(
         build_controller(&spec, &Params::paper(), None).err(),
-        Some(ClosedLoopError::Unsupported("override"))
+        Some(ClosedLoopError::Unsupported("setting"))
     );
     spec.overrides = vec![("kb".into(), -1.0)];
     let e = build_controller(&spec, &Params::paper(), None)
@@ -82,23 +81,15 @@ fn bad_overrides_are_named() {
         build_controller(&spec, &Params::paper(), None).err(),
         Some(ClosedLoopError::Setting("kb", "must be finite"))
     );
+    spec.overrides = vec![("observer.wn".into(), 0.0)];
     assert_eq!(
-        build_observer(
-            Preset::Tuned,
-            &Params::paper(),
-            &[("observer.wn".into(), 0.0)]
-        )
-        .err(),
+        build_controller(&spec, &Params::paper(), None).err(),
         Some(ClosedLoopError::Setting("wn", "must be > 0"))
     );
+    spec.overrides = vec![("observer.gain".into(), 1.0)];
     assert_eq!(
-        build_observer(
-            Preset::Tuned,
-            &Params::paper(),
-            &[("observer.gain".into(), 1.0)]
-        )
-        .err(),
-        Some(ClosedLoopError::Unsupported("override"))
+        build_controller(&spec, &Params::paper(), None).err(),
+        Some(ClosedLoopError::Unsupported("setting"))
     );
     let mut bad = Params::paper();
     bad.m2 = -1.0;
@@ -175,7 +166,7 @@ fn infinite_force_limit_removes_the_presets_limit() {
         let (th, om) = slidercrank_sim::plant::default_initial_state(
             &slidercrank_control::model::SliderCrank::new(Params::paper()).unwrap(),
         );
-        s.run.initial_state = Some((th + 0.3, om));
+        (s.run.theta0, s.run.omega0) = (Some(th + 0.3), Some(om));
         s.run.force_limit = limit;
         let run = run_scenario(&s).unwrap();
         run.signal(|s| s.force).fold(0.0f64, |m, f| m.max(f.abs()))
@@ -199,22 +190,16 @@ fn observer_model_term_and_ki_overrides() {
         (1.0, ModelTerm::Unconstrained),
         (2.0, ModelTerm::None),
     ] {
-        let cfg = observer_config(
-            Preset::Tuned,
-            &nominal,
-            &over(&[("observer.model_term", code), ("observer.ki", 30.0)]),
-        )
-        .unwrap();
+        let mut spec = ControllerSpec::new(ControllerKind::Hybrid, Preset::Tuned);
+        spec.overrides = over(&[("observer.model_term", code), ("observer.ki", 30.0)]);
+        let (_, cfg) = configure::<HybridPreset>(&spec, &nominal, None).unwrap();
         assert_eq!(cfg.model_term, term);
         assert_eq!(cfg.ki, [30.0; 4]);
     }
     for bad in [3.0, 0.5, -1.0] {
-        let err = observer_config(
-            Preset::Tuned,
-            &nominal,
-            &over(&[("observer.model_term", bad)]),
-        )
-        .unwrap_err();
+        let mut spec = ControllerSpec::new(ControllerKind::Hybrid, Preset::Tuned);
+        spec.overrides = over(&[("observer.model_term", bad)]);
+        let err = configure::<HybridPreset>(&spec, &nominal, None).unwrap_err();
         assert_eq!(
             err,
             ClosedLoopError::Setting("model_term", "is not one of its choices"),

@@ -9,9 +9,10 @@
 
 mod common;
 
-use common::{heavy, run_observed, F32Controller, Observed};
+use common::{heavy, run_observed, Observed};
 use slidercrank_control::hybrid::{Hybrid, HybridConfig, TUNED_NI, TUNED_NW};
 use slidercrank_control::model::Params;
+use slidercrank_control::observer::ObserverConfig;
 
 /// The closed-loop relative accuracy bound of the f32 controller, on RMS e4.
 const F32_REL_BOUND: f64 = 0.10;
@@ -20,15 +21,15 @@ const F32_REL_BOUND: f64 = 0.10;
 const T_FINAL_S: f64 = 10.0;
 
 fn run_f64(plant: Params<f64>) -> Observed {
-    let cfg = HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned_project();
+    let cfg = HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned();
     let mut ctl = Hybrid::new(cfg).expect("the tuned config is valid");
-    run_observed(&mut ctl, cfg.observer, plant, T_FINAL_S)
+    run_observed(&mut ctl, ObserverConfig::tuned(), plant, T_FINAL_S)
 }
 
 fn run_f32(plant: Params<f64>) -> Observed {
-    let cfg = HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned_project();
-    let ctl = Hybrid::new(cfg).expect("the tuned config is valid in f32");
-    run_observed(&mut F32Controller::new(ctl), cfg.observer, plant, T_FINAL_S)
+    let cfg = HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned();
+    let mut ctl = Hybrid::new(cfg).expect("the tuned config is valid in f32");
+    run_observed(&mut ctl, ObserverConfig::tuned(), plant, T_FINAL_S)
 }
 
 fn check(name: &str, plant: Params<f64>) {

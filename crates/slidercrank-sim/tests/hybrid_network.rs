@@ -28,7 +28,7 @@ fn preset_network(preset: Preset) -> SrwnnWeights {
     match preset {
         Preset::Paper => SrwnnWeights::of(&Srwnn::<f64, 2, 2>::paper()),
         Preset::Tuned => {
-            let c = HybridConfig::<f64, 5, 8>::tuned_project();
+            let c = HybridConfig::<f64, 5, 8>::tuned();
             SrwnnWeights::of(&Srwnn::new(c.weights, c.net).unwrap())
         }
     }
@@ -78,7 +78,7 @@ fn the_given_weights_are_used() {
 fn every_supported_node_count_builds_for_both_input_specs() {
     for preset in [Preset::Paper, Preset::Tuned] {
         let ni = hybrid_input_spec(preset).1;
-        for nw in HYBRID_NODES {
+        for &nw in HYBRID_NODES {
             let net = SrwnnWeights {
                 n_inputs: ni,
                 n_wavelons: nw,

@@ -16,7 +16,7 @@ use core::hint::black_box;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use slidercrank_control::control::Controller;
-use slidercrank_control::hybrid::ObservedController;
+use slidercrank_control::observed::ObservedController;
 use slidercrank_firmware::{firmware_config, observed, paper_size_config, Bits, Plant};
 
 /// One observer + controller step, kept out of line: its entry and the entry of

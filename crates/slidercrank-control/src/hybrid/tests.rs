@@ -1,7 +1,10 @@
 use super::*;
 use crate::model::SliderCrank;
+use crate::observed::ObservedController;
+use crate::observer::ObserverConfig;
 use crate::reference::SineReference;
 use crate::srwnn::InitRanges;
+use nalgebra::Vector4;
 
 type H5 = Hybrid<f64, 5, 4>;
 
@@ -25,7 +28,7 @@ fn sample(t: f64) -> (Measurement<f64>, ReferenceSample<f64>) {
 
 #[test]
 fn output_is_the_sum_of_the_parts_and_limited() {
-    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(random_weights(1), InputSpec::extended());
     cfg.adaptation.enabled = false;
     let mut ctl = H5::new(cfg).unwrap();
     for k in 0..100 {
@@ -44,7 +47,7 @@ fn output_is_the_sum_of_the_parts_and_limited() {
 fn adaptation_step_increases_the_network_output_when_s4_is_positive() {
     // W += dt Gamma s4 dU/dW: to first order U_NN changes by dt Gamma s4 |dU/dW|^2 >= 0.
     for gradient in [GradientMode::Truncated, GradientMode::Exact] {
-        let mut cfg = HybridConfig::tuned(random_weights(3), InputSpec::extended());
+        let mut cfg = HybridConfig::with_weights(random_weights(3), InputSpec::extended());
         cfg.adaptation.gradient = gradient;
         cfg.adaptation.sigma = 0.0;
         cfg.adaptation.freeze_when_saturated = false;
@@ -66,7 +69,7 @@ fn adaptation_step_increases_the_network_output_when_s4_is_positive() {
 
 #[test]
 fn projection_keeps_weights_in_the_ball_and_finite() {
-    let mut cfg = HybridConfig::tuned(random_weights(5), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(random_weights(5), InputSpec::extended());
     cfg.adaptation.radius = 0.5;
     cfg.adaptation.rates = PerGroup::uniform(1e6);
     cfg.adaptation.normalize = false;
@@ -115,7 +118,7 @@ fn online_update_never_makes_weights_non_finite() {
 
 #[test]
 fn non_finite_inputs_hold_last_output_and_reset_recovers() {
-    let cfg = HybridConfig::tuned(random_weights(9), InputSpec::extended());
+    let cfg = HybridConfig::with_weights(random_weights(9), InputSpec::extended());
     let mut ctl = H5::new(cfg).unwrap();
     let (m, r) = sample(0.1);
     let _ = ctl.update(&m, &r, 1e-3);
@@ -179,19 +182,19 @@ fn non_finite_inputs_hold_last_output_and_reset_recovers() {
 
 #[test]
 fn config_errors_name_the_argument() {
-    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(random_weights(1), InputSpec::extended());
     cfg.adaptation.rates.m = -1.0;
     assert_eq!(
         H5::new(cfg).unwrap_err().argument(),
         Some("adaptation.rates.m")
     );
-    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(random_weights(1), InputSpec::extended());
     cfg.inputs.scale[2] = 0.0;
     assert_eq!(H5::new(cfg).unwrap_err().argument(), Some("inputs.scale"));
-    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(random_weights(1), InputSpec::extended());
     cfg.weights.w[1] = f64::NAN;
     assert_eq!(H5::new(cfg).unwrap_err().argument(), Some("weights"));
-    let mut cfg = HybridConfig::tuned(random_weights(1), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(random_weights(1), InputSpec::extended());
     cfg.adaptation.radius = 0.0;
     assert_eq!(
         H5::new(cfg).unwrap_err().argument(),
@@ -202,8 +205,8 @@ fn config_errors_name_the_argument() {
 #[test]
 fn observed_controller_runs_observer_and_controller() {
     let mech = SliderCrank::<f64>::paper();
-    let cfg = HybridConfig::tuned(random_weights(2), InputSpec::extended());
-    let mut oc = ObservedController::new(cfg.observer, H5::new(cfg).unwrap()).unwrap();
+    let cfg = HybridConfig::with_weights(random_weights(2), InputSpec::extended());
+    let mut oc = ObservedController::new(ObserverConfig::tuned(), H5::new(cfg).unwrap()).unwrap();
     let r0 = SineReference::paper().sample(&mech, 0.0);
     let (q0, _) = mech.state_from_reduced(r0.theta1, r0.omega1);
     oc.reset(&q0, &Vector4::zeros()).unwrap();
@@ -263,7 +266,8 @@ fn fault_policy_f32<C: Controller<f32>>(ctl: &mut C) {
 #[test]
 fn fault_policy_f32_smc_and_hybrid() {
     fault_policy_f32(&mut crate::smc::Smc::new(SmcConfig::<f32>::tuned()).unwrap());
-    let mut cfg = HybridConfig::tuned(*Srwnn::<f32, 2, 2>::paper().weights(), InputSpec::paper());
+    let mut cfg =
+        HybridConfig::with_weights(*Srwnn::<f32, 2, 2>::paper().weights(), InputSpec::paper());
     fault_policy_f32(&mut Hybrid::new(cfg).unwrap());
     cfg.adaptation = Adaptation::paper();
     cfg.adaptation.rates = PerGroup::uniform(1e3);
@@ -276,7 +280,7 @@ fn fault_policy_f32_smc_and_hybrid() {
 #[test]
 fn dead_zone_and_freeze_leave_the_weights_exactly() {
     let base = {
-        let mut cfg = HybridConfig::tuned(random_weights(9), InputSpec::extended());
+        let mut cfg = HybridConfig::with_weights(random_weights(9), InputSpec::extended());
         cfg.adaptation.radius = 5.0;
         cfg.adaptation.sigma = 0.5;
         cfg.adaptation.freeze_when_saturated = false;
@@ -343,7 +347,7 @@ fn s4_filter_has_a_first_order_step_response() {
     let (mut m, r) = sample(0.2);
     m.q[3] -= 1e-3; // a constant error: s4 is the same at every step (same m, same r)
     for tau in [0.0, 0.015] {
-        let mut cfg = HybridConfig::tuned(random_weights(4), InputSpec::extended());
+        let mut cfg = HybridConfig::with_weights(random_weights(4), InputSpec::extended());
         cfg.adaptation.s4_filter = tau;
         let mut ctl = H5::new(cfg).unwrap();
         let dt = 1e-3;
@@ -375,7 +379,7 @@ fn s4_filter_has_a_first_order_step_response() {
 fn s4_filter_moves_the_weights_less_under_noise() {
     let mech = SliderCrank::<f64>::paper();
     let path = |tau: f64| {
-        let mut cfg = HybridConfig::tuned(random_weights(6), InputSpec::extended());
+        let mut cfg = HybridConfig::with_weights(random_weights(6), InputSpec::extended());
         cfg.adaptation.s4_filter = tau;
         cfg.adaptation.s4_dead_zone = 0.0;
         let mut ctl = H5::new(cfg).unwrap();
@@ -410,7 +414,7 @@ fn s4_filter_moves_the_weights_less_under_noise() {
 /// rest do not; an unclipped sample restarts the count.
 #[test]
 fn freeze_delay_freezes_only_sustained_saturation() {
-    let mut cfg = HybridConfig::tuned(random_weights(9), InputSpec::extended());
+    let mut cfg = HybridConfig::with_weights(random_weights(9), InputSpec::extended());
     cfg.smc.force_limit = crate::control::ForceLimit::new(30.0).unwrap();
     cfg.adaptation.freeze_when_saturated = true;
     cfg.adaptation.freeze_delay = 0.0205; // 20 samples at 1 ms (and a margin for rounding)
@@ -444,7 +448,7 @@ fn freeze_delay_freezes_only_sustained_saturation() {
 #[test]
 fn e_modification_leak_grows_with_s4() {
     let leak_after = |nu: f64, err: f64| {
-        let mut cfg = HybridConfig::tuned(random_weights(3), InputSpec::extended());
+        let mut cfg = HybridConfig::with_weights(random_weights(3), InputSpec::extended());
         cfg.adaptation.rates = PerGroup::uniform(0.0);
         cfg.adaptation.sigma = 0.0;
         cfg.adaptation.e_modification = nu;

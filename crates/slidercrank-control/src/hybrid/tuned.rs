@@ -5,7 +5,9 @@
 use super::tuned_weights::TUNED_WEIGHTS as WEIGHTS_F64;
 use super::{Adaptation, HybridConfig, InputSpec};
 use crate::control::ForceLimit;
-use crate::observer::{ObserverConfig, Switching};
+use crate::control::TUNED_FORCE_LIMIT;
+use crate::model::SliderCrank;
+use crate::observer::Switching;
 use crate::smc::{SlidingLaw, SmcConfig};
 use crate::srwnn::{SrwnnConfig, Weights};
 use crate::{c, Real};
@@ -19,8 +21,6 @@ pub const TUNED_NW: usize = 8;
 /// Output scale of the tuned hybrid's SRWNN, N per network unit (the training target is the
 /// teacher's force divided by it).
 pub const TUNED_OUTPUT_SCALE: f64 = 10.0;
-/// Actuator limit of every tuned controller, N.
-pub const TUNED_FORCE_LIMIT: f64 = 40.0;
 
 /// The offline weights in `T` (rounded once for `f32`).
 pub fn tuned_weights<T: Real>() -> Weights<T, TUNED_NI, TUNED_NW> {
@@ -38,19 +38,20 @@ impl<T: Real> HybridConfig<T, TUNED_NI, TUNED_NW> {
     /// The tuned hybrid SRWNN + SMC controller of the reproduction, every value in one place:
     ///
     /// - SMC: `s4 = de4 + 60 e4`, `U = 1 N sat(s4 / 0.02 m/s) + 1000 N s/m s4`, the usual
-    ///   sliding law, 5 ms filter on ds4, force limit [`TUNED_FORCE_LIMIT`] (40 N);
+    ///   sliding law, 5 ms filter on ds4, force limit [`TUNED_FORCE_LIMIT`](crate::control::TUNED_FORCE_LIMIT) (40 N);
     /// - SRWNN on `InputSpec::extended()` (5 inputs, 8 product nodes) with the offline-trained
     ///   [`TUNED_WEIGHTS`], output scale [`TUNED_OUTPUT_SCALE`] (10 N);
     /// - online adaptation [`Adaptation::tuned`] (authority weighting off);
-    /// - observer [`ObserverConfig::tuned`] (wn = 50 rad/s, zeta = 1).
+    /// - on the paper's mechanism; its observer is `ObserverConfig::tuned` (wn = 50 rad/s,
+    ///   zeta = 1), paired with it by `crate::observed::ObservedController`.
     ///
     /// ```
     /// use slidercrank_control::hybrid::{Hybrid, HybridConfig};
-    /// let cfg = HybridConfig::<f32, 5, 8>::tuned_project();
+    /// let cfg = HybridConfig::<f32, 5, 8>::tuned();
     /// assert_eq!(cfg.smc.force_limit.max(), 40.0);
     /// assert!(Hybrid::new(cfg).is_ok());
     /// ```
-    pub fn tuned_project() -> Self {
+    pub fn tuned() -> Self {
         HybridConfig {
             smc: SmcConfig {
                 lambda: c(60.0),
@@ -63,7 +64,7 @@ impl<T: Real> HybridConfig<T, TUNED_NI, TUNED_NW> {
                 ds4_filter: c(5e-3),
                 force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
             },
-            observer: ObserverConfig::tuned(),
+            model: SliderCrank::paper(),
             weights: tuned_weights(),
             net: SrwnnConfig::default(),
             inputs: InputSpec::extended(),

@@ -26,12 +26,30 @@
 //! ```
 
 use slidercrank_control::srwnn::{Srwnn, SrwnnConfig, Weights};
+use slidercrank_control::Real;
 
 use super::presets::Preset;
 use super::ClosedLoopError;
 
-/// The numbers of product nodes a hybrid controller can be built with (for either input spec).
-pub const HYBRID_NODES: [usize; 10] = [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
+/// Calls the macro `$m` with the numbers of product nodes a hybrid controller can be built
+/// with (for either input spec), as literals: the one place they are written. Code that
+/// dispatches a run-time node count to the const-generic network (here, and the Python
+/// `SRWNN`) expands its `match` arms from it.
+#[macro_export]
+macro_rules! for_hybrid_nodes {
+    ($m:ident) => {
+        $m!(1, 2, 3, 4, 5, 6, 8, 10, 12, 16)
+    };
+}
+
+macro_rules! node_list {
+    ($($n:literal),*) => {
+        &[$($n),*]
+    };
+}
+
+/// The numbers of product nodes a hybrid controller can be built with ([`for_hybrid_nodes`]).
+pub const HYBRID_NODES: &[usize] = for_hybrid_nodes!(node_list);
 
 /// The input spec of a hybrid preset: its name and its number of inputs (`paper`: `(e4,
 /// de4)`, 2 inputs; `tuned`: `extended`, 5 inputs, see `InputSpec::extended`).
@@ -57,14 +75,19 @@ pub struct SrwnnWeights {
 }
 
 impl SrwnnWeights {
-    /// The weights and configuration of a network (its recurrent state is not kept: a run
-    /// starts from a reset memory).
-    pub fn of<const NI: usize, const NW: usize>(net: &Srwnn<f64, NI, NW>) -> Self {
+    /// The weights and configuration of a network of either precision, in `f64` (its
+    /// recurrent state is not kept: a run starts from a reset memory).
+    pub fn of<T: Real, const NI: usize, const NW: usize>(net: &Srwnn<T, NI, NW>) -> Self {
+        let up = |x: T| nalgebra::try_convert::<T, f64>(x).unwrap_or(f64::NAN);
+        let cfg = net.config();
         SrwnnWeights {
             n_inputs: NI,
             n_wavelons: NW,
-            config: *net.config(),
-            weights: net.weights().iter().collect(),
+            config: SrwnnConfig {
+                d_min: up(cfg.d_min),
+                sensitivity_limit: up(cfg.sensitivity_limit),
+            },
+            weights: net.weights().iter().map(up).collect(),
         }
     }
 

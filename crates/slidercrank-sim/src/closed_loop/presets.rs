@@ -2,37 +2,35 @@
 //! and scenario batches run in parallel.
 //!
 //! A [`ControllerSpec`] names a kind ([`ControllerKind`]), a preset ([`Preset`]) and optional
-//! overrides (`name = value` pairs applied on top of the preset's configuration, so Python and
-//! the command line can pass any configuration without a binding per field). The configs
-//! themselves belong to the controllers of `slidercrank-control`; this layer only picks the
-//! preset constructor, sets the nominal model and the force limit, and applies the overrides.
-//! The project's tuned values are documented in `docs/tuning.md`.
+//! overrides (`name = value` pairs applied on top of the preset's configuration by the
+//! tables of [`super::schema`], so Python and the command line can pass any setting without
+//! a binding per field). Each kind is one [`ControllerPreset`] implementation: its
+//! configuration type, its table, its presets and how its composition is built. A preset is a
+//! pair of configurations, the controller's and the observer's, both on the nominal model;
+//! the composition is the control crate's [`ObservedController`], as in the firmware. The
+//! project's tuned values are documented in `docs/tuning.md`.
 
 use rayon::prelude::*;
 use slidercrank_control::computed_torque::{
     FullComputedTorque, FullComputedTorqueConfig, SlaveRowComputedTorque,
     SlaveRowComputedTorqueConfig,
 };
-use slidercrank_control::control::{ConfigError, Controller, ForceLimit};
+use slidercrank_control::control::{Controller, ForceLimit};
 use slidercrank_control::hybrid::{Hybrid, HybridConfig};
 use slidercrank_control::model::{Params, SliderCrank};
-use slidercrank_control::observer::{
-    ModelTerm, Observer as SmObserver, ObserverConfig, Switching, VelocityProjection,
-};
+use slidercrank_control::observed::ObservedController;
+use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::pid::{Pid, PidConfig};
-use slidercrank_control::smc::{SlidingLaw, Smc, SmcConfig};
+use slidercrank_control::smc::{Smc, SmcConfig};
 use slidercrank_control::srwnn::{SrwnnConfig, Weights};
 use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
 
-use super::network::{check_hybrid_network, SrwnnWeights};
-use super::{run_closed_loop, schema, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun, Observer};
-use nalgebra::Vector4;
+use super::controller::{LoopController, NetworkOf};
+use super::network::{check_hybrid_network, hybrid_input_spec, SrwnnWeights};
+use super::schema::{self, HybridSettings, Info, SettingError, Table, WNN_NW};
+use super::{run_closed_loop_until, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun};
 
-pub use slidercrank_control::hybrid::{
-    TUNED_FORCE_LIMIT, TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE, TUNED_WEIGHTS,
-};
-/// Number of product nodes of the WNN baseline.
-pub const WNN_NW: usize = 5;
+pub use slidercrank_control::hybrid::{TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE, TUNED_WEIGHTS};
 
 /// The controllers the runner knows by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -119,7 +117,8 @@ pub struct ControllerSpec {
     /// Which preset of its configuration.
     pub preset: Preset,
     /// `name = value` pairs applied on top of the preset (names per kind: see
-    /// [`override_names`]). Booleans and switches are `0.0`/`1.0`.
+    /// [`settings_of_kind`]; `observer.` prefix: [`schema::OBSERVER`]). Switches are
+    /// `0.0`/`1.0`, choices their index.
     pub overrides: Vec<(String, f64)>,
     /// The hybrid's network: its weights replace the preset's offline weights (they are the
     /// initial weights and the centre of the leak and the projection of the adaptation), its
@@ -143,471 +142,378 @@ impl ControllerSpec {
     }
 }
 
-/// A controller as a scenario runs it: the [`Controller`] interface, and its SRWNN for the
-/// record of the run.
-pub trait ScenarioController: Controller<f64> + Send {
-    /// The controller's SRWNN now (weights and configuration), if it has one. The WNN
-    /// baseline's network is not an SRWNN (no self-recurrent weights, no linear part) and
-    /// gives `None`, like the controllers without a network.
-    fn network(&self) -> Option<SrwnnWeights> {
-        None
-    }
-}
+/// The composition a scenario runs, ready to be sent to a worker thread.
+pub type BoxedLoop = Box<dyn LoopController>;
 
-impl ScenarioController for Smc<f64> {}
-impl ScenarioController for SlaveRowComputedTorque<f64> {}
-impl ScenarioController for FullComputedTorque<f64> {}
-impl ScenarioController for WaiWnn<f64, WNN_NW> {}
-impl ScenarioController for Pid<f64> {}
-impl<const NI: usize, const NW: usize> ScenarioController for Hybrid<f64, NI, NW> {
-    fn network(&self) -> Option<SrwnnWeights> {
-        Some(SrwnnWeights::of(Hybrid::network(self)))
-    }
-}
-
-/// A controller that can be sent to a worker thread.
-pub type BoxedController = Box<dyn ScenarioController>;
-
-/// The names [`ControllerSpec::overrides`] accepts for a kind (observer names are separate:
-/// [`observer_override_names`]), from the one table of [`super::schema`].
-pub fn override_names(kind: ControllerKind) -> Vec<&'static str> {
-    schema::settings(kind).iter().map(|s| s.name).collect()
-}
-
-/// Observer overrides (prefix `observer.` in a [`ControllerSpec`]'s overrides), from
-/// [`schema::OBSERVER_SETTINGS`]: `wn` and `zeta` set `k1 = wn^2`, `lp = 2 zeta wn` on every
-/// coordinate, `model_term` is the index of its choice ([`MODEL_TERM_CODES`]).
-pub fn observer_override_names() -> Vec<&'static str> {
-    schema::OBSERVER_SETTINGS.iter().map(|s| s.name).collect()
-}
-
-/// The codes of the `observer.model_term` override, in order: 0 the closed-chain (KKT) model
-/// term, 1 the paper-literal `D^-1 (tau - C qd - g)` of eq. (5), 2 no model term.
-pub const MODEL_TERM_CODES: [ModelTerm; 3] = [
-    ModelTerm::Constrained,
-    ModelTerm::Unconstrained,
-    ModelTerm::None,
-];
-
-fn cfg_err(name: &'static str) -> impl Fn(ConfigError) -> ClosedLoopError {
-    move |e| ClosedLoopError::Config(name, e)
-}
-
-fn limit_of(force_limit: Option<f64>) -> Result<ForceLimit<f64>, ClosedLoopError> {
-    match force_limit {
-        None => Ok(ForceLimit::none()),
-        Some(l) => ForceLimit::new(l).ok_or(ClosedLoopError::OutOfRange("force_limit")),
-    }
-}
-
-/// Finds the static name of an override (so errors can name it) and checks its value against
-/// the schema's range, naming the setting as the user spelled it.
-fn known(kind: ControllerKind, key: &str, v: f64) -> Result<&'static str, ClosedLoopError> {
-    let s = schema::find(kind, key).ok_or(ClosedLoopError::Unsupported("override"))?;
-    s.check(v)
-        .map_err(|why| ClosedLoopError::Setting(s.name, why))?;
-    Ok(s.name)
-}
-
-fn switching_of(v: f64) -> Switching<f64> {
-    if v > 0.0 {
-        Switching::Saturation { boundary_layer: v }
-    } else {
-        Switching::Sign
-    }
-}
-
-/// The SMC configuration of a preset (also the SMC part of the hybrid controller).
-pub fn smc_config(preset: Preset) -> SmcConfig<f64> {
-    match preset {
-        Preset::Paper => SmcConfig::paper(),
-        Preset::Tuned => SmcConfig::tuned(),
-    }
-}
-
-fn apply_smc(cfg: &mut SmcConfig<f64>, key: &'static str, v: f64) {
-    match key {
-        "lambda" => cfg.lambda = v,
-        "ka" => cfg.ka = v,
-        "kb" => cfg.kb = v,
-        "boundary_layer" => cfg.switching = switching_of(v),
-        "paper_literal" => {
-            cfg.law = if v != 0.0 {
-                SlidingLaw::PaperLiteral
-            } else {
-                SlidingLaw::Usual
-            }
-        }
-        "ds4_filter" => cfg.ds4_filter = v,
-        _ => {}
-    }
-}
-
-/// Builds the controller of `spec` on the nominal model `nominal`, with the actuator limit
-/// `force_limit` (`None`: the preset's own limit: [`TUNED_FORCE_LIMIT`] for every tuned
-/// controller, none for the paper's; `+inf`: no limit).
-pub fn build_controller(
-    spec: &ControllerSpec,
-    nominal: &Params<f64>,
-    force_limit: Option<f64>,
-) -> Result<BoxedController, ClosedLoopError> {
-    let model =
-        SliderCrank::new(*nominal).map_err(|e| ClosedLoopError::Config("nominal", e.into()))?;
-    // Every tuned controller carries the same actuator limit, so that the comparison is fair
-    // (an explicit limit, including +inf for none, replaces it).
-    let force_limit = match (force_limit, spec.preset) {
-        (Some(l), _) => Some(l),
-        (None, Preset::Tuned) => Some(TUNED_FORCE_LIMIT),
-        (None, Preset::Paper) => None,
-    };
-    if spec.network.is_some() && spec.kind != ControllerKind::Hybrid {
-        return Err(ClosedLoopError::Setting(
+/// One controller kind as the preset layer knows it: its configuration, its settings table,
+/// its presets and how its composition with the observer is built. One implementation per
+/// kind; [`build_controller`] only dispatches.
+pub trait ControllerPreset {
+    /// The configuration the settings act on.
+    type Config: Clone + PartialEq + core::fmt::Debug;
+    /// The kind.
+    const KIND: ControllerKind;
+    /// The settings (for the hybrid: its own; the SMC part's are [`schema::SMC`]).
+    fn infos() -> Vec<&'static Info>;
+    /// The preset's configuration on the nominal `model`.
+    fn config(preset: Preset, model: SliderCrank<f64>) -> Self::Config;
+    /// The actuator limit of the configuration.
+    fn force_limit(cfg: &mut Self::Config) -> &mut ForceLimit<f64>;
+    /// Applies one setting by name (checked against its table entry).
+    fn apply(cfg: &mut Self::Config, name: &str, value: f64) -> Result<(), SettingError>;
+    /// Reads one setting by name.
+    fn get(cfg: &Self::Config, name: &str) -> Option<f64>;
+    /// Replaces the preset's network (only the hybrid has one).
+    fn set_network(_cfg: &mut Self::Config, _net: &SrwnnWeights) -> Result<(), ClosedLoopError> {
+        Err(ClosedLoopError::Setting(
             "network",
             "is a setting of the hybrid controller only",
-        ));
+        ))
     }
-    let mut ctrl_overrides: Vec<(&'static str, f64)> = Vec::new();
-    for (k, v) in &spec.overrides {
-        if k.starts_with("observer.") {
-            continue;
-        }
-        let name = known(spec.kind, k, *v)?;
-        ctrl_overrides.push((name, *v));
-    }
-    match spec.kind {
-        ControllerKind::Smc => {
-            let mut cfg = smc_config(spec.preset);
-            if let Some(l) = force_limit {
-                cfg.force_limit = limit_of(Some(l))?;
+    /// The composition of the configuration with the observer.
+    fn build(
+        cfg: Self::Config,
+        observer: ObserverConfig<f64>,
+    ) -> Result<BoxedLoop, ClosedLoopError>;
+}
+
+fn getter<C>(table: Table<C>, cfg: &C, name: &str) -> Option<f64> {
+    schema::find(table, name).map(|s| (s.get)(cfg))
+}
+
+fn observed<C: Controller<f64> + NetworkOf + Send + 'static>(
+    observer: ObserverConfig<f64>,
+    ctrl: Result<C, slidercrank_control::control::ConfigError>,
+    name: &'static str,
+) -> Result<BoxedLoop, ClosedLoopError> {
+    let ctrl = ctrl.map_err(|e| ClosedLoopError::Config(name, e))?;
+    let oc = ObservedController::new(observer, ctrl)
+        .map_err(|e| ClosedLoopError::Config("observer", e))?;
+    Ok(Box::new(oc))
+}
+
+/// A preset of a config type with `paper()`/`tuned()` constructors and a single table.
+macro_rules! simple_preset {
+    ($ty:ident, $kind:ident, $cfg:ty, $ctrl:ty, $table:expr, $name:literal, model: $model:tt) => {
+        #[doc = concat!("The `", $name, "` kind.")]
+        pub struct $ty;
+        impl ControllerPreset for $ty {
+            type Config = $cfg;
+            const KIND: ControllerKind = ControllerKind::$kind;
+            fn infos() -> Vec<&'static Info> {
+                schema::infos($table).collect()
             }
-            for (k, v) in ctrl_overrides {
-                apply_smc(&mut cfg, k, v);
+            fn config(preset: Preset, _model: SliderCrank<f64>) -> Self::Config {
+                #[allow(unused_mut)]
+                let mut cfg = match preset {
+                    Preset::Paper => <$cfg>::paper(),
+                    Preset::Tuned => <$cfg>::tuned(),
+                };
+                simple_preset!(@model $model, cfg, _model);
+                cfg
             }
-            Ok(Box::new(Smc::new(cfg).map_err(cfg_err("smc"))?))
-        }
-        ControllerKind::ComputedTorque => {
-            let mut cfg = match spec.preset {
-                Preset::Paper => SlaveRowComputedTorqueConfig::paper(),
-                Preset::Tuned => SlaveRowComputedTorqueConfig::tuned(),
-            };
-            cfg.model = model;
-            if let Some(l) = force_limit {
-                cfg.force_limit = limit_of(Some(l))?;
+            fn force_limit(cfg: &mut Self::Config) -> &mut ForceLimit<f64> {
+                &mut cfg.force_limit
             }
-            for (k, v) in ctrl_overrides {
-                match k {
-                    "kp" => cfg.kp = v,
-                    "kv" => cfg.kv = v,
-                    _ => {}
-                }
+            fn apply(cfg: &mut Self::Config, name: &str, v: f64) -> Result<(), SettingError> {
+                schema::apply($table, cfg, name, v)
             }
-            Ok(Box::new(
-                SlaveRowComputedTorque::new(cfg).map_err(cfg_err("computed_torque"))?,
-            ))
-        }
-        ControllerKind::ComputedTorqueFull => {
-            let mut cfg = match spec.preset {
-                Preset::Paper => FullComputedTorqueConfig::paper(),
-                Preset::Tuned => FullComputedTorqueConfig::tuned(),
-            };
-            cfg.model = model;
-            if let Some(l) = force_limit {
-                cfg.force_limit = limit_of(Some(l))?;
+            fn get(cfg: &Self::Config, name: &str) -> Option<f64> {
+                getter($table, cfg, name)
             }
-            for (k, v) in ctrl_overrides {
-                match k {
-                    "kp" => cfg.kp = v,
-                    "kv" => cfg.kv = v,
-                    "kp_crank" => cfg.kp_crank = v,
-                    "kv_crank" => cfg.kv_crank = v,
-                    "blend_lo" => cfg.blend_lo = v,
-                    "blend_hi" => cfg.blend_hi = v,
-                    "delta" => cfg.delta = v,
-                    _ => {}
-                }
-            }
-            Ok(Box::new(
-                FullComputedTorque::new(cfg).map_err(cfg_err("computed_torque_full"))?,
-            ))
-        }
-        ControllerKind::Hybrid => {
-            let h = HybridBuild {
-                model,
-                force_limit,
-                overrides: &ctrl_overrides,
-            };
-            match (spec.preset, &spec.network) {
-                (Preset::Paper, None) => h.build(HybridConfig::<f64, 2, 2>::paper()),
-                (Preset::Tuned, None) => {
-                    h.build(HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned_project())
-                }
-                (p, Some(net)) => {
-                    check_hybrid_network(p, net)?;
-                    match p {
-                        Preset::Paper => h.with_network(HybridConfig::<f64, 2, 2>::paper(), net),
-                        Preset::Tuned => h.with_network(
-                            HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned_project(),
-                            net,
-                        ),
-                    }
-                }
+            fn build(
+                cfg: Self::Config,
+                observer: ObserverConfig<f64>,
+            ) -> Result<BoxedLoop, ClosedLoopError> {
+                observed(observer, <$ctrl>::new(cfg), $name)
             }
         }
-        ControllerKind::Wnn => {
-            let mut cfg: WaiWnnConfig<f64, WNN_NW> = match spec.preset {
-                Preset::Paper => WaiWnnConfig::paper(),
-                Preset::Tuned => WaiWnnConfig::tuned(),
-            };
-            if let Some(l) = force_limit {
-                cfg.force_limit = limit_of(Some(l))?;
-            }
-            for (k, v) in ctrl_overrides {
-                match k {
-                    "lambda" => cfg.lambda = v,
-                    "eta_w" => cfg.eta_w = v,
-                    "eta_m" => cfg.eta_m = v,
-                    "eta_d" => cfg.eta_d = v,
-                    "k_rb" => cfg.k_rb = v,
-                    "eta_rb" => cfg.eta_rb = v,
-                    "k_rb_max" => cfg.k_rb_max = v,
-                    "boundary_layer" => cfg.boundary_layer = v,
-                    "kp" => cfg.kp = v,
-                    "kd" => cfg.kd = v,
-                    "adapt" => cfg.adapt = v != 0.0,
-                    _ => {}
-                }
-            }
-            Ok(Box::new(
-                WaiWnn::<f64, WNN_NW>::new(cfg).map_err(cfg_err("wnn"))?,
-            ))
-        }
-        ControllerKind::Pid => {
-            let mut cfg = match spec.preset {
-                Preset::Paper => PidConfig::paper(),
-                Preset::Tuned => PidConfig::tuned(),
-            };
-            if let Some(l) = force_limit {
-                cfg.force_limit = limit_of(Some(l))?;
-            }
-            for (k, v) in ctrl_overrides {
-                match k {
-                    "kp" => cfg.kp = v,
-                    "ki" => cfg.ki = v,
-                    "kd" => cfg.kd = v,
-                    _ => {}
-                }
-            }
-            Ok(Box::new(Pid::new(cfg).map_err(cfg_err("pid"))?))
-        }
+    };
+    (@model yes, $cfg:ident, $m:ident) => {
+        $cfg.model = $m;
+    };
+    (@model no, $cfg:ident, $m:ident) => {};
+}
+
+simple_preset!(SmcPreset, Smc, SmcConfig<f64>, Smc<f64>, schema::SMC, "smc", model: no);
+simple_preset!(ComputedTorquePreset, ComputedTorque, SlaveRowComputedTorqueConfig<f64>,
+    SlaveRowComputedTorque<f64>, schema::COMPUTED_TORQUE, "computed_torque", model: yes);
+simple_preset!(ComputedTorqueFullPreset, ComputedTorqueFull, FullComputedTorqueConfig<f64>,
+    FullComputedTorque<f64>, schema::COMPUTED_TORQUE_FULL, "computed_torque_full", model: yes);
+simple_preset!(WnnPreset, Wnn, WaiWnnConfig<f64, WNN_NW>, WaiWnn<f64, WNN_NW>, schema::WNN,
+    "wnn", model: no);
+simple_preset!(PidPreset, Pid, PidConfig<f64>, Pid<f64>, schema::PID, "pid", model: no);
+
+/// The hybrid's configuration before its sizes are known: its settings, the nominal model,
+/// the preset (which fixes the input spec) and the network (`None`: the preset's).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HybridChoice {
+    /// The SMC part, the adaptation law and the output scale.
+    pub settings: HybridSettings,
+    /// The nominal model.
+    pub model: SliderCrank<f64>,
+    /// The preset (its input spec, and its network when `network` is `None`).
+    pub preset: Preset,
+    /// The network to start from.
+    pub network: Option<SrwnnWeights>,
+}
+
+/// The hybrid.
+pub struct HybridPreset;
+
+fn settings_of<const NI: usize, const NW: usize>(c: &HybridConfig<f64, NI, NW>) -> HybridSettings {
+    HybridSettings {
+        smc: c.smc,
+        adaptation: c.adaptation,
+        output_scale: c.output_scale,
     }
 }
 
-/// What the hybrid is built with besides its preset configuration.
-struct HybridBuild<'a> {
-    model: SliderCrank<f64>,
-    force_limit: Option<f64>,
-    overrides: &'a [(&'static str, f64)],
-}
-
-impl HybridBuild<'_> {
-    /// The controller of a preset configuration, on the nominal model, with the limit and
-    /// the overrides.
-    fn build<const NI: usize, const NW: usize>(
-        &self,
-        mut cfg: HybridConfig<f64, NI, NW>,
-    ) -> Result<BoxedController, ClosedLoopError> {
-        cfg.observer = cfg.observer.with_model(self.model);
-        hybrid_common(&mut cfg, self.force_limit, self.overrides)?;
-        Ok(Box::new(Hybrid::new(cfg).map_err(cfg_err("hybrid"))?))
-    }
-
-    /// The controller of a preset configuration with its network replaced by `net` (of the
-    /// preset's input count `NI`, checked by [`check_hybrid_network`]).
-    fn with_network<const NI: usize, const NW0: usize>(
-        &self,
-        base: HybridConfig<f64, NI, NW0>,
-        net: &SrwnnWeights,
-    ) -> Result<BoxedController, ClosedLoopError> {
-        macro_rules! arm {
-            ($($n:literal),*) => {
-                match net.n_wavelons {
-                    $( $n => self.build(resized(&base, net.to_weights::<NI, $n>()?, net.config)), )*
-                    _ => Err(ClosedLoopError::NetworkNodes {
-                        n_inputs: net.n_inputs,
-                        n_wavelons: net.n_wavelons,
-                    }),
-                }
-            };
-        }
-        // The list is HYBRID_NODES (a test checks that both agree).
-        arm!(1, 2, 3, 4, 5, 6, 8, 10, 12, 16)
-    }
-}
-
-/// A hybrid configuration with everything of `base` but the network: `weights` (of any node
-/// count) and the network configuration `net`.
-fn resized<const NI: usize, const NW0: usize, const NW: usize>(
+/// The hybrid configuration of a preset's input spec `base`, with the settings, the model
+/// and the network `net` (of any node count `NW`).
+fn sized<const NI: usize, const NW0: usize, const NW: usize>(
     base: &HybridConfig<f64, NI, NW0>,
+    choice: &HybridChoice,
     weights: Weights<f64, NI, NW>,
     net: SrwnnConfig<f64>,
 ) -> HybridConfig<f64, NI, NW> {
     HybridConfig {
-        smc: base.smc,
-        observer: base.observer,
+        smc: choice.settings.smc,
+        model: choice.model,
         weights,
         net,
         inputs: base.inputs,
-        output_scale: base.output_scale,
-        adaptation: base.adaptation,
+        output_scale: choice.settings.output_scale,
+        adaptation: choice.settings.adaptation,
     }
 }
 
-/// The force limit and the overrides shared by both hybrid presets.
-fn hybrid_common<const NI: usize, const NW: usize>(
-    cfg: &mut HybridConfig<f64, NI, NW>,
-    force_limit: Option<f64>,
-    overrides: &[(&'static str, f64)],
-) -> Result<(), ClosedLoopError> {
-    if let Some(l) = force_limit {
-        cfg.smc.force_limit = limit_of(Some(l))?;
-    }
-    for &(k, v) in overrides {
-        let ad = &mut cfg.adaptation;
-        match k {
-            "adapt" => ad.enabled = v != 0.0,
-            "rate_a" => ad.rates.a = v,
-            "rate_m" => ad.rates.m = v,
-            "rate_d" => ad.rates.d = v,
-            "rate_theta" => ad.rates.theta = v,
-            "rate_w" => ad.rates.w = v,
-            "sigma" => ad.sigma = v,
-            "radius" => ad.radius = if v > 0.0 { v } else { f64::INFINITY },
-            "dead_zone" => ad.s4_dead_zone = v,
-            "s4_limit" => ad.s4_limit = if v > 0.0 { v } else { f64::INFINITY },
-            "normalize" => ad.normalize = v != 0.0,
-            "authority_weighting" => ad.authority_weighting = v != 0.0,
-            "freeze_when_saturated" => ad.freeze_when_saturated = v != 0.0,
-            "freeze_delay" => ad.freeze_delay = v,
-            "s4_filter" => ad.s4_filter = v,
-            "e_modification" => ad.e_modification = v,
-            "exact_gradient" => {
-                ad.gradient = if v != 0.0 {
-                    slidercrank_control::srwnn::GradientMode::Exact
-                } else {
-                    slidercrank_control::srwnn::GradientMode::Truncated
-                }
-            }
-            "output_scale" => cfg.output_scale = v,
-            "smc_force_limit" => {
-                cfg.smc.force_limit = if v > 0.0 && v.is_finite() {
-                    limit_of(Some(v))?
-                } else {
-                    ForceLimit::none()
-                }
-            }
-            other => apply_smc(&mut cfg.smc, other, v),
-        }
-    }
-    Ok(())
+fn hybrid_loop<const NI: usize, const NW: usize>(
+    cfg: HybridConfig<f64, NI, NW>,
+    observer: ObserverConfig<f64>,
+) -> Result<BoxedLoop, ClosedLoopError> {
+    observed(observer, Hybrid::new(cfg), "hybrid")
 }
 
-/// The runner's view of the sliding-mode observer of `slidercrank-control`.
-#[derive(Clone, Debug)]
-pub struct ObserverAdapter(pub SmObserver<f64>);
+/// The hybrid on `base`'s input spec with the network `net`, sized at run time.
+fn hybrid_with_network<const NI: usize, const NW0: usize>(
+    base: &HybridConfig<f64, NI, NW0>,
+    choice: &HybridChoice,
+    net: &SrwnnWeights,
+    observer: ObserverConfig<f64>,
+) -> Result<BoxedLoop, ClosedLoopError> {
+    macro_rules! arm {
+        ($($n:literal),*) => {
+            match net.n_wavelons {
+                $( $n => hybrid_loop(sized(base, choice, net.to_weights::<NI, $n>()?, net.config), observer), )*
+                _ => Err(ClosedLoopError::NetworkNodes {
+                    n_inputs: net.n_inputs,
+                    n_wavelons: net.n_wavelons,
+                }),
+            }
+        };
+    }
+    crate::for_hybrid_nodes!(arm)
+}
 
-impl Observer for ObserverAdapter {
-    fn reset_to(&mut self, q_hat: &Vector4<f64>, qd_hat: &Vector4<f64>) {
-        // The runner checked the values; a non-finite measurement leaves the old state.
-        if self.0.reset(q_hat, qd_hat).is_ok() {
-            // The first update after a reset takes the reset state as the estimate now.
-            let _ = self.0.update(q_hat, 0.0, 1.0);
+impl ControllerPreset for HybridPreset {
+    type Config = HybridChoice;
+    const KIND: ControllerKind = ControllerKind::Hybrid;
+
+    fn infos() -> Vec<&'static Info> {
+        schema::hybrid_infos().collect()
+    }
+
+    fn config(preset: Preset, model: SliderCrank<f64>) -> Self::Config {
+        let settings = match preset {
+            Preset::Paper => settings_of(&HybridConfig::<f64, 2, 2>::paper()),
+            Preset::Tuned => settings_of(&HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned()),
+        };
+        HybridChoice {
+            settings,
+            model,
+            preset,
+            network: None,
         }
     }
 
-    fn observe(
-        &mut self,
-        q_meas: &Vector4<f64>,
-        force: f64,
-        dt: f64,
-    ) -> (Vector4<f64>, Vector4<f64>) {
-        let out = self.0.update(q_meas, force, dt);
-        (out.q_hat, out.qd_hat)
+    fn force_limit(cfg: &mut Self::Config) -> &mut ForceLimit<f64> {
+        &mut cfg.settings.smc.force_limit
+    }
+
+    fn apply(cfg: &mut Self::Config, name: &str, v: f64) -> Result<(), SettingError> {
+        match schema::apply(schema::HYBRID, &mut cfg.settings, name, v) {
+            Err(SettingError::Unknown) => {
+                schema::apply(schema::SMC, &mut cfg.settings.smc, name, v)
+            }
+            other => other,
+        }
+    }
+
+    fn get(cfg: &Self::Config, name: &str) -> Option<f64> {
+        getter(schema::HYBRID, &cfg.settings, name)
+            .or_else(|| getter(schema::SMC, &cfg.settings.smc, name))
+    }
+
+    fn set_network(cfg: &mut Self::Config, net: &SrwnnWeights) -> Result<(), ClosedLoopError> {
+        check_hybrid_network(cfg.preset, net)?;
+        cfg.network = Some(net.clone());
+        Ok(())
+    }
+
+    fn build(
+        cfg: Self::Config,
+        observer: ObserverConfig<f64>,
+    ) -> Result<BoxedLoop, ClosedLoopError> {
+        match (cfg.preset, &cfg.network) {
+            (Preset::Paper, None) => {
+                let base = HybridConfig::<f64, 2, 2>::paper();
+                hybrid_loop(sized(&base, &cfg, base.weights, base.net), observer)
+            }
+            (Preset::Tuned, None) => {
+                let base = HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned();
+                hybrid_loop(sized(&base, &cfg, base.weights, base.net), observer)
+            }
+            (p, Some(net)) => {
+                check_hybrid_network(p, net)?;
+                match p {
+                    Preset::Paper => hybrid_with_network(
+                        &HybridConfig::<f64, 2, 2>::paper(),
+                        &cfg,
+                        net,
+                        observer,
+                    ),
+                    Preset::Tuned => hybrid_with_network(
+                        &HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned(),
+                        &cfg,
+                        net,
+                        observer,
+                    ),
+                }
+            }
+        }
     }
 }
 
-/// The observer configuration of a preset on the nominal model, with `observer.*` overrides.
-pub fn observer_config(
-    preset: Preset,
-    nominal: &Params<f64>,
-    overrides: &[(String, f64)],
-) -> Result<ObserverConfig<f64>, ClosedLoopError> {
-    let model =
-        SliderCrank::new(*nominal).map_err(|e| ClosedLoopError::Config("nominal", e.into()))?;
-    let mut cfg = match preset {
+/// The observer of a preset on the nominal model.
+pub fn observer_preset(preset: Preset, model: SliderCrank<f64>) -> ObserverConfig<f64> {
+    match preset {
         Preset::Paper => ObserverConfig::paper(),
         Preset::Tuned => ObserverConfig::tuned(),
     }
-    .with_model(model);
-    let (mut wn, mut zeta) = (None, None);
-    for (k, v) in overrides {
-        let v = *v;
-        let Some(key) = k.strip_prefix("observer.") else {
-            continue;
-        };
-        let setting = schema::OBSERVER_SETTINGS
-            .iter()
-            .find(|s| s.name == key)
-            .ok_or(ClosedLoopError::Unsupported("override"))?;
-        setting
-            .check(v)
-            .map_err(|why| ClosedLoopError::Setting(setting.name, why))?;
-        let name = setting.name;
-        match name {
-            "wn" => wn = Some(v),
-            "zeta" => zeta = Some(v),
-            "k0" => cfg.k0 = [v; 4],
-            "boundary_layer" => cfg.switching = switching_of(v),
-            "project" => {
-                cfg.projection = if v != 0.0 {
-                    VelocityProjection::Tangent
-                } else {
-                    VelocityProjection::None
-                }
-            }
-            "ki" => cfg.ki = [v; 4],
-            "model_term" => {
-                cfg.model_term = *MODEL_TERM_CODES
-                    .get(v as usize)
-                    .filter(|_| v >= 0.0 && v.fract() == 0.0)
-                    .ok_or(ClosedLoopError::OutOfRange("observer.model_term"))?;
-            }
-            _ => {}
-        }
-    }
-    if wn.is_some() || zeta.is_some() {
-        let wn = wn.unwrap_or_else(|| cfg.k1[0].sqrt());
-        let zeta = zeta.unwrap_or(if wn > 0.0 {
-            cfg.lp[0] / (2.0 * wn)
-        } else {
-            1.0
-        });
-        cfg.k1 = [wn * wn; 4];
-        cfg.lp = [2.0 * zeta * wn; 4];
-    }
-    cfg.validate().map_err(cfg_err("observer"))?;
-    Ok(cfg)
+    .with_model(model)
 }
 
-/// Builds the observer of a preset.
-pub fn build_observer(
-    preset: Preset,
+/// The configuration pair of `spec` on the nominal model: the preset's controller and
+/// observer configurations, the actuator limit `force_limit` (`None`: the preset's own,
+/// [`TUNED_FORCE_LIMIT`](slidercrank_control::control::TUNED_FORCE_LIMIT) for every tuned
+/// controller, none for the paper's; `+inf`: no limit), then the overrides (`observer.`
+/// prefix: the observer's). An unknown name or a value out of range is an error.
+pub fn configure<K: ControllerPreset>(
+    spec: &ControllerSpec,
     nominal: &Params<f64>,
-    overrides: &[(String, f64)],
-) -> Result<ObserverAdapter, ClosedLoopError> {
-    let cfg = observer_config(preset, nominal, overrides)?;
-    Ok(ObserverAdapter(
-        SmObserver::new(cfg).map_err(cfg_err("observer"))?,
-    ))
+    force_limit: Option<f64>,
+) -> Result<(K::Config, ObserverConfig<f64>), ClosedLoopError> {
+    let model =
+        SliderCrank::new(*nominal).map_err(|e| ClosedLoopError::Config("nominal", e.into()))?;
+    let mut cfg = K::config(spec.preset, model);
+    let mut obs = observer_preset(spec.preset, model);
+    if let Some(l) = force_limit {
+        *K::force_limit(&mut cfg) = if l == f64::INFINITY {
+            ForceLimit::none()
+        } else {
+            ForceLimit::new(l).ok_or(ClosedLoopError::OutOfRange("force_limit"))?
+        };
+    }
+    for (name, v) in &spec.overrides {
+        let r = match name.strip_prefix("observer.") {
+            Some(n) => schema::apply(schema::OBSERVER, &mut obs, n, *v),
+            None => K::apply(&mut cfg, name, *v),
+        };
+        r.map_err(|e| match e {
+            SettingError::Unknown => ClosedLoopError::Unsupported("setting"),
+            SettingError::Invalid(n, why) => ClosedLoopError::Setting(n, why),
+        })?;
+    }
+    Ok((cfg, obs))
+}
+
+fn build<K: ControllerPreset>(
+    spec: &ControllerSpec,
+    nominal: &Params<f64>,
+    force_limit: Option<f64>,
+) -> Result<BoxedLoop, ClosedLoopError> {
+    let (mut cfg, obs) = configure::<K>(spec, nominal, force_limit)?;
+    if let Some(net) = &spec.network {
+        K::set_network(&mut cfg, net)?;
+    }
+    K::build(cfg, obs)
+}
+
+/// Builds the composition (observer + controller) of `spec` on the nominal model `nominal`,
+/// with the actuator limit `force_limit` (see [`configure`]).
+pub fn build_controller(
+    spec: &ControllerSpec,
+    nominal: &Params<f64>,
+    force_limit: Option<f64>,
+) -> Result<BoxedLoop, ClosedLoopError> {
+    match spec.kind {
+        ControllerKind::Hybrid => build::<HybridPreset>(spec, nominal, force_limit),
+        ControllerKind::Smc => build::<SmcPreset>(spec, nominal, force_limit),
+        ControllerKind::ComputedTorque => build::<ComputedTorquePreset>(spec, nominal, force_limit),
+        ControllerKind::ComputedTorqueFull => {
+            build::<ComputedTorqueFullPreset>(spec, nominal, force_limit)
+        }
+        ControllerKind::Wnn => build::<WnnPreset>(spec, nominal, force_limit),
+        ControllerKind::Pid => build::<PidPreset>(spec, nominal, force_limit),
+    }
+}
+
+/// The settings of a kind (its controller's; the observer's are [`schema::OBSERVER`]).
+pub fn settings_of_kind(kind: ControllerKind) -> Vec<&'static Info> {
+    match kind {
+        ControllerKind::Hybrid => HybridPreset::infos(),
+        ControllerKind::Smc => SmcPreset::infos(),
+        ControllerKind::ComputedTorque => ComputedTorquePreset::infos(),
+        ControllerKind::ComputedTorqueFull => ComputedTorqueFullPreset::infos(),
+        ControllerKind::Wnn => WnnPreset::infos(),
+        ControllerKind::Pid => PidPreset::infos(),
+    }
+}
+
+fn values_of<K: ControllerPreset>(preset: Preset) -> Vec<(&'static str, f64)> {
+    let cfg = K::config(preset, SliderCrank::paper());
+    K::infos()
+        .into_iter()
+        .filter_map(|i| K::get(&cfg, i.name).map(|v| (i.name, v)))
+        .collect()
+}
+
+/// Each setting's value in a preset (on the paper's mechanism), in table order; the observer's
+/// with the prefix `observer.`.
+pub fn preset_values(kind: ControllerKind, preset: Preset) -> Vec<(String, f64)> {
+    let own = match kind {
+        ControllerKind::Hybrid => values_of::<HybridPreset>(preset),
+        ControllerKind::Smc => values_of::<SmcPreset>(preset),
+        ControllerKind::ComputedTorque => values_of::<ComputedTorquePreset>(preset),
+        ControllerKind::ComputedTorqueFull => values_of::<ComputedTorqueFullPreset>(preset),
+        ControllerKind::Wnn => values_of::<WnnPreset>(preset),
+        ControllerKind::Pid => values_of::<PidPreset>(preset),
+    };
+    let obs = observer_preset(preset, SliderCrank::paper());
+    own.into_iter()
+        .map(|(n, v)| (n.to_owned(), v))
+        .chain(
+            schema::OBSERVER
+                .iter()
+                .map(|s| (format!("observer.{}", s.info.name), (s.get)(&obs))),
+        )
+        .collect()
+}
+
+/// The input spec of the hybrid's preset (its name and number of inputs).
+pub fn hybrid_inputs(preset: Preset) -> (&'static str, usize) {
+    hybrid_input_spec(preset)
 }
 
 /// One closed-loop scenario: a controller (and the observer of its preset) on a nominal model,
@@ -629,17 +535,34 @@ pub struct Scenario {
 /// `nominal`). The record's [`ClosedLoopRun::final_network`] is the controller's SRWNN at
 /// the end of the run (the hybrid's adapted weights; `None` for the other kinds).
 pub fn run_scenario(s: &Scenario) -> Result<ClosedLoopRun, ClosedLoopError> {
+    run_scenario_until(s, &|| false)
+}
+
+/// [`run_scenario`] that stops when `cancelled` says so (see
+/// [`run_closed_loop_until`](super::run_closed_loop_until)).
+pub fn run_scenario_until(
+    s: &Scenario,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<ClosedLoopRun, ClosedLoopError> {
     let mut run = s.run.clone();
     run.reference_params = Some(s.nominal);
     run.validate()?;
-    let mut ctrl = build_controller(&s.controller, &s.nominal, run.force_limit)?;
-    let mut obs = build_observer(s.controller.preset, &s.nominal, &s.controller.overrides)?;
-    let mut record = run_closed_loop(ctrl.as_mut(), Some(&mut obs), &run)?;
-    record.final_network = ctrl.network();
-    Ok(record)
+    let mut ctl = build_controller(&s.controller, &s.nominal, run.force_limit)?;
+    run_closed_loop_until(ctl.as_mut(), &run, cancelled)
 }
 
 /// Runs scenarios in parallel (rayon), results in the order of `scenarios`.
 pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<ClosedLoopRun, ClosedLoopError>> {
-    scenarios.par_iter().map(run_scenario).collect()
+    run_batch_until(scenarios, &|| false)
+}
+
+/// [`run_batch`] that stops every run when `cancelled` says so.
+pub fn run_batch_until(
+    scenarios: &[Scenario],
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Vec<Result<ClosedLoopRun, ClosedLoopError>> {
+    scenarios
+        .par_iter()
+        .map(|s| run_scenario_until(s, cancelled))
+        .collect()
 }

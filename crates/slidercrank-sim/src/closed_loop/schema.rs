@@ -1,23 +1,36 @@
-//! The settings of every controller kind and of the observer, in one table each: name (as
-//! Python and the command line spell it), unit, meaning, type and valid range.
+//! The settings of every controller kind, of the observer and of a run, one table each.
 //!
-//! This is the one place a setting is named and documented outside its config struct: the
-//! preset layer applies a setting by its name from here, the Python bindings check and
-//! describe settings from here (`slidercrank._native.closed_loop_schema()`), and Python builds
-//! its config classes from that description, so a setting added here appears in Python with its
-//! unit and doc without touching Python. The defaults are the presets' (the config
-//! constructors of `slidercrank-control`); a setting left out keeps the preset's value.
+//! An entry is the one place a setting is named outside its config struct: it carries the
+//! name (as Python and the command line spell it), unit, meaning, type, valid range, the range
+//! a tuner searches, and the functions that read and set its field. Applying settings is one
+//! generic function ([`apply`]); an unknown name is an error, and a test checks that every
+//! entry changes the configuration it is applied to. The Python bindings describe and check
+//! settings from here (`slidercrank._native.closed_loop_schema()`), so a setting added here
+//! appears in Python with its unit, doc and preset value without touching Python.
 
-use super::presets::ControllerKind;
+use slidercrank_control::computed_torque::{
+    FullComputedTorqueConfig, SlaveRowComputedTorqueConfig,
+};
+use slidercrank_control::hybrid::Adaptation;
+use slidercrank_control::observer::{ModelTerm, ObserverConfig, Switching, VelocityProjection};
+use slidercrank_control::pid::PidConfig;
+use slidercrank_control::smc::{SlidingLaw, SmcConfig};
+use slidercrank_control::srwnn::GradientMode;
+use slidercrank_control::wnn::WaiWnnConfig;
+
+use super::{ClosedLoopConfig, Held, VelocitySource};
+
+/// Number of product nodes of the WNN baseline.
+pub const WNN_NW: usize = 5;
 
 /// The type of a setting's value.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SettingType {
     /// A real number.
     Float,
-    /// A switch (`true`/`false`).
+    /// A switch (`true`/`false`, passed as 1/0).
     Bool,
-    /// One of the names, passed to the preset layer as its index.
+    /// One of the names, passed as its index.
     Choice(&'static [&'static str]),
 }
 
@@ -30,11 +43,24 @@ pub enum Range {
     Positive,
     /// Finite and >= 0.
     NonNegative,
+    /// > 0, `+inf` included (a limit that may be switched off).
+    Limit,
 }
 
-/// One setting of a controller or of the observer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Setting {
+/// The interval a tuner searches for a real setting.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Search {
+    /// Lower end.
+    pub low: f64,
+    /// Upper end.
+    pub high: f64,
+    /// Searched on a logarithmic scale.
+    pub log: bool,
+}
+
+/// What a setting is: name, unit, meaning, type, ranges.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Info {
     /// The name.
     pub name: &'static str,
     /// Unit (empty: dimensionless or a switch).
@@ -45,12 +71,16 @@ pub struct Setting {
     pub ty: SettingType,
     /// Valid range of a real value.
     pub range: Range,
+    /// The tuner's search interval (`None`: not tuned).
+    pub search: Option<Search>,
 }
 
-impl Setting {
-    /// Checks a value (a switch as 0/1, a choice as its index); the message names the setting
-    /// as `owner name ...`.
+impl Info {
+    /// Checks a value (a switch as 0/1, a choice as its index).
     pub fn check(&self, value: f64) -> Result<(), &'static str> {
+        if self.range == Range::Limit && value == f64::INFINITY {
+            return Ok(());
+        }
         if !value.is_finite() {
             return Err("must be finite");
         }
@@ -60,321 +90,1017 @@ impl Setting {
                     return Err("is not one of its choices");
                 }
             }
-            (SettingType::Bool, _) | (SettingType::Float, Range::Any) => {}
-            (SettingType::Float, Range::Positive) if value <= 0.0 => return Err("must be > 0"),
+            (SettingType::Bool, _) if value != 0.0 && value != 1.0 => {
+                return Err("must be a switch (0 or 1)")
+            }
+            (SettingType::Float, Range::Positive | Range::Limit) if value <= 0.0 => {
+                return Err("must be > 0")
+            }
             (SettingType::Float, Range::NonNegative) if value < 0.0 => return Err("must be >= 0"),
-            (SettingType::Float, _) => {}
+            _ => {}
         }
         Ok(())
     }
 }
 
-const fn f(name: &'static str, unit: &'static str, range: Range, doc: &'static str) -> Setting {
-    Setting {
+/// One setting of a configuration of type `C`: what it is, and how to read and set it.
+pub struct Setting<C: 'static> {
+    /// Name, unit, meaning, type, ranges.
+    pub info: Info,
+    /// Reads the setting from a configuration (a switch as 0/1, a choice as its index).
+    pub get: fn(&C) -> f64,
+    /// Sets it (the value passed [`Info::check`]).
+    pub set: fn(&mut C, f64),
+}
+
+/// A table of settings of `C`.
+pub type Table<C> = &'static [Setting<C>];
+
+/// Why a setting could not be applied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SettingError {
+    /// No setting of that name (the table's owner is named).
+    Unknown,
+    /// The value is out of range (setting, why).
+    Invalid(&'static str, &'static str),
+}
+
+/// The entry `name` of `table`.
+pub fn find<C>(table: Table<C>, name: &str) -> Option<&'static Setting<C>> {
+    table.iter().find(|s| s.info.name == name)
+}
+
+/// Checks `value` against the entry `name` of `table` and sets it on `cfg`.
+pub fn apply<C>(table: Table<C>, cfg: &mut C, name: &str, value: f64) -> Result<(), SettingError> {
+    let s = find(table, name).ok_or(SettingError::Unknown)?;
+    s.info
+        .check(value)
+        .map_err(|why| SettingError::Invalid(s.info.name, why))?;
+    (s.set)(cfg, value);
+    Ok(())
+}
+
+const fn info(
+    name: &'static str,
+    unit: &'static str,
+    ty: SettingType,
+    range: Range,
+    search: Option<Search>,
+    doc: &'static str,
+) -> Info {
+    Info {
         name,
         unit,
         doc,
-        ty: SettingType::Float,
+        ty,
         range,
+        search,
     }
 }
 
-const fn b(name: &'static str, doc: &'static str) -> Setting {
-    Setting {
-        name,
-        unit: "",
-        doc,
-        ty: SettingType::Bool,
-        range: Range::Any,
+const fn log(low: f64, high: f64) -> Option<Search> {
+    Some(Search {
+        low,
+        high,
+        log: true,
+    })
+}
+
+const fn lin(low: f64, high: f64) -> Option<Search> {
+    Some(Search {
+        low,
+        high,
+        log: false,
+    })
+}
+
+/// A real setting on a field: `float!(name, unit, range, search, doc, |c| c.field)`.
+macro_rules! float {
+    ($name:literal, $unit:literal, $range:ident, $search:expr, $doc:literal, |$c:ident| $f:expr) => {
+        Setting {
+            info: info(
+                $name,
+                $unit,
+                SettingType::Float,
+                Range::$range,
+                $search,
+                $doc,
+            ),
+            get: |$c| $f,
+            set: |$c, v| $f = v,
+        }
+    };
+}
+
+/// A switch on a `bool` field.
+macro_rules! switch {
+    ($name:literal, $doc:literal, |$c:ident| $f:expr) => {
+        Setting {
+            info: info($name, "", SettingType::Bool, Range::Any, None, $doc),
+            get: |$c| f64::from(u8::from($f)),
+            set: |$c, v| $f = v != 0.0,
+        }
+    };
+}
+
+fn layer_of(s: &Switching<f64>) -> f64 {
+    match *s {
+        Switching::Sign => 0.0,
+        Switching::Saturation { boundary_layer } => boundary_layer,
     }
 }
 
-use Range::{NonNegative as NonNeg, Positive as Pos};
+fn switching_of(v: f64) -> Switching<f64> {
+    if v > 0.0 {
+        Switching::Saturation { boundary_layer: v }
+    } else {
+        Switching::Sign
+    }
+}
 
-const SMC: [Setting; 6] = [
-    f(
+/// 0 for an unbounded value (`inf`), the value otherwise.
+fn zero_for_inf(v: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else {
+        0.0
+    }
+}
+
+fn inf_for_zero(v: f64) -> f64 {
+    if v > 0.0 {
+        v
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The sliding-mode controller (also the SMC part of the hybrid).
+pub const SMC: Table<SmcConfig<f64>> = &[
+    float!(
         "lambda",
         "1/s",
-        Pos,
+        Positive,
+        log(1.0, 300.0),
         "slope of the sliding surface s4 = de4 + lambda e4",
+        |c| c.lambda
     ),
-    f("ka", "N", NonNeg, "switching gain of ka sw(s4)"),
-    f("kb", "N s/m", NonNeg, "linear gain of kb s4"),
-    f(
-        "boundary_layer",
-        "m/s",
-        NonNeg,
-        "boundary layer of the saturated switching function (0: sign)",
+    float!(
+        "ka",
+        "N",
+        NonNegative,
+        log(0.01, 20.0),
+        "switching gain of ka sw(s4)",
+        |c| c.ka
     ),
-    b(
-        "paper_literal",
-        "the sliding law as printed in the paper (eq. 36) instead of the usual one",
+    float!(
+        "kb",
+        "N s/m",
+        NonNegative,
+        log(1.0, 5000.0),
+        "linear gain of kb s4",
+        |c| c.kb
     ),
-    f(
+    Setting {
+        info: info(
+            "boundary_layer",
+            "m/s",
+            SettingType::Float,
+            Range::NonNegative,
+            log(1e-3, 0.2),
+            "boundary layer of the saturated switching function (0: sign)",
+        ),
+        get: |c| layer_of(&c.switching),
+        set: |c, v| c.switching = switching_of(v),
+    },
+    Setting {
+        info: info(
+            "paper_literal",
+            "",
+            SettingType::Bool,
+            Range::Any,
+            None,
+            "the sliding law as printed in the paper (eq. 36) instead of the usual one",
+        ),
+        get: |c| f64::from(u8::from(c.law == SlidingLaw::PaperLiteral)),
+        set: |c, v| {
+            c.law = if v != 0.0 {
+                SlidingLaw::PaperLiteral
+            } else {
+                SlidingLaw::Usual
+            }
+        },
+    },
+    float!(
         "ds4_filter",
         "s",
-        NonNeg,
+        NonNegative,
+        log(1e-4, 0.02),
         "time constant of the filter on the derivative of s4 (0: none)",
+        |c| c.ds4_filter
     ),
 ];
 
-const HYBRID_OWN: [Setting; 19] = [
-    b("adapt", "online adaptation of the SRWNN weights"),
-    f(
-        "rate_a",
-        "",
-        NonNeg,
-        "adaptation rate of the linear weights a",
-    ),
-    f(
-        "rate_m",
-        "",
-        NonNeg,
-        "adaptation rate of the wavelet translations m",
-    ),
-    f(
-        "rate_d",
-        "",
-        NonNeg,
-        "adaptation rate of the wavelet dilations d",
-    ),
-    f(
-        "rate_theta",
-        "",
-        NonNeg,
-        "adaptation rate of the self-recurrent weights theta",
-    ),
-    f(
-        "rate_w",
-        "",
-        NonNeg,
-        "adaptation rate of the output weights w",
-    ),
-    f(
-        "sigma",
-        "1/s",
-        NonNeg,
-        "leak of the weights towards their offline values",
-    ),
-    f(
-        "radius",
-        "",
-        NonNeg,
-        "projection radius of the weights around their offline values (0: none)",
-    ),
-    f(
-        "dead_zone",
-        "m/s",
-        NonNeg,
-        "no adaptation while |s4| is below it",
-    ),
-    f(
-        "s4_limit",
-        "m/s",
-        NonNeg,
-        "the adaptation sees s4 clipped to +-s4_limit (0: no clip)",
-    ),
-    b("normalize", "normalized-gradient steps"),
-    b(
-        "authority_weighting",
-        "weight the adaptation by the force's authority |a'|",
-    ),
-    b(
-        "freeze_when_saturated",
-        "no adaptation while the force is clipped (after freeze_delay)",
-    ),
-    f(
-        "freeze_delay",
-        "s",
-        NonNeg,
-        "with freeze_when_saturated: freeze only once the force has been clipped this long without a break (0: at once)",
-    ),
-    f(
-        "s4_filter",
-        "s",
-        NonNeg,
-        "time constant of the low-pass through which the adaptation sees s4 (0: none)",
-    ),
-    f(
-        "e_modification",
-        "1/m",
-        NonNeg,
-        "e-modification: the leak is sigma + e_modification |s4| (0: plain sigma leak)",
-    ),
-    b(
-        "exact_gradient",
-        "exact (RTRL) gradient instead of the truncated one",
-    ),
-    f("output_scale", "N", Pos, "force per unit of network output"),
-    f(
-        "smc_force_limit",
-        "N",
-        NonNeg,
-        "limit of the SMC part alone (0: none)",
-    ),
-];
-
-const fn concat<const A: usize, const B: usize, const N: usize>(
-    a: [Setting; A],
-    b: [Setting; B],
-) -> [Setting; N] {
-    let mut out = [a[0]; N];
-    let mut i = 0;
-    while i < A {
-        out[i] = a[i];
-        i += 1;
-    }
-    while i < N {
-        out[i] = b[i - A];
-        i += 1;
-    }
-    out
+/// The hybrid's settings besides its network: the SMC part, the adaptation law and the
+/// output scale (the network itself is the scenario's `network`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HybridSettings {
+    /// The sliding-mode part (its settings: [`SMC`]).
+    pub smc: SmcConfig<f64>,
+    /// The online adaptation law.
+    pub adaptation: Adaptation<f64>,
+    /// Output scale `c_y`, N per network unit.
+    pub output_scale: f64,
 }
 
-const HYBRID: [Setting; 25] = concat(SMC, HYBRID_OWN);
-
-const COMPUTED_TORQUE: [Setting; 2] = [
-    f("kp", "1/s^2", Pos, "position gain of the slider error"),
-    f("kv", "1/s", Pos, "velocity gain of the slider error"),
+/// The hybrid's own settings (its SMC part takes the [`SMC`] names too: [`hybrid_infos`]).
+pub const HYBRID: Table<HybridSettings> = &[
+    switch!("adapt", "online adaptation of the SRWNN weights", |c| c
+        .adaptation
+        .enabled),
+    float!(
+        "rate_a",
+        "",
+        NonNegative,
+        log(1e3, 1e8),
+        "adaptation rate of the linear weights a",
+        |c| c.adaptation.rates.a
+    ),
+    float!(
+        "rate_m",
+        "",
+        NonNegative,
+        log(0.1, 1e3),
+        "adaptation rate of the wavelet translations m",
+        |c| c.adaptation.rates.m
+    ),
+    float!(
+        "rate_d",
+        "",
+        NonNegative,
+        log(0.1, 1e3),
+        "adaptation rate of the wavelet dilations d",
+        |c| c.adaptation.rates.d
+    ),
+    float!(
+        "rate_theta",
+        "",
+        NonNegative,
+        log(0.1, 1e3),
+        "adaptation rate of the self-recurrent weights theta",
+        |c| c.adaptation.rates.theta
+    ),
+    float!(
+        "rate_w",
+        "",
+        NonNegative,
+        log(1e3, 1e7),
+        "adaptation rate of the output weights w",
+        |c| c.adaptation.rates.w
+    ),
+    float!(
+        "sigma",
+        "1/s",
+        NonNegative,
+        log(1e-3, 10.0),
+        "leak of the weights towards their offline values",
+        |c| c.adaptation.sigma
+    ),
+    Setting {
+        info: info(
+            "radius",
+            "",
+            SettingType::Float,
+            Range::NonNegative,
+            None,
+            "projection radius of the weights around their offline values (0: none)",
+        ),
+        get: |c| zero_for_inf(c.adaptation.radius),
+        set: |c, v| c.adaptation.radius = inf_for_zero(v),
+    },
+    float!(
+        "dead_zone",
+        "m/s",
+        NonNegative,
+        log(1e-6, 1e-2),
+        "no adaptation while |s4| is below it",
+        |c| c.adaptation.s4_dead_zone
+    ),
+    Setting {
+        info: info(
+            "s4_limit",
+            "m/s",
+            SettingType::Float,
+            Range::NonNegative,
+            None,
+            "the adaptation sees s4 clipped to +-s4_limit (0: no clip)",
+        ),
+        get: |c| zero_for_inf(c.adaptation.s4_limit),
+        set: |c, v| c.adaptation.s4_limit = inf_for_zero(v),
+    },
+    switch!("normalize", "normalized-gradient steps", |c| c
+        .adaptation
+        .normalize),
+    switch!(
+        "authority_weighting",
+        "weight the adaptation by the force's authority |a'|",
+        |c| c.adaptation.authority_weighting
+    ),
+    switch!(
+        "freeze_when_saturated",
+        "no adaptation while the force is clipped (after freeze_delay)",
+        |c| c.adaptation.freeze_when_saturated
+    ),
+    float!(
+        "freeze_delay",
+        "s",
+        NonNegative,
+        None,
+        "with freeze_when_saturated: freeze only once the force has been clipped this long \
+         without a break (0: at once)",
+        |c| c.adaptation.freeze_delay
+    ),
+    float!(
+        "s4_filter",
+        "s",
+        NonNegative,
+        None,
+        "time constant of the low-pass through which the adaptation sees s4 (0: none)",
+        |c| c.adaptation.s4_filter
+    ),
+    float!(
+        "e_modification",
+        "1/m",
+        NonNegative,
+        log(1.0, 1e5),
+        "e-modification: the leak is sigma + e_modification |s4| (0: plain sigma leak)",
+        |c| c.adaptation.e_modification
+    ),
+    Setting {
+        info: info(
+            "exact_gradient",
+            "",
+            SettingType::Bool,
+            Range::Any,
+            None,
+            "exact (RTRL) gradient instead of the truncated one",
+        ),
+        get: |c| f64::from(u8::from(c.adaptation.gradient == GradientMode::Exact)),
+        set: |c, v| {
+            c.adaptation.gradient = if v != 0.0 {
+                GradientMode::Exact
+            } else {
+                GradientMode::Truncated
+            }
+        },
+    },
+    float!(
+        "output_scale",
+        "N",
+        Positive,
+        log(1.0, 100.0),
+        "force per unit of network output",
+        |c| c.output_scale
+    ),
 ];
 
-const COMPUTED_TORQUE_FULL: [Setting; 7] = [
-    f("kp", "1/s^2", Pos, "position gain of the slider error"),
-    f("kv", "1/s", Pos, "velocity gain of the slider error"),
-    f("kp_crank", "1/s^2", Pos, "position gain of the crank error"),
-    f("kv_crank", "1/s", Pos, "velocity gain of the crank error"),
-    f(
+/// Computed torque in the paper's form.
+pub const COMPUTED_TORQUE: Table<SlaveRowComputedTorqueConfig<f64>> = &[
+    float!(
+        "kp",
+        "1/s^2",
+        Positive,
+        log(100.0, 1e5),
+        "position gain of the slider error",
+        |c| c.kp
+    ),
+    float!(
+        "kv",
+        "1/s",
+        Positive,
+        log(5.0, 1000.0),
+        "velocity gain of the slider error",
+        |c| c.kv
+    ),
+];
+
+/// Full computed torque.
+pub const COMPUTED_TORQUE_FULL: Table<FullComputedTorqueConfig<f64>> = &[
+    float!(
+        "kp",
+        "1/s^2",
+        Positive,
+        log(100.0, 1e5),
+        "position gain of the slider error",
+        |c| c.kp
+    ),
+    float!(
+        "kv",
+        "1/s",
+        Positive,
+        log(5.0, 1000.0),
+        "velocity gain of the slider error",
+        |c| c.kv
+    ),
+    float!(
+        "kp_crank",
+        "1/s^2",
+        Positive,
+        log(100.0, 1e5),
+        "position gain of the crank error",
+        |c| c.kp_crank
+    ),
+    float!(
+        "kv_crank",
+        "1/s",
+        Positive,
+        log(5.0, 1000.0),
+        "velocity gain of the crank error",
+        |c| c.kv_crank
+    ),
+    float!(
         "blend_lo",
         "m/rad",
-        NonNeg,
+        NonNegative,
+        None,
         "|a'| below which the crank loop takes over entirely",
+        |c| c.blend_lo
     ),
-    f(
+    float!(
         "blend_hi",
         "m/rad",
-        Pos,
+        Positive,
+        None,
         "|a'| above which the slider loop acts alone (> blend_lo)",
+        |c| c.blend_hi
     ),
-    f(
+    float!(
         "delta",
         "m/rad",
-        Pos,
+        Positive,
+        None,
         "regularization of the division by a'",
+        |c| c.delta
     ),
 ];
 
-const WNN: [Setting; 11] = [
-    f("lambda", "1/s", Pos, "slope of the sliding surface"),
-    f("eta_w", "", NonNeg, "learning rate of the output weights"),
-    f("eta_m", "", NonNeg, "learning rate of the translations"),
-    f("eta_d", "", NonNeg, "learning rate of the dilations"),
-    f("k_rb", "N", NonNeg, "initial gain of the robust term"),
-    f("eta_rb", "", NonNeg, "adaptation rate of the robust gain"),
-    f(
+/// Wai's WNN baseline.
+pub const WNN: Table<WaiWnnConfig<f64, WNN_NW>> = &[
+    float!(
+        "lambda",
+        "1/s",
+        Positive,
+        log(5.0, 300.0),
+        "slope of the sliding surface",
+        |c| c.lambda
+    ),
+    float!(
+        "eta_w",
+        "",
+        NonNegative,
+        log(1e3, 1e7),
+        "learning rate of the output weights",
+        |c| c.eta_w
+    ),
+    float!(
+        "eta_m",
+        "",
+        NonNegative,
+        log(0.1, 1e3),
+        "learning rate of the translations",
+        |c| c.eta_m
+    ),
+    float!(
+        "eta_d",
+        "",
+        NonNegative,
+        log(0.1, 1e3),
+        "learning rate of the dilations",
+        |c| c.eta_d
+    ),
+    float!(
+        "k_rb",
+        "N",
+        NonNegative,
+        log(0.1, 20.0),
+        "initial gain of the robust term",
+        |c| c.k_rb
+    ),
+    float!(
+        "eta_rb",
+        "",
+        NonNegative,
+        log(0.1, 100.0),
+        "adaptation rate of the robust gain",
+        |c| c.eta_rb
+    ),
+    float!(
         "k_rb_max",
         "N",
-        NonNeg,
+        NonNegative,
+        None,
         "bound of the robust gain (>= k_rb)",
+        |c| c.k_rb_max
     ),
-    f(
+    float!(
         "boundary_layer",
         "m/s",
-        NonNeg,
+        NonNegative,
+        log(1e-3, 0.2),
         "boundary layer of the robust term (0: sign)",
+        |c| c.boundary_layer
     ),
-    f("kp", "N/m", NonNeg, "proportional gain on the slider error"),
-    f("kd", "N s/m", NonNeg, "derivative gain on the slider error"),
-    b("adapt", "online learning"),
+    float!(
+        "kp",
+        "N/m",
+        NonNegative,
+        None,
+        "proportional gain on the slider error",
+        |c| c.kp
+    ),
+    float!(
+        "kd",
+        "N s/m",
+        NonNegative,
+        log(1.0, 2000.0),
+        "derivative gain on the slider error",
+        |c| c.kd
+    ),
+    switch!("adapt", "online learning", |c| c.adapt),
 ];
 
-const PID: [Setting; 3] = [
-    f("kp", "N/m", NonNeg, "proportional gain"),
-    f("ki", "N/(m s)", NonNeg, "integral gain"),
-    f("kd", "N s/m", NonNeg, "derivative gain"),
+/// PID.
+pub const PID: Table<PidConfig<f64>> = &[
+    float!(
+        "kp",
+        "N/m",
+        NonNegative,
+        log(1e3, 1e6),
+        "proportional gain",
+        |c| c.kp
+    ),
+    float!(
+        "ki",
+        "N/(m s)",
+        NonNegative,
+        log(1e4, 1e8),
+        "integral gain",
+        |c| c.ki
+    ),
+    float!(
+        "kd",
+        "N s/m",
+        NonNegative,
+        log(1e2, 1e5),
+        "derivative gain",
+        |c| c.kd
+    ),
 ];
 
 /// The names of the observer's model terms (the `model_term` choice), in code order.
 pub const MODEL_TERMS: &[&str] = &["closed_chain", "paper", "none"];
 
-/// The observer's settings (prefix `observer.` in a controller's overrides).
-pub const OBSERVER_SETTINGS: &[Setting] = &[
-    f(
-        "wn",
-        "rad/s",
-        Pos,
-        "natural frequency of the linear error dynamics (k1 = wn^2 on every coordinate)",
-    ),
-    f(
-        "zeta",
-        "",
-        Pos,
-        "damping of the linear error dynamics (lp = 2 zeta wn on every coordinate)",
-    ),
-    f("k0", "", NonNeg, "switching gain on every coordinate"),
-    f(
-        "boundary_layer",
-        "rad or m",
-        NonNeg,
-        "boundary layer of the switching term (0: sign)",
-    ),
-    b(
-        "project",
-        "project the velocity estimate onto the constraint tangent",
-    ),
-    f(
-        "ki",
-        "",
-        NonNeg,
-        "integral (disturbance) injection gain on every coordinate",
-    ),
+const MODEL_TERM_CODES: [ModelTerm; 3] = [
+    ModelTerm::Constrained,
+    ModelTerm::Unconstrained,
+    ModelTerm::None,
+];
+
+/// `wn = sqrt(k1)` of the first coordinate (the settings set all four alike).
+fn wn_of(c: &ObserverConfig<f64>) -> f64 {
+    c.k1[0].sqrt()
+}
+
+/// `zeta = lp / (2 wn)` (0 for `wn = 0`).
+fn zeta_of(c: &ObserverConfig<f64>) -> f64 {
+    let wn = wn_of(c);
+    if wn > 0.0 {
+        c.lp[0] / (2.0 * wn)
+    } else {
+        0.0
+    }
+}
+
+/// The observer's settings (prefix `observer.` among a controller's settings). `wn` and
+/// `zeta` describe the linear error dynamics `k1 = wn^2`, `lp = 2 zeta wn` on every
+/// coordinate: setting one keeps the other.
+pub const OBSERVER: Table<ObserverConfig<f64>> = &[
     Setting {
-        name: "model_term",
-        unit: "",
-        doc: "model term of the observer: closed_chain (the KKT model), paper (the \
-              paper-literal open chain D^-1 (tau - C qd - g)) or none",
-        ty: SettingType::Choice(MODEL_TERMS),
-        range: Range::Any,
+        info: info(
+            "wn",
+            "rad/s",
+            SettingType::Float,
+            Range::Positive,
+            log(5.0, 400.0),
+            "natural frequency of the linear error dynamics (k1 = wn^2 on every coordinate; \
+             the damping zeta is kept)",
+        ),
+        get: wn_of,
+        set: |c, v| {
+            let zeta = zeta_of(c);
+            c.k1 = [v * v; 4];
+            c.lp = [2.0 * zeta * v; 4];
+        },
+    },
+    Setting {
+        info: info(
+            "zeta",
+            "",
+            SettingType::Float,
+            Range::Positive,
+            lin(0.3, 3.0),
+            "damping of the linear error dynamics (lp = 2 zeta wn on every coordinate)",
+        ),
+        get: zeta_of,
+        set: |c, v| c.lp = [2.0 * v * wn_of(c); 4],
+    },
+    Setting {
+        info: info(
+            "k0",
+            "",
+            SettingType::Float,
+            Range::NonNegative,
+            log(1e-3, 10.0),
+            "switching gain on every coordinate",
+        ),
+        get: |c| c.k0[0],
+        set: |c, v| c.k0 = [v; 4],
+    },
+    Setting {
+        info: info(
+            "boundary_layer",
+            "rad or m",
+            SettingType::Float,
+            Range::NonNegative,
+            log(1e-4, 1e-2),
+            "boundary layer of the switching term (0: sign)",
+        ),
+        get: |c| layer_of(&c.switching),
+        set: |c, v| c.switching = switching_of(v),
+    },
+    Setting {
+        info: info(
+            "project",
+            "",
+            SettingType::Bool,
+            Range::Any,
+            None,
+            "project the velocity estimate onto the constraint tangent",
+        ),
+        get: |c| f64::from(u8::from(c.projection == VelocityProjection::Tangent)),
+        set: |c, v| {
+            c.projection = if v != 0.0 {
+                VelocityProjection::Tangent
+            } else {
+                VelocityProjection::None
+            }
+        },
+    },
+    Setting {
+        info: info(
+            "ki",
+            "",
+            SettingType::Float,
+            Range::NonNegative,
+            None,
+            "integral (disturbance) injection gain on every coordinate",
+        ),
+        get: |c| c.ki[0],
+        set: |c, v| c.ki = [v; 4],
+    },
+    Setting {
+        info: info(
+            "model_term",
+            "",
+            SettingType::Choice(MODEL_TERMS),
+            Range::Any,
+            None,
+            "model term of the observer: closed_chain (the KKT model), paper (the \
+             paper-literal open chain D^-1 (tau - C qd - g)) or none",
+        ),
+        get: |c| {
+            MODEL_TERM_CODES
+                .iter()
+                .position(|m| *m == c.model_term)
+                .unwrap_or(0) as f64
+        },
+        // The index passed `check` against MODEL_TERMS, which has as many entries.
+        set: |c, v| c.model_term = MODEL_TERM_CODES[(v as usize).min(2)],
     },
 ];
 
-/// The settings of a controller kind.
-pub fn settings(kind: ControllerKind) -> &'static [Setting] {
-    match kind {
-        ControllerKind::Hybrid => &HYBRID,
-        ControllerKind::Smc => &SMC,
-        ControllerKind::ComputedTorque => &COMPUTED_TORQUE,
-        ControllerKind::ComputedTorqueFull => &COMPUTED_TORQUE_FULL,
-        ControllerKind::Wnn => &WNN,
-        ControllerKind::Pid => &PID,
+/// The value of a run setting.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunValue {
+    /// A real number.
+    Float(f64),
+    /// Four real numbers, one per coordinate `(theta1, theta2, theta3, a)`.
+    Four([f64; 4]),
+    /// A signal held over each sample: one number, or one per sample.
+    Held(Held),
+    /// A non-negative integer.
+    Count(u64),
+    /// A switch.
+    Switch(bool),
+}
+
+/// The kind of value a run setting takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunType {
+    /// A real number.
+    Float,
+    /// A number for all four coordinates, or four numbers.
+    FloatOrFour,
+    /// Four numbers.
+    Four,
+    /// A number, or one number per controller sample.
+    Held,
+    /// A non-negative integer below 2^64.
+    Count,
+    /// A switch.
+    Switch,
+}
+
+/// One setting of a run ([`ClosedLoopConfig`]).
+pub struct RunSetting {
+    /// Name, unit, meaning and range (`info.ty` is unused: see `ty`).
+    pub info: Info,
+    /// The kind of value.
+    pub ty: RunType,
+    /// Reads it (`None`: unset, a default decided at run time).
+    pub get: fn(&ClosedLoopConfig) -> Option<RunValue>,
+    /// Sets it (the value passed [`RunSetting::check`]).
+    pub set: fn(&mut ClosedLoopConfig, RunValue),
+}
+
+impl RunSetting {
+    /// Checks a value's kind and range (a held table's length is the run's business:
+    /// [`ClosedLoopConfig::validate`]).
+    pub fn check(&self, v: &RunValue) -> Result<(), &'static str> {
+        let reals: &[f64] = match (self.ty, v) {
+            (RunType::Float, RunValue::Float(x)) => core::slice::from_ref(x),
+            (RunType::FloatOrFour | RunType::Four, RunValue::Four(x)) => x,
+            (RunType::Held, RunValue::Held(Held::Constant(x))) => core::slice::from_ref(x),
+            (RunType::Held, RunValue::Held(Held::PerSample(x))) => x,
+            (RunType::Count, RunValue::Count(_)) | (RunType::Switch, RunValue::Switch(_)) => &[],
+            _ => return Err("has the wrong type"),
+        };
+        for &x in reals {
+            Info {
+                ty: SettingType::Float,
+                ..self.info
+            }
+            .check(x)?;
+        }
+        Ok(())
     }
 }
 
-/// The setting `name` of `kind` (`observer.` prefix: the observer's).
-pub fn find(kind: ControllerKind, name: &str) -> Option<&'static Setting> {
-    match name.strip_prefix("observer.") {
-        Some(rest) => OBSERVER_SETTINGS.iter().find(|s| s.name == rest),
-        None => settings(kind).iter().find(|s| s.name == name),
+/// Checks `value` against the run setting `name` and sets it.
+pub fn apply_run(
+    cfg: &mut ClosedLoopConfig,
+    name: &str,
+    value: RunValue,
+) -> Result<(), SettingError> {
+    let s = RUN
+        .iter()
+        .find(|s| s.info.name == name)
+        .ok_or(SettingError::Unknown)?;
+    s.check(&value)
+        .map_err(|why| SettingError::Invalid(s.info.name, why))?;
+    (s.set)(cfg, value);
+    Ok(())
+}
+
+fn float_of(v: RunValue) -> f64 {
+    match v {
+        RunValue::Float(x) => x,
+        _ => f64::NAN,
     }
+}
+
+fn four_of(v: RunValue) -> [f64; 4] {
+    match v {
+        RunValue::Four(x) => x,
+        RunValue::Float(x) => [x; 4],
+        _ => [f64::NAN; 4],
+    }
+}
+
+fn held_of(v: RunValue) -> Held {
+    match v {
+        RunValue::Held(h) => h,
+        _ => Held::Constant(f64::NAN),
+    }
+}
+
+/// A real run setting on a field: `run_float!(name, unit, range, doc, |c| c.field)`.
+macro_rules! run_float {
+    ($name:literal, $unit:literal, $range:ident, $doc:literal, |$c:ident| $f:expr) => {
+        RunSetting {
+            info: info($name, $unit, SettingType::Float, Range::$range, None, $doc),
+            ty: RunType::Float,
+            get: |$c| Some(RunValue::Float($f)),
+            set: |$c, v| $f = float_of(v),
+        }
+    };
+}
+
+/// The settings of a run, in the order Python documents them.
+pub const RUN: &[RunSetting] = &[
+    run_float!("t_final", "s", Positive, "duration of the run", |c| c
+        .t_final),
+    run_float!("dt", "s", Positive, "controller sample time", |c| c.dt),
+    RunSetting {
+        info: info(
+            "noise_std",
+            "rad, rad, rad, m",
+            SettingType::Float,
+            Range::NonNegative,
+            None,
+            "standard deviation of the Gaussian measurement noise on q (one value for all four)",
+        ),
+        ty: RunType::FloatOrFour,
+        get: |c| Some(RunValue::Four(c.noise_std)),
+        set: |c, v| c.noise_std = four_of(v),
+    },
+    RunSetting {
+        info: info(
+            "force_limit",
+            "N",
+            SettingType::Float,
+            Range::Limit,
+            None,
+            "actuator limit |F1| <= force_limit (unset: the preset's own, 40 N for every tuned \
+             controller; inf: no limit at all)",
+        ),
+        ty: RunType::Float,
+        get: |c| c.force_limit.map(RunValue::Float),
+        set: |c, v| c.force_limit = Some(float_of(v)),
+    },
+    RunSetting {
+        info: info(
+            "seed",
+            "",
+            SettingType::Float,
+            Range::Any,
+            None,
+            "seed of the measurement noise (an integer in [0, 2^64))",
+        ),
+        ty: RunType::Count,
+        get: |c| Some(RunValue::Count(c.seed)),
+        set: |c, v| {
+            if let RunValue::Count(n) = v {
+                c.seed = n;
+            }
+        },
+    },
+    RunSetting {
+        info: info(
+            "true_velocity",
+            "",
+            SettingType::Bool,
+            Range::Any,
+            None,
+            "give the controller the true velocities instead of the observer's (ablation)",
+        ),
+        ty: RunType::Switch,
+        get: |c| Some(RunValue::Switch(c.velocity == VelocitySource::True)),
+        set: |c, v| {
+            c.velocity = if v == RunValue::Switch(true) {
+                VelocitySource::True
+            } else {
+                VelocitySource::Observer
+            }
+        },
+    },
+    run_float!(
+        "friction",
+        "N m s/rad",
+        NonNegative,
+        "viscous friction on the crank of the true plant",
+        |c| c.plant_config.friction_viscous
+    ),
+    run_float!(
+        "coulomb",
+        "N m",
+        NonNegative,
+        "Coulomb friction on the crank of the true plant, coulomb tanh(omega1 / coulomb_band)",
+        |c| c.plant_config.friction_coulomb
+    ),
+    run_float!(
+        "coulomb_band",
+        "rad/s",
+        Positive,
+        "smoothing speed of the Coulomb friction",
+        |c| c.plant_config.coulomb_band
+    ),
+    RunSetting {
+        info: info(
+            "load_torque",
+            "N m",
+            SettingType::Float,
+            Range::Any,
+            None,
+            "load torque on the crank of the true plant (counter-clockwise positive), held over \
+             each sample: a number or one value per sample",
+        ),
+        ty: RunType::Held,
+        get: |c| Some(RunValue::Held(c.load_torque.clone())),
+        set: |c, v| c.load_torque = held_of(v),
+    },
+    RunSetting {
+        info: info(
+            "disturbance_force",
+            "N",
+            SettingType::Float,
+            Range::Any,
+            None,
+            "disturbance force on the slider of the true plant, adding to F1, held over each \
+             sample: a number or one value per sample",
+        ),
+        ty: RunType::Held,
+        get: |c| Some(RunValue::Held(c.disturbance_force.clone())),
+        set: |c, v| c.disturbance_force = held_of(v),
+    },
+    run_float!(
+        "quant_rad",
+        "rad",
+        NonNegative,
+        "encoder resolution of the angles (0: none)",
+        |c| c.quant_rad
+    ),
+    run_float!(
+        "quant_m",
+        "m",
+        NonNegative,
+        "encoder resolution of the slider (0: none)",
+        |c| c.quant_m
+    ),
+    RunSetting {
+        info: info(
+            "theta0",
+            "rad",
+            SettingType::Float,
+            Range::Any,
+            None,
+            "initial crank angle of the plant (unset: on the reference at t = 0)",
+        ),
+        ty: RunType::Float,
+        get: |c| c.theta0.map(RunValue::Float),
+        set: |c, v| c.theta0 = Some(float_of(v)),
+    },
+    RunSetting {
+        info: info(
+            "omega0",
+            "rad/s",
+            SettingType::Float,
+            Range::Any,
+            None,
+            "initial crank speed of the plant (unset: the reference's at t = 0)",
+        ),
+        ty: RunType::Float,
+        get: |c| c.omega0.map(RunValue::Float),
+        set: |c, v| c.omega0 = Some(float_of(v)),
+    },
+    RunSetting {
+        info: info(
+            "observer_qd0",
+            "rad/s, m/s",
+            SettingType::Float,
+            Range::Any,
+            None,
+            "initial velocity estimate of the observer",
+        ),
+        ty: RunType::Four,
+        get: |c| Some(RunValue::Four(c.observer_qd0)),
+        set: |c, v| c.observer_qd0 = four_of(v),
+    },
+    run_float!(
+        "rtol",
+        "",
+        Positive,
+        "relative tolerance of the plant's integrator",
+        |c| c.plant_config.rtol
+    ),
+    run_float!(
+        "atol",
+        "",
+        NonNegative,
+        "absolute tolerance of the plant's integrator",
+        |c| c.plant_config.atol
+    ),
+];
+
+/// The infos of a table, in order.
+pub fn infos<C>(table: Table<C>) -> impl Iterator<Item = &'static Info> {
+    table.iter().map(|s| &s.info)
+}
+
+/// The hybrid's settings as Python lists them: the SMC part's, then its own.
+pub fn hybrid_infos() -> impl Iterator<Item = &'static Info> {
+    infos(SMC).chain(infos(HYBRID))
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn names_are_unique_and_ranges_checked() {
-        for k in ControllerKind::ALL {
-            let s = settings(k);
-            for (i, a) in s.iter().enumerate() {
-                assert!(s[i + 1..].iter().all(|b| b.name != a.name), "{}", a.name);
-                assert!(!a.doc.is_empty());
-            }
-        }
-        let wn = find(ControllerKind::Smc, "observer.wn").unwrap();
-        assert_eq!(wn.check(0.0), Err("must be > 0"));
-        assert_eq!(wn.check(f64::NAN), Err("must be finite"));
-        let mt = find(ControllerKind::Pid, "observer.model_term").unwrap();
-        assert!(mt.check(2.0).is_ok() && mt.check(3.0).is_err() && mt.check(0.5).is_err());
-        assert!(find(ControllerKind::Pid, "lambda").is_none());
-    }
-}
+mod tests;

@@ -7,14 +7,15 @@
 #![allow(dead_code)]
 
 use nalgebra::Vector4;
-use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
+use slidercrank_control::control::{ControlOutput, Controller, Measurement};
 use slidercrank_control::model::{Params, SliderCrank};
-use slidercrank_control::observer::{Observer as SmObserver, ObserverConfig};
+use slidercrank_control::observed::ObservedController;
+use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::srwnn::InitRanges;
 use slidercrank_control::srwnn::Weights;
 use slidercrank_sim::closed_loop::{
-    run_closed_loop, ClosedLoopConfig, ClosedLoopRun, Observer, VelocitySource,
+    run_closed_loop, ClosedLoopConfig, ClosedLoopRun, NetworkOf, Unobserved, VelocitySource,
 };
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
@@ -46,14 +47,14 @@ pub fn metrics_from(run: &ClosedLoopRun, t_start: f64) -> Metrics {
 
 /// `ctrl` on `plant` with the plant's true velocities (no observer), metrics over
 /// `t >= t_start`. Panics if the run does not complete.
-pub fn run_true_velocities<C: Controller<f64> + ?Sized>(
+pub fn run_true_velocities<C: Controller<f64> + Send + ?Sized>(
     ctrl: &mut C,
     plant: Params<f64>,
     t_final: f64,
     t_start: f64,
 ) -> Metrics {
     let cfg = scenario(plant, t_final, VelocitySource::True);
-    let run = run_closed_loop(ctrl, None, &cfg).expect("valid scenario");
+    let run = run_closed_loop(&mut Unobserved(ctrl), &cfg).expect("valid scenario");
     assert!(run.status.is_completed(), "{}", run.status);
     metrics_from(&run, t_start)
 }
@@ -63,8 +64,6 @@ pub fn run_true_velocities<C: Controller<f64> + ?Sized>(
 pub struct Observed {
     /// The metrics over the default window.
     pub metrics: Metrics,
-    /// Samples where the observer reported a fault.
-    pub observer_faults: usize,
     /// Whether the run completed.
     pub completed: bool,
 }
@@ -72,12 +71,13 @@ pub struct Observed {
 impl Observed {
     /// Completed, and no fault from the controller or the observer.
     pub fn clean(&self) -> bool {
-        self.completed && self.metrics.faults == 0 && self.observer_faults == 0
+        self.completed && self.metrics.faults == 0
     }
 }
 
-/// `ctrl` (in f64 or wrapped in [`F32Controller`]) on `plant` with the sliding-mode observer
-/// `obs` (of precision `T`) in the loop, started from a zero velocity estimate.
+/// `ctrl` (in f64 or f32) behind the sliding-mode observer `obs` (of the same precision) on
+/// `plant`, composed as the firmware composes them ([`ObservedController`]), started from a
+/// zero velocity estimate.
 pub fn run_observed<T, C>(
     ctrl: &mut C,
     obs: ObserverConfig<T>,
@@ -86,73 +86,19 @@ pub fn run_observed<T, C>(
 ) -> Observed
 where
     T: slidercrank_control::Real,
-    C: Controller<f64> + ?Sized,
+    C: Controller<T> + NetworkOf + Clone + Send,
 {
     let cfg = scenario(plant, t_final, VelocitySource::Observer);
-    let mut observer = ObserverIn::new(obs);
-    let run = run_closed_loop(ctrl, Some(&mut observer), &cfg).expect("valid scenario");
+    let mut oc = ObservedController::new(obs, ctrl.clone()).expect("valid observer config");
+    let run = run_closed_loop(&mut oc, &cfg).expect("valid scenario");
     Observed {
         metrics: Metrics::of_run(&run, &MetricsConfig::default()),
-        observer_faults: observer.faults,
         completed: run.status.is_completed(),
     }
 }
 
 fn to_f32(v: &Vector4<f64>) -> Vector4<f32> {
     v.map(|x| x as f32)
-}
-
-fn to_f64<T: slidercrank_control::Real>(v: &Vector4<T>) -> Vector4<f64> {
-    v.map(|x| nalgebra::try_convert::<T, f64>(x).unwrap_or(f64::NAN))
-}
-
-/// The sliding-mode observer of precision `T` as the runner drives it, counting the samples
-/// it flags with a fault. Same protocol as `presets::ObserverAdapter`: the first update after
-/// a reset returns the reset state.
-pub struct ObserverIn<T: slidercrank_control::Real> {
-    obs: SmObserver<T>,
-    /// Samples with a fault so far.
-    pub faults: usize,
-}
-
-impl<T: slidercrank_control::Real> ObserverIn<T> {
-    pub fn new(cfg: ObserverConfig<T>) -> Self {
-        ObserverIn {
-            obs: SmObserver::new(cfg).expect("valid observer config"),
-            faults: 0,
-        }
-    }
-
-    fn conv(v: &Vector4<f64>) -> Vector4<T> {
-        v.map(|x| nalgebra::convert::<f64, T>(x))
-    }
-}
-
-impl<T: slidercrank_control::Real> Observer for ObserverIn<T> {
-    fn reset_to(&mut self, q_hat: &Vector4<f64>, qd_hat: &Vector4<f64>) {
-        let q = Self::conv(q_hat);
-        self.obs
-            .reset(&q, &Self::conv(qd_hat))
-            .expect("finite reset state");
-        let _ = self.obs.update(&q, T::zero(), T::one());
-    }
-
-    fn observe(
-        &mut self,
-        q_meas: &Vector4<f64>,
-        force: f64,
-        dt: f64,
-    ) -> (Vector4<f64>, Vector4<f64>) {
-        let out = self.obs.update(
-            &Self::conv(q_meas),
-            nalgebra::convert::<f64, T>(force),
-            nalgebra::convert::<f64, T>(dt),
-        );
-        if out.fault != Fault::None {
-            self.faults += 1;
-        }
-        (to_f64(&out.q_hat), to_f64(&out.qd_hat))
-    }
 }
 
 /// A single-precision controller in the f64 runner: measurements and the sample time are
