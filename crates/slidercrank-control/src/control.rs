@@ -40,6 +40,10 @@ pub enum Fault {
     NonFiniteInput,
     /// The controller's own computation gave a non-finite value.
     NonFiniteOutput,
+    /// The observer's gates rejected the measurement (not finite, off the stroke, off the
+    /// mechanism's closure, or too far from the prediction): the estimate is the model's
+    /// prediction and the controller ran on it ([`crate::observer::Gate`]).
+    MeasurementRejected,
 }
 
 /// One controller output: the force applied to the slider and its parts.

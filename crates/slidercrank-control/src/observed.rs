@@ -13,7 +13,12 @@
 //!
 //! # Fault policy
 //!
-//! * The observer holds its last estimate on a non-finite input or result
+//! * With its gates on ([`crate::observer::Gate`], the tuned observer), the observer rejects
+//!   an implausible measurement (not finite, off the stroke, off the mechanism's closure, too
+//!   far from its prediction) and runs on its model; the controller then runs on the
+//!   prediction, and the output is flagged [`Fault::MeasurementRejected`]. After a while the
+//!   observer re-acquires from the first plausible measurement.
+//! * Without gates, the observer holds its last estimate on a non-finite input or result
 //!   ([`crate::observer`]); the controller is then not called and the last output is held,
 //!   flagged with the observer's fault.
 //! * After a non-finite *result* (finite but absurd inputs, say `1e30` rad, drove the
@@ -126,17 +131,25 @@ impl<T: Real, C: Controller<T>> ObservedController<T, C> {
             // The reset cannot fail: a non-finite measurement gives NonFiniteInput instead.
             let _ = self.observer.reset(q_measured, &Vector4::zeros());
         }
+        let rejected = est.fault == Fault::MeasurementRejected;
         let qd = match qd_given {
             Some(qd) => *qd,
-            None if est.fault != Fault::None => {
+            None if est.fault != Fault::None && !rejected => {
                 let mut out = self.last;
                 out.fault = est.fault;
                 return (est, out);
             }
             None => est.qd_hat,
         };
-        let m = Measurement { q: *q_measured, qd };
-        let out = self.controller.update(&m, reference, dt);
+        // A rejected measurement is replaced by the observer's prediction.
+        let m = Measurement {
+            q: if rejected { est.q_hat } else { *q_measured },
+            qd,
+        };
+        let mut out = self.controller.update(&m, reference, dt);
+        if rejected && out.fault == Fault::None {
+            out.fault = Fault::MeasurementRejected;
+        }
         self.last = out;
         (est, out)
     }

@@ -158,6 +158,71 @@ pub enum VelocityProjection {
     Tangent,
 }
 
+/// Plausibility gates on each measurement (the observer's fault detection).
+///
+/// A measurement is rejected when it is not finite, when the slider is outside its stroke
+/// `[0, 2 l1]` (by more than `closure`), when the slider and the crank disagree with the
+/// mechanism's closure `a = a(theta1)` by more than `closure`, or when `theta1` or `a` is
+/// further from the observer's one-sample prediction than `innovation_theta` or
+/// `innovation_a`. A rejected measurement is replaced by the prediction (the observer runs
+/// on its model alone and flags the sample); once rejections have lasted `reacquire_after`,
+/// the next measurement that passes the stroke and closure checks is accepted whatever its
+/// innovation and the observer restarts from it (keeping its velocity estimate).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gate<T> {
+    /// Whether the gates are applied (off: every finite measurement is used, a non-finite one
+    /// holds the last estimate).
+    pub enabled: bool,
+    /// Largest accepted closure error `|a - a(theta1)|` (and excursion past the stroke), m;
+    /// it must cover the model's geometric mismatch.
+    pub closure: T,
+    /// Largest accepted `|theta1 - theta1_predicted|`, rad.
+    pub innovation_theta: T,
+    /// Largest accepted `|a - a_predicted|`, m.
+    pub innovation_a: T,
+    /// How long rejections last before a measurement that passes the stroke and closure checks
+    /// is accepted whatever its innovation (re-acquisition), s.
+    pub reacquire_after: T,
+}
+
+impl<T: Real> Gate<T> {
+    /// No gates (the paper's observer).
+    pub fn off() -> Self {
+        Gate {
+            enabled: false,
+            closure: T::zero(),
+            innovation_theta: T::zero(),
+            innovation_a: T::zero(),
+            reacquire_after: T::zero(),
+        }
+    }
+
+    /// The project's gates for the paper's mechanism at 1 kHz: closure 60 mm (a tenth of the
+    /// stroke: a 5% longer rod moves `a(theta1)` by up to 30 mm), innovations 0.05 rad and
+    /// 5 mm (the one-sample prediction is good to micrometres in normal operation, the
+    /// encoder and noise settings of the scenarios stay below 2 mrad and 0.1 mm),
+    /// re-acquisition after 50 ms.
+    pub fn tuned() -> Self {
+        Gate {
+            enabled: true,
+            closure: c(0.06),
+            innovation_theta: c(0.05),
+            innovation_a: c(5e-3),
+            reacquire_after: c(0.05),
+        }
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        if self.enabled {
+            check_positive(self.closure, "gate.closure")?;
+            check_positive(self.innovation_theta, "gate.innovation_theta")?;
+            check_positive(self.innovation_a, "gate.innovation_a")?;
+            check_non_negative(self.reacquire_after, "gate.reacquire_after")?;
+        }
+        Ok(())
+    }
+}
+
 /// Observer configuration (kept apart from the state).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObserverConfig<T> {
@@ -181,6 +246,8 @@ pub struct ObserverConfig<T> {
     /// (`xhat2' = ... + dhat`), which estimates a slowly varying model error `delta` and
     /// removes the velocity bias `(lp / k1) delta` that a mismatched model leaves otherwise.
     pub ki: [T; 4],
+    /// Plausibility gates on the measurement (not in the paper: off in its preset).
+    pub gate: Gate<T>,
 }
 
 impl<T: Real> ObserverConfig<T> {
@@ -201,6 +268,7 @@ impl<T: Real> ObserverConfig<T> {
             model_term: ModelTerm::Constrained,
             projection: VelocityProjection::None,
             ki: [T::zero(); 4],
+            gate: Gate::off(),
         }
     }
 
@@ -234,6 +302,7 @@ impl<T: Real> ObserverConfig<T> {
             model_term: ModelTerm::Constrained,
             projection: VelocityProjection::Tangent,
             ki: [T::zero(); 4],
+            gate: Gate::tuned(),
         }
     }
 
@@ -272,6 +341,7 @@ impl<T: Real> ObserverConfig<T> {
             check_non_negative(self.ki[i], "ki")?;
         }
         self.switching.validate("boundary_layer")?;
+        self.gate.validate()?;
         self.model.params().validate()?;
         Ok(())
     }
@@ -326,7 +396,8 @@ pub struct ObserverOutput<T: Real> {
     pub q_hat: Vector4<T>,
     /// Velocity estimate (xhat2, or its tangent-space projection).
     pub qd_hat: Vector4<T>,
-    /// Fault status of this sample.
+    /// Fault status of this sample ([`Fault::MeasurementRejected`]: the gates rejected the
+    /// measurement and the estimate is the model's prediction).
     pub fault: Fault,
 }
 
@@ -343,6 +414,8 @@ pub struct Observer<T: Real> {
     geo_prev: Option<ChainGeometry<T>>,
     primed: bool,
     last: ObserverOutput<T>,
+    /// How long the gates have been rejecting without a break, s.
+    rejected_for: T,
 }
 
 /// Constrained forward dynamics by the null-space method: the KKT solution of
@@ -507,6 +580,7 @@ impl<T: Real> Observer<T> {
                 qd_hat: z,
                 fault: Fault::None,
             },
+            rejected_for: T::zero(),
         })
     }
 
@@ -538,6 +612,7 @@ impl<T: Real> Observer<T> {
         self.q_prev = *q0;
         self.geo_prev = None;
         self.primed = false;
+        self.rejected_for = T::zero();
         self.last = ObserverOutput {
             q_hat: *q0,
             qd_hat: *qd0,
@@ -582,9 +657,57 @@ impl<T: Real> Observer<T> {
         out
     }
 
+    /// Whether `q` passes the stroke and closure checks of the gates.
+    fn consistent(&self, q: &Vector4<T>) -> bool {
+        let g = &self.cfg.gate;
+        let a = q[3];
+        q.iter().all(|v| v.is_finite())
+            && a >= -g.closure
+            && a <= self.cfg.model.stroke() + g.closure
+            && (a - self.cfg.model.slider_position(q[0])).abs() <= g.closure
+    }
+
+    /// The one-sample prediction of the measurement: the crank angle advanced by the
+    /// estimated speed, and the chain's coordinates at that angle.
+    fn prediction(&self, dt: T) -> Vector4<T> {
+        self.cfg.model.kinematics(self.x1[0] + dt * self.x2[0]).q
+    }
+
     /// One sample: `q_measured` at `t_k`, `force` the slider force held over
-    /// `[t_{k-1}, t_k]`, `dt = t_k - t_{k-1}`. Returns the estimate at `t_k`.
+    /// `[t_{k-1}, t_k]`, `dt = t_k - t_{k-1}`. Returns the estimate at `t_k`. With the
+    /// [`Gate`]s on, an implausible measurement is replaced by the prediction and the output
+    /// flagged [`Fault::MeasurementRejected`].
     pub fn update(&mut self, q_measured: &Vector4<T>, force: T, dt: T) -> ObserverOutput<T> {
+        if !self.cfg.gate.enabled || !self.primed || !(dt.is_finite() && dt > T::zero()) {
+            return self.update_with(q_measured, force, dt);
+        }
+        let g = self.cfg.gate;
+        let pred = self.prediction(dt);
+        let consistent = self.consistent(q_measured);
+        let near = (q_measured[0] - pred[0]).abs() <= g.innovation_theta
+            && (q_measured[3] - pred[3]).abs() <= g.innovation_a;
+        if consistent && near {
+            self.rejected_for = T::zero();
+            return self.update_with(q_measured, force, dt);
+        }
+        if consistent && self.rejected_for >= g.reacquire_after {
+            // Re-acquisition: the prediction has drifted or the machine moved while the
+            // sensor was out; restart from the measurement, keeping the velocity estimate.
+            let qd = self.last.qd_hat;
+            if self.reset(q_measured, &qd).is_ok() {
+                return self.update_with(q_measured, force, dt);
+            }
+        }
+        self.rejected_for += dt;
+        let mut out = self.update_with(&pred, force, dt);
+        if out.fault == Fault::None {
+            out.fault = Fault::MeasurementRejected;
+            self.last.fault = Fault::MeasurementRejected;
+        }
+        out
+    }
+
+    fn update_with(&mut self, q_measured: &Vector4<T>, force: T, dt: T) -> ObserverOutput<T> {
         if !(q_measured.iter().all(|v| v.is_finite())
             && force.is_finite()
             && dt.is_finite()

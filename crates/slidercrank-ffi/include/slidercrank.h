@@ -66,6 +66,11 @@ typedef enum {
    last good force.
    */
   SC_STATUS_FAULT_NON_FINITE_OUTPUT = 7,
+  /*
+   Step done, with a fault: the observer's gates rejected the measurement; the force was
+   computed from the observer's prediction.
+   */
+  SC_STATUS_FAULT_MEASUREMENT_REJECTED = 8,
 } ScStatus;
 
 /*

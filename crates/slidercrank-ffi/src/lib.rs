@@ -58,6 +58,9 @@ pub enum ScStatus {
     /// Step done, with a fault: the computation gave a non-finite value. The output holds the
     /// last good force.
     FaultNonFiniteOutput = 7,
+    /// Step done, with a fault: the observer's gates rejected the measurement; the force was
+    /// computed from the observer's prediction.
+    FaultMeasurementRejected = 8,
 }
 
 /// One reference sample (what [`sc_sine_reference`] writes).
@@ -279,6 +282,7 @@ unsafe fn step<C: Controller<f32>>(
         Fault::None => ScStatus::Ok,
         Fault::NonFiniteInput => ScStatus::FaultNonFiniteInput,
         Fault::NonFiniteOutput => ScStatus::FaultNonFiniteOutput,
+        Fault::MeasurementRejected => ScStatus::FaultMeasurementRejected,
     }
 }
 

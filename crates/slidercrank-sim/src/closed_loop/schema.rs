@@ -770,6 +770,68 @@ pub const OBSERVER: Table<ObserverConfig<f64>> = &[
     },
     Setting {
         info: info(
+            "gate",
+            "",
+            SettingType::Bool,
+            Range::Any,
+            None,
+            "plausibility gates on each measurement (stroke, closure, innovation); a rejected \
+             measurement is replaced by the prediction",
+        ),
+        get: |c| f64::from(u8::from(c.gate.enabled)),
+        set: |c, v| c.gate.enabled = v != 0.0,
+    },
+    Setting {
+        info: info(
+            "gate_closure",
+            "m",
+            SettingType::Float,
+            Range::Positive,
+            None,
+            "largest accepted closure error |a - a(theta1)| (and excursion past the stroke)",
+        ),
+        get: |c| c.gate.closure,
+        set: |c, v| c.gate.closure = v,
+    },
+    Setting {
+        info: info(
+            "gate_theta",
+            "rad",
+            SettingType::Float,
+            Range::Positive,
+            None,
+            "largest accepted distance of theta1 from the one-sample prediction",
+        ),
+        get: |c| c.gate.innovation_theta,
+        set: |c, v| c.gate.innovation_theta = v,
+    },
+    Setting {
+        info: info(
+            "gate_a",
+            "m",
+            SettingType::Float,
+            Range::Positive,
+            None,
+            "largest accepted distance of a from the one-sample prediction",
+        ),
+        get: |c| c.gate.innovation_a,
+        set: |c, v| c.gate.innovation_a = v,
+    },
+    Setting {
+        info: info(
+            "gate_reacquire",
+            "s",
+            SettingType::Float,
+            Range::NonNegative,
+            None,
+            "how long rejections last before a measurement that passes the stroke and closure \
+             checks is accepted whatever its distance from the prediction",
+        ),
+        get: |c| c.gate.reacquire_after,
+        set: |c, v| c.gate.reacquire_after = v,
+    },
+    Setting {
+        info: info(
             "model_term",
             "",
             SettingType::Choice(MODEL_TERMS),

@@ -35,15 +35,21 @@ fn quantize_rounds_to_resolution() {
 fn config_errors_name_the_setting() {
     let mut c = ClosedLoopConfig::paper();
     c.dt = 0.0;
-    assert_eq!(c.validate(), Err(ClosedLoopError::OutOfRange("dt")));
+    assert_eq!(
+        c.validate(),
+        Err(ClosedLoopError::Setting("dt", "must be > 0"))
+    );
     let mut c = ClosedLoopConfig::paper();
     c.noise_std[3] = f64::NAN;
-    assert_eq!(c.validate(), Err(ClosedLoopError::NonFinite("noise_std")));
+    assert_eq!(
+        c.validate(),
+        Err(ClosedLoopError::Setting("noise_std", "must be finite"))
+    );
     let mut c = ClosedLoopConfig::paper();
     c.force_limit = Some(-1.0);
     assert_eq!(
         c.validate(),
-        Err(ClosedLoopError::OutOfRange("force_limit"))
+        Err(ClosedLoopError::Setting("force_limit", "must be > 0"))
     );
     let mut c = ClosedLoopConfig::paper();
     c.t_final = 1e-5;

@@ -29,7 +29,7 @@ fn another(info: &Info, now: f64) -> f64 {
         SettingType::Bool => 1.0 - now,
         SettingType::Choice(c) => ((now as usize + 1) % c.len()) as f64,
         SettingType::Float => {
-            if now > 0.0 && now.is_finite() {
+            if now > 0.0 && now < 1e100 {
                 now * 1.37
             } else {
                 0.73
