@@ -167,7 +167,9 @@ pub enum VelocityProjection {
 /// `innovation_a`. A rejected measurement is replaced by the prediction (the observer runs
 /// on its model alone and flags the sample); once rejections have lasted `reacquire_after`,
 /// the next measurement that passes the stroke and closure checks is accepted whatever its
-/// innovation and the observer restarts from it (keeping its velocity estimate).
+/// innovation, provided it agrees with the measurement before it (so that an alternating
+/// glitch is not taken for the machine), and the observer restarts from it (keeping its
+/// velocity estimate).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gate<T> {
     /// Whether the gates are applied (off: every finite measurement is used, a non-finite one
@@ -416,6 +418,8 @@ pub struct Observer<T: Real> {
     last: ObserverOutput<T>,
     /// How long the gates have been rejecting without a break, s.
     rejected_for: T,
+    /// The last measurement given (re-acquisition asks two in a row to agree).
+    raw_prev: Vector4<T>,
 }
 
 /// Constrained forward dynamics by the null-space method: the KKT solution of
@@ -581,6 +585,7 @@ impl<T: Real> Observer<T> {
                 fault: Fault::None,
             },
             rejected_for: T::zero(),
+            raw_prev: z,
         })
     }
 
@@ -613,6 +618,7 @@ impl<T: Real> Observer<T> {
         self.geo_prev = None;
         self.primed = false;
         self.rejected_for = T::zero();
+        self.raw_prev = *q0;
         self.last = ObserverOutput {
             q_hat: *q0,
             qd_hat: *qd0,
@@ -684,13 +690,17 @@ impl<T: Real> Observer<T> {
         let g = self.cfg.gate;
         let pred = self.prediction(dt);
         let consistent = self.consistent(q_measured);
-        let near = (q_measured[0] - pred[0]).abs() <= g.innovation_theta
-            && (q_measured[3] - pred[3]).abs() <= g.innovation_a;
-        if consistent && near {
+        let near = |p: &Vector4<T>| {
+            (q_measured[0] - p[0]).abs() <= g.innovation_theta
+                && (q_measured[3] - p[3]).abs() <= g.innovation_a
+        };
+        let steady = near(&self.raw_prev);
+        self.raw_prev = *q_measured;
+        if consistent && near(&pred) {
             self.rejected_for = T::zero();
             return self.update_with(q_measured, force, dt);
         }
-        if consistent && self.rejected_for >= g.reacquire_after {
+        if consistent && steady && self.rejected_for >= g.reacquire_after {
             // Re-acquisition: the prediction has drifted or the machine moved while the
             // sensor was out; restart from the measurement, keeping the velocity estimate.
             let qd = self.last.qd_hat;
