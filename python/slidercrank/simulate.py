@@ -613,7 +613,9 @@ class SimulationResult:
 
     def plot(self, ax: Sequence[Axes] | None = None) -> list[Line2D]:
         """Plots e4 (mm), the slider position with its reference, and F1 on three axes
-        (new figure when ``ax`` is None); returns the line handles."""
+        (new figure when ``ax`` is None); returns the line handles. Samples with an injected
+        sensor fault are shaded red, samples in fault (a rejected measurement, a held
+        output) grey."""
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -632,9 +634,24 @@ class SimulationResult:
         ax[2].set_ylabel("F1 [N]")
         ax[2].set_xlabel("t [s]")
         for a in ax[:3]:
+            _shade(a, self.t, self.dt, self.sensor_fault, "tab:red", 0.15)
+            _shade(a, self.t, self.dt, self.fault != 0, "0.5", 0.15)
             a.grid(True, alpha=0.3)
             a.legend(loc="upper right", fontsize=8)
         return lines
+
+
+def _intervals(flags: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """The runs of ``True`` in ``flags`` as ``(first, last + 1)`` index pairs."""
+    f = np.concatenate(([False], np.asarray(flags, dtype=bool), [False]))
+    edges = np.flatnonzero(np.diff(f.astype(np.int8)))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def _shade(ax: Axes, t: FloatArray, dt: float, flags: NDArray[np.bool_], color: str, alpha: float) -> None:
+    """Shades the intervals where ``flags`` holds (each sample covers ``[t_k, t_k + dt)``)."""
+    for i, j in _intervals(flags):
+        ax.axvspan(t[i], t[j - 1] + dt, color=color, alpha=alpha, lw=0)
 
 
 def _resolve_preset(own: Any, preset: str | None) -> str:

@@ -579,7 +579,7 @@ pub(crate) fn run_to_dict<'py>(
     }
     let m = PyDict::new(py);
     for (k, v) in metrics.fields() {
-        if k == "samples" || k == "faults" {
+        if k == "samples" || k == "faults" || k == "sensor_faults" {
             m.set_item(k, v as u64)?;
         } else {
             m.set_item(k, v)?;

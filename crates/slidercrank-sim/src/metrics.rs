@@ -88,6 +88,14 @@ pub struct Metrics {
     pub saturation_fraction: f64,
     /// Samples (whole run) with a controller fault.
     pub faults: usize,
+    /// The longest stretch of consecutive samples in fault (whole run), s.
+    pub longest_fault: f64,
+    /// Samples (whole run) whose measurement an injected sensor fault corrupted.
+    pub sensor_faults: usize,
+    /// Time from the last sample with an injected sensor fault until `|e4|` stays below twice
+    /// its largest value between 0.5 s and the first such sample, s (NaN without sensor faults;
+    /// the rest of the run if it never does).
+    pub recovery: f64,
 }
 
 /// The signals the measures need, as slices of equal length (sample times `t` ascending).
@@ -204,6 +212,9 @@ impl Metrics {
             chattering: total_variation_rate(&s.t[w.clone()], &s.force[w.clone()]),
             saturation_fraction,
             faults: s.fault.iter().filter(|&&f| f != 0).count(),
+            longest_fault: 0.0,
+            sensor_faults: 0,
+            recovery: f64::NAN,
         }
     }
 
@@ -214,7 +225,7 @@ impl Metrics {
             |f: fn(&crate::closed_loop::Sample) -> f64| -> Vec<f64> { run.signal(f).collect() };
         let saturated: Vec<bool> = run.signal(|s| s.saturated).collect();
         let fault: Vec<u8> = run.signal(|s| s.fault).collect();
-        Metrics::from_signals(
+        let mut m = Metrics::from_signals(
             &Signals {
                 t: &col(|s| s.t),
                 e4: &col(|s| s.e4),
@@ -227,11 +238,34 @@ impl Metrics {
                 fault: &fault,
             },
             cfg,
-        )
+        );
+        let (mut longest, mut now) = (0usize, 0usize);
+        for &f in &fault {
+            now = if f != 0 { now + 1 } else { 0 };
+            longest = longest.max(now);
+        }
+        m.longest_fault = longest as f64 * run.dt;
+        let flagged = || run.samples.iter().filter(|s| s.sensor_fault);
+        m.sensor_faults = flagged().count();
+        if let (Some(first), Some(last)) = (flagged().next(), flagged().last()) {
+            let before = run
+                .samples
+                .iter()
+                .filter(|s| s.t >= 0.5 && s.t < first.t)
+                .fold(0.0f64, |a, s| a.max(s.e4.abs()));
+            let bad_until = run
+                .samples
+                .iter()
+                .filter(|s| s.t > last.t && s.e4.abs() >= 2.0 * before)
+                .map(|s| s.t)
+                .fold(last.t, f64::max);
+            m.recovery = bad_until - last.t;
+        }
+        m
     }
 
     /// Names and values, in a fixed order (for tables and the Python dict).
-    pub fn fields(&self) -> [(&'static str, f64); 12] {
+    pub fn fields(&self) -> [(&'static str, f64); 15] {
         [
             ("samples", self.samples as f64),
             ("rms_e4", self.rms_e4),
@@ -245,6 +279,9 @@ impl Metrics {
             ("chattering", self.chattering),
             ("saturation_fraction", self.saturation_fraction),
             ("faults", self.faults as f64),
+            ("longest_fault", self.longest_fault),
+            ("sensor_faults", self.sensor_faults as f64),
+            ("recovery", self.recovery),
         ]
     }
 }

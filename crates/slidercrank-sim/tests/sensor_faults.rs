@@ -9,6 +9,7 @@ use slidercrank_sim::closed_loop::presets::{
     run_scenario, ControllerKind, ControllerSpec, Preset, Scenario,
 };
 use slidercrank_sim::closed_loop::{Channel, ClosedLoopConfig, FaultKind, SensorFault};
+use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
 /// The burst starts here, s: the window before it spans a full period of the reference.
 const START: f64 = 3.0;
@@ -46,22 +47,11 @@ fn burst(kind: ControllerKind, fault: FaultKind, samples: usize) -> Outcome {
     };
     let rec = run_scenario(&s).expect("valid scenario");
     let case = format!("{} {} x{samples}", kind.name(), fault.name());
-    let pre = rec
-        .samples
-        .iter()
-        .filter(|x| x.t >= 0.5 && x.t < START - dt)
-        .fold(0.0f64, |m, x| m.max(x.e4.abs()));
-    let end = START + duration;
-    let last_bad = rec
-        .samples
-        .iter()
-        .filter(|x| x.t > end && x.e4.abs() >= 2.0 * pre)
-        .map(|x| x.t)
-        .fold(end, f64::max);
+    let m = Metrics::of_run(&rec, &MetricsConfig::default());
     Outcome {
         case,
-        recovery: last_bad - end,
-        flagged: rec.samples.iter().filter(|x| x.sensor_fault).count(),
+        recovery: m.recovery,
+        flagged: m.sensor_faults,
         faulted: rec
             .samples
             .iter()
@@ -88,10 +78,7 @@ fn every_controller_recovers_from_every_burst() {
             }
         }
     }
-    let out: Vec<Outcome> = cases
-        .par_iter()
-        .map(|&(k, f, n)| burst(k, f, n))
-        .collect();
+    let out: Vec<Outcome> = cases.par_iter().map(|&(k, f, n)| burst(k, f, n)).collect();
     let mut failed = Vec::new();
     for (o, &(_, f, n)) in out.iter().zip(&cases) {
         println!(
@@ -101,12 +88,18 @@ fn every_controller_recovers_from_every_burst() {
         assert_eq!(o.flagged, n, "{}: the record shows the burst", o.case);
         // Values the gates see as implausible are flagged as faults on every sample; a
         // dropout (the last value held) or a freeze only once it has moved off the prediction.
-        if matches!(f, FaultKind::Zero | FaultKind::DropoutNan | FaultKind::Spike(_)) {
+        if matches!(
+            f,
+            FaultKind::Zero | FaultKind::DropoutNan | FaultKind::Spike(_)
+        ) {
             assert_eq!(o.faulted, n, "{}: every bad sample in fault", o.case);
         }
         if !(o.completed && o.recovery <= BOUND) {
             failed.push(format!("{} ({:.3} s)", o.case, o.recovery));
         }
     }
-    assert!(failed.is_empty(), "not recovered within {BOUND} s: {failed:?}");
+    assert!(
+        failed.is_empty(),
+        "not recovered within {BOUND} s: {failed:?}"
+    );
 }
