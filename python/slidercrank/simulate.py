@@ -801,6 +801,7 @@ def simulate(
     rtol: float | None = None,
     atol: float | None = None,
     sensor_faults: Sequence[SensorFault] | None = None,
+    delay: int | None = None,
     label: str = "",
 ) -> SimulationResult:
     """Runs one closed loop and returns its record and metrics.
@@ -864,6 +865,9 @@ def simulate(
     sensor_faults : list of SensorFault, optional
         Faults injected into the measurement the controller sees (never into the plant):
         dropouts, a frozen sensor, bias, drift, spikes, zeros, a stuck value.
+    delay : int, optional
+        Computation delay in samples (default 0): the force computed from sample ``k`` is
+        applied from sample ``k + delay`` on (the actuator holds 0 N before the first).
     label : str
         A label carried into the result.
 

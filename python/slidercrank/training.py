@@ -591,9 +591,9 @@ class HybridTraining:
         )
 
 
-#: Output scale of the tuned network, N per unit (``TUNED_OUTPUT_SCALE`` of the control
-#: crate; ``teacher_data(inputs="tuned")`` divides by it).
-_OUTPUT_SCALE = 10.0
+#: Output scale of the tuned network, N per unit: the tuned hybrid's ``output_scale``, read
+#: from the Rust schema (``teacher_data(inputs="tuned")`` divides by it).
+_OUTPUT_SCALE = float(_native.closed_loop_schema()["values"]["tuned"]["hybrid"]["output_scale"])
 
 
 def initial_network(seed: int = 7, d_min: float = 1e-3) -> SRWNN:

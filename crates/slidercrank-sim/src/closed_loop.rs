@@ -136,7 +136,13 @@ pub struct ClosedLoopConfig {
     pub divergence_speed: f64,
     /// Faults injected into the measurement the controller sees ([`SensorFault`]).
     pub sensor_faults: Vec<SensorFault>,
+    /// Computation delay in samples: the force computed from sample `k` is applied over
+    /// `[t_{k+d}, t_{k+d+1})` (0 up to [`MAX_DELAY`]; before that the actuator holds 0 N).
+    pub delay: u64,
 }
+
+/// The longest computation delay a run models, samples.
+pub const MAX_DELAY: u64 = 100;
 
 impl ClosedLoopConfig {
     /// The paper's scenario (spec): 10 s at 1 kHz on the nominal plant, no noise, no limit,
@@ -163,6 +169,7 @@ impl ClosedLoopConfig {
             divergence_bound: 0.5,
             divergence_speed: 1000.0,
             sensor_faults: Vec::new(),
+            delay: 0,
         }
     }
 
@@ -216,6 +223,9 @@ impl ClosedLoopConfig {
             .validate("disturbance_force", self.steps())?;
         for f in &self.sensor_faults {
             f.validate()?;
+        }
+        if self.delay > MAX_DELAY {
+            return Err(ClosedLoopError::OutOfRange("delay"));
         }
         Ok(())
     }
@@ -646,6 +656,8 @@ pub fn run_closed_loop_until(
     let qd0 = Vector4::from(cfg.observer_qd0);
     let mut faults = sensor_faults::Injector::new(&cfg.sensor_faults);
     let mut last_force = 0.0;
+    // The forces computed but not applied yet (a delay line, allocated once).
+    let mut pending = std::collections::VecDeque::with_capacity(cfg.delay as usize + 1);
 
     for k in 0..n {
         if k % CANCEL_CHECK_SAMPLES == CANCEL_CHECK_SAMPLES - 1 && cancelled() {
@@ -702,6 +714,14 @@ pub fn run_closed_loop_until(
         if force.abs() > limit {
             force = force.clamp(-limit, limit);
             saturated = true;
+        }
+        if cfg.delay > 0 {
+            pending.push_back(force);
+            force = if pending.len() > cfg.delay as usize {
+                pending.pop_front().unwrap_or(0.0)
+            } else {
+                0.0
+            };
         }
         let e4 = r_true.a - q[3];
         let (load, dist) = (cfg.load_torque.at(k), cfg.disturbance_force.at(k));

@@ -383,3 +383,50 @@ fn crank_reference_from_the_nominal_geometry() {
     let run = run_closed_loop(&mut Unobserved(&mut spy), &cfg).unwrap();
     assert_eq!(spy.0, run.signal(|s| s.theta1_d).collect::<Vec<_>>());
 }
+
+/// Commands 1 N, 2 N, 3 N, ... (one more each sample).
+struct Counter(f64);
+
+impl Controller<f64> for Counter {
+    fn update(
+        &mut self,
+        _m: &Measurement<f64>,
+        _r: &ReferenceSample<f64>,
+        _dt: f64,
+    ) -> ControlOutput<f64> {
+        self.0 += 1.0;
+        ControlOutput {
+            force: self.0,
+            u_smc: self.0,
+            ..Default::default()
+        }
+    }
+    fn reset(&mut self) {
+        self.0 = 0.0;
+    }
+}
+
+/// With a computation delay of d samples the force computed at sample k is applied at k + d.
+#[test]
+fn computation_delay_shifts_the_applied_force() {
+    for d in [0u64, 1, 3] {
+        let mut cfg = short(0.05);
+        cfg.delay = d;
+        let run = run_closed_loop(&mut Unobserved(Counter(0.0)), &cfg).unwrap();
+        for (k, s) in run.samples.iter().enumerate() {
+            let want = if k >= d as usize {
+                (k - d as usize + 1) as f64
+            } else {
+                0.0
+            };
+            assert_eq!(s.force, want, "delay {d}, sample {k}");
+            assert_eq!(s.u_smc, (k + 1) as f64);
+        }
+    }
+    let mut cfg = short(0.05);
+    cfg.delay = 101;
+    assert_eq!(
+        run_closed_loop(&mut Unobserved(Counter(0.0)), &cfg).unwrap_err(),
+        ClosedLoopError::OutOfRange("delay")
+    );
+}

@@ -970,6 +970,24 @@ macro_rules! run_float {
 
 /// The settings of a run, in the order Python documents them.
 pub const RUN: &[RunSetting] = &[
+    RunSetting {
+        info: info(
+            "delay",
+            "samples",
+            SettingType::Float,
+            Range::Any,
+            None,
+            "computation delay: the force computed from sample k is applied from sample k + delay \
+             (0: in the same sample; at most 100)",
+        ),
+        ty: RunType::Count,
+        get: |c| Some(RunValue::Count(c.delay)),
+        set: |c, v| {
+            if let RunValue::Count(n) = v {
+                c.delay = n;
+            }
+        },
+    },
     run_float!("t_final", "s", Positive, "duration of the run", |c| c
         .t_final),
     run_float!("dt", "s", Positive, "controller sample time", |c| c.dt),
