@@ -26,11 +26,11 @@ use slidercrank_control::srwnn::{SrwnnConfig, Weights};
 use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
 
 use super::controller::{LoopController, NetworkOf};
-use super::network::{check_hybrid_network, hybrid_input_spec, SrwnnWeights};
+use super::network::{check_hybrid_network, SrwnnWeights};
 use super::schema::{self, HybridSettings, Info, SettingError, Table, WNN_NW};
 use super::{run_closed_loop_until, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun};
 
-pub use slidercrank_control::hybrid::{TUNED_NI, TUNED_NW, TUNED_OUTPUT_SCALE, TUNED_WEIGHTS};
+use slidercrank_control::hybrid::{TUNED_NI, TUNED_NW};
 
 /// The controllers the runner knows by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -450,6 +450,21 @@ fn build<K: ControllerPreset>(
     K::build(cfg, obs)
 }
 
+/// Calls the generic function `$f::<K>($args)` with the [`ControllerPreset`] `K` of `$kind`:
+/// the one place a kind is mapped to its implementation.
+macro_rules! dispatch {
+    ($kind:expr, $f:ident($($arg:expr),*)) => {
+        match $kind {
+            ControllerKind::Hybrid => $f::<HybridPreset>($($arg),*),
+            ControllerKind::Smc => $f::<SmcPreset>($($arg),*),
+            ControllerKind::ComputedTorque => $f::<ComputedTorquePreset>($($arg),*),
+            ControllerKind::ComputedTorqueFull => $f::<ComputedTorqueFullPreset>($($arg),*),
+            ControllerKind::Wnn => $f::<WnnPreset>($($arg),*),
+            ControllerKind::Pid => $f::<PidPreset>($($arg),*),
+        }
+    };
+}
+
 /// Builds the composition (observer + controller) of `spec` on the nominal model `nominal`,
 /// with the actuator limit `force_limit` (see [`configure`]).
 pub fn build_controller(
@@ -457,28 +472,16 @@ pub fn build_controller(
     nominal: &Params<f64>,
     force_limit: Option<f64>,
 ) -> Result<BoxedLoop, ClosedLoopError> {
-    match spec.kind {
-        ControllerKind::Hybrid => build::<HybridPreset>(spec, nominal, force_limit),
-        ControllerKind::Smc => build::<SmcPreset>(spec, nominal, force_limit),
-        ControllerKind::ComputedTorque => build::<ComputedTorquePreset>(spec, nominal, force_limit),
-        ControllerKind::ComputedTorqueFull => {
-            build::<ComputedTorqueFullPreset>(spec, nominal, force_limit)
-        }
-        ControllerKind::Wnn => build::<WnnPreset>(spec, nominal, force_limit),
-        ControllerKind::Pid => build::<PidPreset>(spec, nominal, force_limit),
-    }
+    dispatch!(spec.kind, build(spec, nominal, force_limit))
+}
+
+fn infos_of<K: ControllerPreset>() -> Vec<&'static Info> {
+    K::infos()
 }
 
 /// The settings of a kind (its controller's; the observer's are [`schema::OBSERVER`]).
 pub fn settings_of_kind(kind: ControllerKind) -> Vec<&'static Info> {
-    match kind {
-        ControllerKind::Hybrid => HybridPreset::infos(),
-        ControllerKind::Smc => SmcPreset::infos(),
-        ControllerKind::ComputedTorque => ComputedTorquePreset::infos(),
-        ControllerKind::ComputedTorqueFull => ComputedTorqueFullPreset::infos(),
-        ControllerKind::Wnn => WnnPreset::infos(),
-        ControllerKind::Pid => PidPreset::infos(),
-    }
+    dispatch!(kind, infos_of())
 }
 
 fn values_of<K: ControllerPreset>(preset: Preset) -> Vec<(&'static str, f64)> {
@@ -492,14 +495,7 @@ fn values_of<K: ControllerPreset>(preset: Preset) -> Vec<(&'static str, f64)> {
 /// Each setting's value in a preset (on the paper's mechanism), in table order; the observer's
 /// with the prefix `observer.`.
 pub fn preset_values(kind: ControllerKind, preset: Preset) -> Vec<(String, f64)> {
-    let own = match kind {
-        ControllerKind::Hybrid => values_of::<HybridPreset>(preset),
-        ControllerKind::Smc => values_of::<SmcPreset>(preset),
-        ControllerKind::ComputedTorque => values_of::<ComputedTorquePreset>(preset),
-        ControllerKind::ComputedTorqueFull => values_of::<ComputedTorqueFullPreset>(preset),
-        ControllerKind::Wnn => values_of::<WnnPreset>(preset),
-        ControllerKind::Pid => values_of::<PidPreset>(preset),
-    };
+    let own = dispatch!(kind, values_of(preset));
     let obs = observer_preset(preset, SliderCrank::paper());
     own.into_iter()
         .map(|(n, v)| (n.to_owned(), v))
@@ -509,11 +505,6 @@ pub fn preset_values(kind: ControllerKind, preset: Preset) -> Vec<(String, f64)>
                 .map(|s| (format!("observer.{}", s.info.name), (s.get)(&obs))),
         )
         .collect()
-}
-
-/// The input spec of the hybrid's preset (its name and number of inputs).
-pub fn hybrid_inputs(preset: Preset) -> (&'static str, usize) {
-    hybrid_input_spec(preset)
 }
 
 /// One closed-loop scenario: a controller (and the observer of its preset) on a nominal model,
