@@ -164,7 +164,8 @@ pub enum VelocityProjection {
 /// `[0, 2 l1]` (by more than `closure`), when the slider and the crank disagree with the
 /// mechanism's closure `a = a(theta1)` by more than `closure`, or when `theta1` or `a` is
 /// further from the observer's one-sample prediction than `innovation_theta` or
-/// `innovation_a`. A rejected measurement is replaced by the prediction (the observer runs
+/// `innovation_a` (the prediction: `xhat1 + dt xhat2`). A rejected measurement is replaced by
+/// the prediction (the observer runs
 /// on its model alone and flags the sample); once rejections have lasted `reacquire_after`,
 /// the next measurement that passes the stroke and closure checks is accepted whatever its
 /// innovation, provided it agrees with the measurement before it (so that an alternating
@@ -185,6 +186,9 @@ pub struct Gate<T> {
     /// How long rejections last before a measurement that passes the stroke and closure checks
     /// is accepted whatever its innovation (re-acquisition), s.
     pub reacquire_after: T,
+    /// How long after a (re)start the innovation gates wait before they apply, s: until the
+    /// observer has converged its prediction is no measure of a measurement.
+    pub arm_after: T,
 }
 
 impl<T: Real> Gate<T> {
@@ -196,6 +200,7 @@ impl<T: Real> Gate<T> {
             innovation_theta: T::zero(),
             innovation_a: T::zero(),
             reacquire_after: T::zero(),
+            arm_after: T::zero(),
         }
     }
 
@@ -203,7 +208,10 @@ impl<T: Real> Gate<T> {
     /// stroke: a 5% longer rod moves `a(theta1)` by up to 30 mm), innovations 0.05 rad and
     /// 5 mm (the one-sample prediction is good to micrometres in normal operation, the
     /// encoder and noise settings of the scenarios stay below 2 mrad and 0.1 mm),
-    /// re-acquisition after 50 ms.
+    /// re-acquisition after 50 ms, innovation gates armed 0.2 s after a start (ten time
+    /// constants `1 / wn` of the tuned observer: from a zero velocity estimate at the
+    /// reference's 0.75 m/s the position estimate lags the measurement by `v / lp = 7.5 mm`
+    /// at first).
     pub fn tuned() -> Self {
         Gate {
             enabled: true,
@@ -211,6 +219,7 @@ impl<T: Real> Gate<T> {
             innovation_theta: c(0.05),
             innovation_a: c(5e-3),
             reacquire_after: c(0.05),
+            arm_after: c(0.2),
         }
     }
 
@@ -220,6 +229,7 @@ impl<T: Real> Gate<T> {
             check_positive(self.innovation_theta, "gate.innovation_theta")?;
             check_positive(self.innovation_a, "gate.innovation_a")?;
             check_non_negative(self.reacquire_after, "gate.reacquire_after")?;
+            check_non_negative(self.arm_after, "gate.arm_after")?;
         }
         Ok(())
     }
@@ -420,6 +430,8 @@ pub struct Observer<T: Real> {
     rejected_for: T,
     /// The last measurement given (re-acquisition asks two in a row to agree).
     raw_prev: Vector4<T>,
+    /// Time since the last (re)start, s (saturates once the innovation gates are armed).
+    running_for: T,
 }
 
 /// Constrained forward dynamics by the null-space method: the KKT solution of
@@ -586,6 +598,7 @@ impl<T: Real> Observer<T> {
             },
             rejected_for: T::zero(),
             raw_prev: z,
+            running_for: T::zero(),
         })
     }
 
@@ -619,6 +632,7 @@ impl<T: Real> Observer<T> {
         self.primed = false;
         self.rejected_for = T::zero();
         self.raw_prev = *q0;
+        self.running_for = T::zero();
         self.last = ObserverOutput {
             q_hat: *q0,
             qd_hat: *qd0,
@@ -673,10 +687,11 @@ impl<T: Real> Observer<T> {
             && (a - self.cfg.model.slider_position(q[0])).abs() <= g.closure
     }
 
-    /// The one-sample prediction of the measurement: the crank angle advanced by the
-    /// estimated speed, and the chain's coordinates at that angle.
+    /// The one-sample prediction of the measurement: each coordinate of the estimate advanced
+    /// by its estimated rate (the observer's own estimate of every coordinate, so that a
+    /// mismatch of the model's geometry does not count against a measurement).
     fn prediction(&self, dt: T) -> Vector4<T> {
-        self.cfg.model.kinematics(self.x1[0] + dt * self.x2[0]).q
+        self.x1 + self.x2 * dt
     }
 
     /// One sample: `q_measured` at `t_k`, `force` the slider force held over
@@ -696,7 +711,11 @@ impl<T: Real> Observer<T> {
         };
         let steady = near(&self.raw_prev);
         self.raw_prev = *q_measured;
-        if consistent && near(&pred) {
+        let armed = self.running_for >= g.arm_after;
+        if !armed {
+            self.running_for += dt;
+        }
+        if consistent && (!armed || near(&pred)) {
             self.rejected_for = T::zero();
             return self.update_with(q_measured, force, dt);
         }

@@ -103,3 +103,49 @@ fn every_controller_recovers_from_every_burst() {
         "not recovered within {BOUND} s: {failed:?}"
     );
 }
+
+/// No false alarms: without sensor faults the gates reject nothing, on every tuned controller,
+/// from the start (zero velocity estimate), with model mismatch, noise and encoders.
+#[test]
+fn the_gates_reject_no_good_measurement() {
+    let mut cases = Vec::new();
+    for kind in ControllerKind::ALL {
+        for case in 0..5 {
+            cases.push((kind, case));
+        }
+    }
+    let bad: Vec<String> = cases
+        .par_iter()
+        .filter_map(|&(kind, case)| {
+            let mut run = ClosedLoopConfig::paper();
+            run.t_final = 4.0;
+            match case {
+                1 => run.plant_params = Params::paper().scaled_inertia(1.3),
+                2 => run.noise_std = [0.0, 0.0, 0.0, 1e-5],
+                3 => {
+                    run.quant_rad = std::f64::consts::TAU / 4096.0;
+                    run.quant_m = 1e-5;
+                    run.noise_std = [0.0, 0.0, 0.0, 2e-5];
+                }
+                4 => {
+                    run.plant_params = Params {
+                        l2: Params::<f64>::paper().l2 * 1.05,
+                        ..Params::paper()
+                    }
+                }
+                _ => {}
+            }
+            let s = Scenario {
+                label: String::new(),
+                controller: ControllerSpec::new(kind, Preset::Tuned),
+                nominal: Params::paper(),
+                run,
+            };
+            let rec = run_scenario(&s).expect("valid scenario");
+            let faults = rec.samples.iter().filter(|x| x.fault != 0).count();
+            (faults > 0 || !rec.status.is_completed())
+                .then(|| format!("{} case {case}: {faults} faults, {}", kind.name(), rec.status))
+        })
+        .collect();
+    assert!(bad.is_empty(), "{bad:?}");
+}

@@ -832,6 +832,18 @@ pub const OBSERVER: Table<ObserverConfig<f64>> = &[
     },
     Setting {
         info: info(
+            "gate_arm",
+            "s",
+            SettingType::Float,
+            Range::NonNegative,
+            None,
+            "how long after a (re)start the distance-from-prediction gates wait before they apply",
+        ),
+        get: |c| c.gate.arm_after,
+        set: |c, v| c.gate.arm_after = v,
+    },
+    Setting {
+        info: info(
             "model_term",
             "",
             SettingType::Choice(MODEL_TERMS),
