@@ -201,8 +201,10 @@ def test_tuned_network_is_the_tuned_hybrids() -> None:
     net = sc.SRWNN.tuned()
     assert (net.n_inputs, net.n_wavelons) == (5, 8)
     # The shipped constant (tuned_weights.rs, written by slidercrank train-hybrid).
-    src = (Path(__file__).resolve().parents[1] / "crates/slidercrank-control/src/hybrid/"
-           "tuned_weights.rs").read_text()
+    src = (
+        Path(__file__).resolve().parents[1] / "crates/slidercrank-control/src/hybrid/"
+        "tuned_weights.rs"
+    ).read_text()
     body = re.split(r"=\s+Weights \{", src)[1]
     np.testing.assert_array_equal(
         net.weights, [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", body)]
@@ -216,14 +218,20 @@ def test_tuned_network_is_the_tuned_hybrids() -> None:
 
     fam = training.reference_family(n=3, seed=training.VALIDATION_SEED, t_final=3.0)
     x, y = sc.teacher_data(
-        reference=[m.reference for m in fam], runs=3, t_final=3.0, seed=2,
-        theta0_offset=0.0, omega0_offset=0.0, noise_std=[0, 0, 0, 1e-5],
+        reference=[m.reference for m in fam],
+        runs=3,
+        t_final=3.0,
+        seed=2,
+        theta0_offset=0.0,
+        omega0_offset=0.0,
+        noise_std=[0, 0, 0, 1e-5],
     )
     err = np.sqrt(2 * net.evaluate(x[:, 500:], y[:, 500:]))
     ratio = err / np.sqrt(np.mean(y[:, 500:] ** 2))
     assert ratio < 0.5, ratio
     untrained = sc.SRWNN(5, 8, seed=1)
     assert np.sqrt(np.mean((untrained.run(x[0]) - y[0]) ** 2)) > 0.8 * np.sqrt(np.mean(y[0] ** 2))
+
 
 if __name__ == "__main__":
     if sys.argv[1:] == ["--write-fixtures"]:

@@ -286,7 +286,9 @@ __all__ += ["MultiSine", "PointToPoint", "SampledReference", "Sine"]
 class Sine:
     """a_d(t) = offset + amplitude sin(omega t) (m; the default is the paper's)."""
 
-    def __new__(cls, offset: float = 0.3, amplitude: float = 0.3, omega: float = 2.5133) -> Sine: ...
+    def __new__(
+        cls, offset: float = 0.3, amplitude: float = 0.3, omega: float = 2.5133
+    ) -> Sine: ...
     @property
     def offset(self) -> float: ...
     @property

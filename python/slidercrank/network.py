@@ -30,9 +30,7 @@ from slidercrank import _native
 __all__ = ["GROUPS", "INPUT_SPECS", "SRWNN", "teacher_data", "train"]
 
 #: A slider reference of the closed loop (any of the four reference classes).
-ReferenceLike = (
-    _native.Sine | _native.PointToPoint | _native.MultiSine | _native.SampledReference
-)
+ReferenceLike = _native.Sine | _native.PointToPoint | _native.MultiSine | _native.SampledReference
 _REFERENCE_TYPES = (
     _native.Sine,
     _native.PointToPoint,

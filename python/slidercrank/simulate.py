@@ -906,4 +906,3 @@ def _with_defaults(doc: str) -> str:
 
 if simulate.__doc__ is not None:
     simulate.__doc__ = _with_defaults(simulate.__doc__)
-
