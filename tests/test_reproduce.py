@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from slidercrank.cli import main
-from slidercrank.reproduce import CONTROLLERS, PLANTS, POOR_TRACKING_RMS_E4, reproduce
+from slidercrank.reproduce import (
+    CONTROLLERS,
+    PLANT_TEXT,
+    PLANTS,
+    POOR_TRACKING_RMS_E4,
+    reproduce,
+)
 
 LABELS = dict(CONTROLLERS)
 
@@ -85,7 +91,7 @@ def test_reproduce_cli_both(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
             kinds.append("poor")
         else:
             assert not any("tracks with RMS e4" in x or "diverged" in x for x in said), said
-    # With the paper preset, 4 s are enough for both (README: divergence from 2.8 s on, and
+    # With the paper preset, 4 s are enough for both (docs/results.md: divergence from 2.8 s on, and
     # errors of tens of mm before it), so neither branch above is vacuous.
     assert "stopped" in kinds and "poor" in kinds, kinds
 
@@ -99,8 +105,8 @@ def test_reproduce_bad_arguments(tmp_path: Path) -> None:
 
 
 def test_reproduce_paper_reports_the_run_that_completes_but_tracks_badly(tmp_path: Path) -> None:
-    # README: with the paper preset the WNN on the heavier plant is the one run that does not
-    # diverge, and it tracks with about 0.23 m RMS error.
+    # docs/results.md: with the paper preset the WNN on the heavier plant is the one run that
+    # does not diverge, and it tracks with about 0.23 m RMS error.
     rep = reproduce(tmp_path, "paper", dpi=20, quiet=True)
     wnn = rep.results[("paper", "heavy", "wnn")]
     assert wnn.completed, wnn.message
@@ -145,5 +151,7 @@ def test_help_shows_percent_signs_once(argv: list[str], capsys: pytest.CaptureFi
     out = " ".join(capsys.readouterr().out.split())
     assert "%%" not in out
     if argv[0] == "reproduce":
-        assert "30% heavier plant" in out
+        # Every plant of the reproduction, the disturbed one included, as the figures name it.
+        for plant, _ in PLANTS:
+            assert f"{plant} ({PLANT_TEXT[plant]})" in out
         assert "one row per preset, plant and controller" in out

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from slidercrank.mechanism import OpenLoopResult, SliderCrank, open_loop
+from slidercrank.reproduce import PLANT_TEXT
 
 __all__ = ["build_parser", "main", "run_demo"]
 
@@ -190,7 +191,9 @@ def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
         "reproduce",
         help="the paper's numerical example: figures 4-7, metrics table, targets",
         description="Runs the hybrid SRWNN + SMC, the paper-form computed torque, the WNN "
-        "and the full computed torque on the nominal and on a 30% heavier plant; writes the "
+        "and the full computed torque on each plant: "
+        + "; ".join(f"{k} ({v})" for k, v in PLANT_TEXT.items())
+        + " (the controllers on the nominal model, not told of the disturbances); writes the "
         "figures 4-7 as PNG, metrics.csv and metrics.md (one row per preset, plant and "
         "controller), and prints the table, the statements on the runs and the verdict on the "
         "targets.",
@@ -300,9 +303,7 @@ def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
         default=d["t_final"],
         help=f"length of each run, s ({d['t_final']:g})",
     )
-    p.add_argument(
-        "--lr", type=float, default=lr, help=f"Adam learning rate, first epoch ({lr:g})"
-    )
+    p.add_argument("--lr", type=float, default=lr, help=f"Adam learning rate, first epoch ({lr:g})")
     p.add_argument(
         "--lr-final",
         type=float,
