@@ -5,11 +5,12 @@
 #   make test   set everything up and run every check (Rust and Python); .ci/run calls this
 #   make docs   the API references: Rust (cargo doc, target/doc) and Python (pdoc, docs/api)
 #
-# Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.11) with pip and venv.
-# Network: crates.io and PyPI only (cargo fetches crates, pip fetches a current pip, numpy,
-# matplotlib, maturin, pytest, ruff, mypy, pdoc and the optional extras the tests use:
-# dask[distributed], control, pandas). Everything Python goes into .venv; nothing is
-# installed system-wide.
+# Needs only the toolchains: cargo (Rust: the workspace's `rust-version` in Cargo.toml) and
+# python3 (>= 3.11) with pip and venv. Network: crates.io and PyPI only. `make demo` installs
+# what the package needs to run (numpy, matplotlib, tqdm; maturin to build the extension);
+# `make test` adds the test tool chain (the extras below: pytest, ruff, mypy, pdoc, hypothesis,
+# pandas, dask[distributed], control). Everything Python goes into .venv; nothing is installed
+# system-wide.
 
 SHELL := /bin/bash
 .SHELLFLAGS := -euo pipefail -c
@@ -33,8 +34,8 @@ EXTRAS := dev,cluster,control,sweep
 .PHONY: help setup demo test rust-test rust-doc embedded-check firmware ffi python-check python-doc docs clean
 
 help:
-	@echo "make demo   set up .venv and reproduce the paper's example (writes results/)"
-	@echo "make test   set up .venv and run all checks (cargo fmt/clippy/test, no_std build, ruff, mypy, stubtest, pytest)"
+	@echo "make demo   set up .venv with what the package needs to run and reproduce the paper's example (writes results/)"
+	@echo "make test   set up .venv and run all checks (cargo fmt/clippy/test, no_std build, firmware, C ABI, ruff check and format, mypy, stubtest, pytest, docs)"
 	@echo "make docs   build the API references (target/doc for Rust, docs/api for Python)"
 	@echo "make clean  remove .venv, build outputs and results/"
 
@@ -44,16 +45,27 @@ $(VPY):
 	$(PYTHON) -m venv $(VENV)
 
 # pip is upgraded first: a venv gets the pip its Python shipped with, which may be older than
-# what maturin's editable installs and the dependencies' wheels need.
+# what maturin's editable installs and the dependencies' wheels need. The install is verbose
+# (-v) so that maturin's and cargo's progress shows: the first build compiles the crates in
+# release mode for several minutes (docs/results.md gives a measured time).
 $(EXT): $(VPY) $(RUST_SOURCES)
 	$(PIP) install --quiet --upgrade pip
-	$(PIP) install --quiet --editable '.[$(EXTRAS)]'
+	$(PIP) install -v --editable . 2>&1 | grep --line-buffered -v -E '^ *(Link requires|Skipping link|Found link)'
 	@test -f $@ || { echo "expected the extension at $@ after the install" >&2; exit 1; }
 	@touch $@
 
-setup: $(EXT)
+# The test tool chain: the extras of pyproject.toml, installed without rebuilding the extension
+# (their requirements are read from pyproject.toml, the one place they are listed).
+TEST_DEPS := $(VENV)/.test-extras
+$(TEST_DEPS): $(EXT) pyproject.toml
+	$(VPY) -c 'import sys, tomllib; x = tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]; print("\n".join(r for e in sys.argv[1].split(",") for r in x[e]))' '$(EXTRAS)' > $@.txt
+	$(PIP) install --quiet --requirement $@.txt
+	@mv $@.txt $@
 
-demo: setup
+# The package with the test tool chain (what `make test` and `make docs` use).
+setup: $(TEST_DEPS)
+
+demo: $(EXT)
 	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
@@ -98,6 +110,7 @@ ffi:
 
 python-check: setup
 	$(VPY) -m ruff check python tests examples
+	$(VPY) -m ruff format --check python tests examples benches
 	$(VPY) -m mypy python/slidercrank
 	$(VPY) -m mypy.stubtest slidercrank._native
 	$(VPY) -m pytest
