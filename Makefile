@@ -57,7 +57,7 @@ $(EXT): $(VPY) $(RUST_SOURCES)
 # The test tool chain: the extras of pyproject.toml, installed without rebuilding the extension
 # (their requirements are read from pyproject.toml, the one place they are listed).
 TEST_DEPS := $(VENV)/.test-extras
-$(TEST_DEPS): $(EXT) pyproject.toml
+$(TEST_DEPS): pyproject.toml | $(EXT)
 	$(VPY) -c 'import sys, tomllib; x = tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]; print("\n".join(r for e in sys.argv[1].split(",") for r in x[e]))' '$(EXTRAS)' > $@.txt
 	$(PIP) install --quiet --requirement $@.txt
 	@mv $@.txt $@
