@@ -226,6 +226,34 @@ def table_md(study: Study) -> str:
     return "\n".join(lines)
 
 
+_NUMBER_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine")
+
+
+def _count(n: int) -> str:
+    return _NUMBER_WORDS[n] if n < len(_NUMBER_WORDS) else str(n)
+
+
+def comparison(study: Study, first: str = "hybrid", second: str = "wnn") -> str:
+    """The sentence that says on which held-out references ``second`` tracks better than
+    ``first`` (lower noise-free RMS e4), written from the same rows as the table, so that the
+    claim cannot drift from the numbers."""
+    keys = [c.key for c in study.cases if c.key.startswith("H")]
+    better = [k for k in keys if study.rows[k][second].rms_e4 < study.rows[k][first].rms_e4]
+    ahead = [k for k in keys if k not in better]
+    names = {"hybrid": "the hybrid", "wnn": "the WNN", "pid": "the PID"}
+    a, b = names.get(first, first), names.get(second, second)
+    n = len(keys)
+
+    def listed(ks: list[str]) -> str:
+        return f" ({', '.join(ks)})" if ks else ""
+
+    return (
+        f"On {_count(len(better))} of the {_count(n)} held-out references{listed(better)} "
+        f"{b} tracks better than {a} (lower RMS e4); {a} is ahead on "
+        f"{_count(len(ahead))}{listed(ahead)}."
+    )
+
+
 def targets(study: Study, hybrid: str = "hybrid") -> list[tuple[str, bool]]:
     """The targets of the hybrid (description, met)."""
     h = study.rows
@@ -272,7 +300,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     md = table_md(study)
     tg = targets(study)
     text = "\n".join(
-        [md, "", "Targets of the tuned hybrid:", "",
+        [md, "", comparison(study), "", "Targets of the tuned hybrid:", "",
          *[f"- [{'x' if ok else ' '}] {d}" for d, ok in tg],
          "", f"({study.seconds:.1f} s, {time.strftime('%Y-%m-%d', time.gmtime())})", ""]
     )  # fmt: skip

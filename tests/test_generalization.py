@@ -91,3 +91,21 @@ def test_table_and_targets_cover_every_case(study: object) -> None:
         assert f"| {key} " in md
     descriptions = [d for d, _ in gen.targets(study)]
     assert any(d.startswith("P3:") for d in descriptions)
+
+
+def test_comparison_sentence_follows_the_rows(study: object) -> None:
+    # The sentence is written from the rows: swap who leads on one reference and it follows.
+    rows = study.rows  # type: ignore[attr-defined]
+    wnn_better = [k for k in ("H1", "H4", "H6") if rows[k]["wnn"].rms_e4 < rows[k]["hybrid"].rms_e4]
+    text = gen.comparison(study)
+    assert text.startswith(f"On {gen._count(len(wnn_better))} of the three held-out references")
+    for k in wnn_better:
+        assert k in text.split(";")[0]
+    h4 = rows["H4"]
+    saved = h4["wnn"]
+    h4["wnn"] = gen.Row(0.5 * h4["hybrid"].rms_e4, saved.max_force, saved.chattering, "completed")
+    try:
+        assert "H4" in gen.comparison(study).split(";")[0]
+    finally:
+        h4["wnn"] = saved
+    assert ("H4" in gen.comparison(study).split(";")[0]) == ("H4" in wnn_better)
