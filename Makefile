@@ -50,7 +50,10 @@ $(VPY):
 # release mode for several minutes (docs/results.md gives a measured time).
 $(EXT): $(VPY) $(RUST_SOURCES)
 	$(PIP) install --quiet --upgrade pip
-	$(PIP) install -v --editable . 2>&1 | grep --line-buffered -v -E '^ *(Link requires|Skipping link|Found link)'
+	@echo "Installing slidercrank and building its extension (release). A first build compiles every"
+	@echo "crate: 22 min on this project's 2-core machine under load, less on a quiet one"
+	@echo "(docs/results.md, \"Build time\"); later builds redo only what changed."
+	$(PIP) install -v --editable .
 	@test -f $@ || { echo "expected the extension at $@ after the install" >&2; exit 1; }
 	@touch $@
 
