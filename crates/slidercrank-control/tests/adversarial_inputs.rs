@@ -97,7 +97,7 @@ fn corrupt<T: Real>(
         Attack::Nan => set(q, r, c(f64::NAN)),
         Attack::PosInf => set(q, r, c(f64::INFINITY)),
         Attack::NegInf => set(q, r, c(f64::NEG_INFINITY)),
-        Attack::Huge => set(q, r, c(if k % 2 == 0 { 1e30 } else { -3e38 })),
+        Attack::Huge => set(q, r, c(if k.is_multiple_of(2) { 1e30 } else { -3e38 })),
         Attack::Subnormal => set(q, r, subnormal),
         Attack::SignFlip => {
             *q = -*q;
@@ -108,7 +108,13 @@ fn corrupt<T: Real>(
             *q = stuck.0;
             *r = stuck.1;
         }
-        Attack::BadDt => *dt = if k % 2 == 0 { T::zero() } else { c(-1e-3) },
+        Attack::BadDt => {
+            *dt = if k.is_multiple_of(2) {
+                T::zero()
+            } else {
+                c(-1e-3)
+            }
+        }
     }
     !(q.iter().all(|v| v.is_finite())
         && [r.t, r.a, r.da, r.dda, r.theta1, r.omega1, r.alpha1]

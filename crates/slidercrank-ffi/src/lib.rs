@@ -132,7 +132,7 @@ fn check_buffer<C>(state: *mut c_void, size: usize, need: usize) -> Result<*mut 
     if state.is_null() {
         return Err(ScStatus::NullPointer);
     }
-    if (state as usize) % align_of::<Slot<C>>() != 0 {
+    if !state.cast::<Slot<C>>().is_aligned() {
         return Err(ScStatus::Misaligned);
     }
     if size < need {
@@ -151,7 +151,7 @@ unsafe fn slot<'a, C>(state: *mut c_void, tag: u32) -> Result<&'a mut C, ScStatu
     if state.is_null() {
         return Err(ScStatus::NullPointer);
     }
-    if (state as usize) % align_of::<Slot<C>>() != 0 {
+    if !state.cast::<Slot<C>>().is_aligned() {
         return Err(ScStatus::Misaligned);
     }
     let slot = state.cast::<Slot<C>>();
