@@ -12,6 +12,7 @@ with the same defaults. The defaults of the extension's callables are read from 
 from __future__ import annotations
 
 import ast
+import functools
 import importlib
 import inspect
 import re
@@ -108,6 +109,7 @@ def _resolve(dotted: str, bindings: dict[str, str]) -> tuple[Any, bool]:
     return obj, through_instance
 
 
+@functools.cache
 def _stub_defaults() -> dict[str, dict[str, str]]:
     """``{qualified name: {parameter: default source}}`` of every function in the stub."""
     tree = ast.parse(STUB.read_text())
