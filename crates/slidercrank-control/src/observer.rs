@@ -699,7 +699,7 @@ impl<T: Real> Observer<T> {
     /// [`Gate`]s on, an implausible measurement is replaced by the prediction and the output
     /// flagged [`Fault::MeasurementRejected`].
     pub fn update(&mut self, q_measured: &Vector4<T>, force: T, dt: T) -> ObserverOutput<T> {
-        if !self.cfg.gate.enabled || !self.primed || !(dt.is_finite() && dt > T::zero()) {
+        if !(self.cfg.gate.enabled && self.primed && dt.is_finite() && dt > T::zero()) {
             return self.update_with(q_measured, force, dt);
         }
         let g = self.cfg.gate;

@@ -247,7 +247,7 @@ impl Metrics {
         m.longest_fault = longest as f64 * run.dt;
         let flagged = || run.samples.iter().filter(|s| s.sensor_fault);
         m.sensor_faults = flagged().count();
-        if let (Some(first), Some(last)) = (flagged().next(), flagged().last()) {
+        if let (Some(first), Some(last)) = (flagged().next(), flagged().next_back()) {
             let before = run
                 .samples
                 .iter()

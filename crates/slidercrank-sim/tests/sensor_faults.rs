@@ -143,8 +143,13 @@ fn the_gates_reject_no_good_measurement() {
             };
             let rec = run_scenario(&s).expect("valid scenario");
             let faults = rec.samples.iter().filter(|x| x.fault != 0).count();
-            (faults > 0 || !rec.status.is_completed())
-                .then(|| format!("{} case {case}: {faults} faults, {}", kind.name(), rec.status))
+            (faults > 0 || !rec.status.is_completed()).then(|| {
+                format!(
+                    "{} case {case}: {faults} faults, {}",
+                    kind.name(),
+                    rec.status
+                )
+            })
         })
         .collect();
     assert!(bad.is_empty(), "{bad:?}");

@@ -30,6 +30,7 @@ fn discrete_stability_condition_is_sharp() {
             model_term: ModelTerm::None,
             projection: VelocityProjection::None,
             ki: [ki; 4],
+            gate: Gate::off(),
         };
         assert_eq!(cfg.stable_for(dt), stable, "lp {lp} k1 {k1} ki {ki}");
         let mut obs = Observer::new(cfg).unwrap();

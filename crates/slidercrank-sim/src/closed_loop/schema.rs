@@ -85,10 +85,10 @@ impl Info {
             return Err("must be finite");
         }
         match (self.ty, self.range) {
-            (SettingType::Choice(c), _) => {
-                if value < 0.0 || value.fract() != 0.0 || value as usize >= c.len() {
-                    return Err("is not one of its choices");
-                }
+            (SettingType::Choice(c), _)
+                if value < 0.0 || value.fract() != 0.0 || value as usize >= c.len() =>
+            {
+                return Err("is not one of its choices");
             }
             (SettingType::Bool, _) if value != 0.0 && value != 1.0 => {
                 return Err("must be a switch (0 or 1)")

@@ -156,7 +156,7 @@ impl<'a> Injector<'a> {
                     FaultKind::Freeze => frozen[i],
                     FaultKind::Bias(b) => *y + b,
                     FaultKind::Drift(rate) => *y + rate * (t - f.start),
-                    FaultKind::Spike(s) => *y + if n % 2 == 0 { s } else { -s },
+                    FaultKind::Spike(s) => *y + if n.is_multiple_of(2) { s } else { -s },
                     FaultKind::Zero => 0.0,
                     FaultKind::Stuck(v) => v,
                 };
