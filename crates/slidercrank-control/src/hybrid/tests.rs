@@ -216,6 +216,19 @@ fn observed_controller_runs_observer_and_controller() {
     assert_eq!(out.fault, Fault::None);
     let mut bad = q0;
     bad[3] = f64::NAN;
+    // The tuned observer's gates reject the measurement: the controller runs on the
+    // prediction and the output says so.
+    let (est, next) = oc.update(&bad, &r0, 1e-3);
+    assert_eq!(est.fault, Fault::MeasurementRejected);
+    assert_eq!(next.fault, Fault::MeasurementRejected);
+    assert!(next.force.is_finite() && next.force.abs() <= 40.0);
+    assert!(est.q_hat.iter().all(|v| v.is_finite()));
+    // Without gates the observer holds its estimate and the composition its force.
+    let mut ungated = ObserverConfig::tuned();
+    ungated.gate = crate::observer::Gate::off();
+    let mut oc = ObservedController::new(ungated, H5::new(cfg).unwrap()).unwrap();
+    oc.reset(&q0, &Vector4::zeros()).unwrap();
+    let (_, out) = oc.update(&q0, &r0, 1e-3);
     let (est, held) = oc.update(&bad, &r0, 1e-3);
     assert_eq!(est.fault, Fault::NonFiniteInput);
     assert_eq!(held.fault, Fault::NonFiniteInput);

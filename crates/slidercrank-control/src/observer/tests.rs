@@ -89,7 +89,10 @@ fn null_space_case(mech: &SliderCrank<f64>) {
 fn non_finite_inputs_hold_last_estimate_and_reset_recovers() {
     let mech = SliderCrank::<f64>::paper();
     let (q0, qd0) = mech.state_from_reduced(1.0, -3.0);
-    let mut obs = Observer::new(ObserverConfig::tuned()).unwrap();
+    // The hold policy of an observer without gates (the gates: `gates_reject_and_predict`).
+    let mut cfg = ObserverConfig::tuned();
+    cfg.gate = Gate::off();
+    let mut obs = Observer::new(cfg).unwrap();
     obs.reset(&q0, &qd0).unwrap();
     let good = obs.update(&q0, 0.0, 1e-3);
     let good = {
@@ -146,4 +149,50 @@ fn config_validation_names_the_argument() {
         Observer::new(cfg).unwrap_err().argument(),
         Some("boundary_layer")
     );
+}
+
+/// With the tuned gates, a NaN, an off-stroke and an off-closure measurement are each rejected:
+/// the estimate is the model's prediction (finite), flagged; a good measurement is used again.
+#[test]
+fn gates_reject_and_predict() {
+    let mech = SliderCrank::<f64>::paper();
+    let dt = 1e-3;
+    let mut obs = Observer::new(ObserverConfig::tuned()).unwrap();
+    let at = |t: f64| {
+        let th = 1.0 + 2.0 * t;
+        mech.state_from_reduced(th, 2.0).0
+    };
+    obs.reset(&at(0.0), &Vector4::zeros()).unwrap();
+    // Past the arming time, on a smooth motion: nothing is rejected.
+    let mut k = 0;
+    while (k as f64) * dt < 0.5 {
+        k += 1;
+        assert_eq!(
+            obs.update(&at(k as f64 * dt), 0.0, dt).fault,
+            Fault::None,
+            "k = {k}"
+        );
+    }
+    for corrupt in [
+        |q: &mut Vector4<f64>| q[3] = f64::NAN,
+        |q: &mut Vector4<f64>| q[3] = 1e30,
+        |q: &mut Vector4<f64>| q[3] = 0.0,
+        |q: &mut Vector4<f64>| q[0] += 0.5,
+    ] {
+        k += 1;
+        let mut q = at(k as f64 * dt);
+        corrupt(&mut q);
+        let (x1, x2) = obs.state();
+        let out = obs.update(&q, 0.0, dt);
+        assert_eq!(out.fault, Fault::MeasurementRejected);
+        assert!(out
+            .q_hat
+            .iter()
+            .chain(out.qd_hat.iter())
+            .all(|v| v.is_finite()));
+        // It ran on the prediction: close to where the state said the chain would be.
+        assert!((out.q_hat - (x1 + x2 * dt)).norm() < 1e-3);
+        k += 1;
+        assert_eq!(obs.update(&at(k as f64 * dt), 0.0, dt).fault, Fault::None);
+    }
 }
