@@ -209,7 +209,10 @@ fn observer_model_term_and_ki_overrides() {
     // The paper-literal model term in the tuned hybrid loop: it runs and stays bounded (its
     // open-chain acceleration ignores the linkage's reaction, so the estimate is worse).
     let mut s = scenario(ControllerKind::Hybrid, Preset::Tuned, 3.0);
-    s.controller.overrides = over(&[("observer.model_term", 1.0)]);
+    // Without the measurement gates: they assume an observer that tracks (its one-sample
+    // prediction within 5 mm); this biased one trips them on 550 of 3000 samples (measured),
+    // and running on its prediction then costs more than the bias (12.5 mm RMS).
+    s.controller.overrides = over(&[("observer.model_term", 1.0), ("observer.gate", 0.0)]);
     let run = run_scenario(&s).unwrap();
     assert!(run.status.is_completed(), "{}", run.status);
     let mcfg = MetricsConfig {
@@ -219,8 +222,8 @@ fn observer_model_term_and_ki_overrides() {
     };
     let m = Metrics::of_run(&run, &mcfg);
     println!(
-        "paper-literal model term: RMS e4 {:.3e} m, observer {:.3} %",
-        m.rms_e4, m.observer_rms_v_pct
+        "paper-literal model term: RMS e4 {:.3e} m, observer {:.3} %, {} faults",
+        m.rms_e4, m.observer_rms_v_pct, m.faults
     );
     // Bounded, not accurate: with the adaptation law's e-modification and no freeze under
     // saturation, the biased velocity estimate keeps the force at the limit 99% of the time

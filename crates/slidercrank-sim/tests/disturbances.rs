@@ -157,7 +157,10 @@ fn bad_disturbance_tables_name_themselves() {
     cfg.disturbance_force = Held::Constant(f64::NAN);
     assert_eq!(
         cfg.validate(),
-        Err(ClosedLoopError::NonFinite("disturbance_force"))
+        Err(ClosedLoopError::Setting(
+            "disturbance_force",
+            "must be finite"
+        ))
     );
     let mut cfg = ClosedLoopConfig::paper();
     cfg.plant_config.friction_coulomb = -1.0;
