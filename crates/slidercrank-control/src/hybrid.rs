@@ -117,6 +117,8 @@ impl<T: Real> InputSpec<T, 2> {
 impl<T: Real> InputSpec<T, 5> {
     /// An extended, scaled set for the paper's reference: `e4` in mm, `de4` in cm/s, and the
     /// reference `(a_d - 0.3)/0.3`, `da_d/0.754`, `dda_d/1.895` (each in about `[-1, 1]`).
+    /// These are the values [`normalization::derive`] gives for the paper's mechanism and
+    /// reference (tested there); another mechanism gets its own from that function.
     pub fn extended() -> Self {
         InputSpec {
             features: [
@@ -775,6 +777,7 @@ impl<T: Real, C: Controller<T>> ObservedController<T, C> {
     }
 }
 
+pub mod normalization;
 #[cfg(test)]
 mod tests;
 mod tuned;

@@ -53,7 +53,8 @@ mod rng;
 mod weights;
 
 pub use blob::{
-    blob_len, crc32, decode, encode, BlobError, BlobHeader, BlobScalar, Dtype, BLOB_CHECKSUM_LEN,
+    blob_len, blob_len_v2, crc32, decode, decode_normalized, encode, encode_normalized,
+    v1_normalization, BlobError, BlobHeader, BlobScalar, Decoded, Dtype, BLOB_CHECKSUM_LEN,
     BLOB_HEADER_LEN, BLOB_MAGIC, BLOB_VERSION,
 };
 pub(crate) use exp::exp_f32;

@@ -146,9 +146,14 @@ fn refuses_bad_blobs_with_the_reason() {
     };
     assert_eq!(edit(&|b| b[0] = b'X', false), Err(BlobError::BadMagic));
     assert_eq!(
-        edit(&|b| b[4] = 2, false),
-        Err(BlobError::UnsupportedVersion { found: 2 })
+        edit(&|b| b[4] = 3, false),
+        Err(BlobError::UnsupportedVersion { found: 3 })
     );
+    // Version 2 exists (with a normalization, tests/blob_v2.rs): a v1 body is too short.
+    assert!(matches!(
+        edit(&|b| b[4] = 2, false),
+        Err(BlobError::BadLength { .. })
+    ));
     assert_eq!(
         edit(&|b| b[6] = 2, false),
         Err(BlobError::UnknownDtype { code: 2 })

@@ -84,6 +84,7 @@ fn every_supported_node_count_builds_for_both_input_specs() {
                 n_wavelons: nw,
                 config: Default::default(),
                 weights: vec![0.5; ni + 3 * ni * nw + nw],
+                normalization: None,
             };
             let mut spec = ControllerSpec::new(ControllerKind::Hybrid, preset);
             spec.network = Some(net.clone());
@@ -112,6 +113,7 @@ fn a_network_that_does_not_fit_is_refused_naming_both_sizes() {
         n_wavelons: 7,
         config: Default::default(),
         weights: vec![0.5; 2 + 3 * 2 * 7 + 7],
+        normalization: None,
     };
     let e = run_scenario(&hybrid(Preset::Paper, Some(odd), 0.1)).unwrap_err();
     assert!(matches!(
@@ -151,4 +153,40 @@ fn controllers_without_an_srwnn_give_none() {
             "{kind:?}"
         );
     }
+}
+
+#[test]
+fn a_network_with_its_own_normalization_runs_with_it() {
+    use slidercrank_control::hybrid::normalization::Normalization;
+    use slidercrank_control::srwnn::v1_normalization;
+    use slidercrank_sim::closed_loop::network::NetworkNormalization;
+    // The v1 normalization of five inputs is the tuned preset's: bit for bit the default.
+    let mut same = preset_network(Preset::Tuned);
+    same.normalization = Some(NetworkNormalization::of(
+        &v1_normalization::<f64, 5>().unwrap(),
+    ));
+    let default = run_scenario(&hybrid(Preset::Tuned, None, 0.2)).unwrap();
+    let given = run_scenario(&hybrid(Preset::Tuned, Some(same.clone()), 0.2)).unwrap();
+    assert_eq!(default, given);
+    // Twice the output scale (adaptation off): twice the network's force at every step.
+    let mut double = same.clone();
+    let mut n: Normalization<f64, 5> = v1_normalization().unwrap();
+    n.output_scale *= 2.0;
+    double.normalization = Some(NetworkNormalization::of(&n));
+    let off = |net: SrwnnWeights| {
+        let mut s = hybrid(Preset::Tuned, Some(net), 0.01);
+        s.controller.overrides = vec![("adapt".into(), 0.0)];
+        run_scenario(&s).unwrap()
+    };
+    let (a, b) = (off(same), off(double));
+    // The first sample sees the same state in both runs.
+    assert!(a.samples[0].u_nn != 0.0);
+    assert_eq!(b.samples[0].u_nn, 2.0 * a.samples[0].u_nn);
+    // A normalization that does not fit is refused, naming it.
+    let mut bad = preset_network(Preset::Tuned);
+    let mut n = NetworkNormalization::of(&v1_normalization::<f64, 5>().unwrap());
+    n.scale[1] = 0.0;
+    bad.normalization = Some(n);
+    let e = run_scenario(&hybrid(Preset::Tuned, Some(bad), 0.1)).unwrap_err();
+    assert!(e.to_string().contains("network normalization"), "{e}");
 }

@@ -8,7 +8,7 @@
 //! | offset          | size    | field                                                   |
 //! |-----------------|---------|---------------------------------------------------------|
 //! | 0               | 4       | magic `b"SRWN"`                                         |
-//! | 4               | 2       | format version, `u16` ([`BLOB_VERSION`] = 1)            |
+//! | 4               | 2       | format version, `u16`: 1, or 2 ([`BLOB_VERSION`])       |
 //! | 6               | 1       | dtype: bytes per scalar, `4` (`f32`) or `8` (`f64`)     |
 //! | 7               | 1       | reserved, `0`                                           |
 //! | 8               | 2       | `NI`, `u16`                                             |
@@ -18,6 +18,20 @@
 //! | 16 + s          | `s`     | `sensitivity_limit`                                     |
 //! | 16 + 2s         | `LEN s` | the weights in flat order `[a_k, m_jk, d_jk, theta_jk, w_j]`, j major |
 //! | 16 + (2+LEN) s  | 4       | CRC-32 (IEEE, as zlib's `crc32`) of all bytes before it |
+//!
+//! Version 2 (a hybrid's network with its normalization, [`encode_normalized`]) inserts the
+//! network's input spec and output scale before the checksum (`p = 16 + (2+LEN) s`):
+//!
+//! | offset              | size    | field                                                 |
+//! |---------------------|---------|-------------------------------------------------------|
+//! | p                   | `s`     | output scale `c_y`, N per network unit                |
+//! | p + s               | `NI s`  | input offsets                                         |
+//! | p + (1+NI) s        | `NI s`  | input scales                                          |
+//! | p + (1+2NI) s       | `NI`    | input features, one `u8` code each ([`Feature::code`])|
+//! | p + (1+2NI) s + NI  | 4       | CRC-32 of all bytes before it                         |
+//!
+//! A version-1 blob has no normalization: a loader gives the preset's (`InputSpec::paper` for
+//! two inputs, `InputSpec::extended` for five, [`v1_normalization`]).
 //!
 //! The blob holds a network's value at reset: weights and configuration, no recurrent state.
 //! Reading checks, in this order, the length of the header, the magic, the version, the dtype
@@ -43,11 +57,14 @@ use core::fmt;
 use nalgebra::RealField;
 
 use super::{Srwnn, SrwnnConfig, Weights};
+use crate::hybrid::normalization::Normalization;
+use crate::hybrid::{Feature, InputSpec};
 
 /// The first four bytes of every blob.
 pub const BLOB_MAGIC: [u8; 4] = *b"SRWN";
-/// The format version this crate writes and reads.
-pub const BLOB_VERSION: u16 = 1;
+/// The newest format version (written with a normalization; [`encode`] writes version 1,
+/// which has none). This crate reads versions 1 and 2.
+pub const BLOB_VERSION: u16 = 2;
 /// Length of the header before the scalars, bytes.
 pub const BLOB_HEADER_LEN: usize = 16;
 /// Length of the trailing checksum, bytes.
@@ -154,6 +171,14 @@ pub enum BlobError {
     },
     /// A configuration value is not finite and positive (its name).
     InvalidConfig(&'static str),
+    /// Version 2: an input feature code this build does not know.
+    UnknownFeature {
+        /// The code in the blob.
+        code: u8,
+    },
+    /// Version 2: an invalid normalization value (its name: `output_scale`, `inputs.offset`,
+    /// `inputs.scale`; finite, scales and output scale non-zero).
+    InvalidNormalization(&'static str),
     /// The output buffer of a writer is too small.
     BufferTooSmall {
         /// Bytes needed.
@@ -173,7 +198,7 @@ impl fmt::Display for BlobError {
             BlobError::BadMagic => write!(f, "does not start with the magic bytes \"SRWN\""),
             BlobError::UnsupportedVersion { found } => write!(
                 f,
-                "has format version {found}; this build reads version {BLOB_VERSION}"
+                "has format version {found}; this build reads versions 1 and {BLOB_VERSION}"
             ),
             BlobError::UnknownDtype { code } => {
                 write!(f, "has unknown dtype code {code} (4: f32, 8: f64)")
@@ -203,6 +228,12 @@ impl fmt::Display for BlobError {
             }
             BlobError::InvalidConfig(name) => {
                 write!(f, "holds an invalid {name} (must be finite and > 0)")
+            }
+            BlobError::UnknownFeature { code } => {
+                write!(f, "holds an unknown input feature code {code}")
+            }
+            BlobError::InvalidNormalization(name) => {
+                write!(f, "holds an invalid {name} (must be finite and non-zero)")
             }
             BlobError::BufferTooSmall { needed, got } => {
                 write!(f, "needs {needed} bytes, the buffer has {got}")
@@ -266,6 +297,19 @@ pub const fn blob_len(dtype: Dtype, ni: usize, nw: usize) -> usize {
     }
 }
 
+/// Length in bytes of the version-2 blob (with the normalization) of an `(ni, nw)` network
+/// of `dtype`. Saturates at `usize::MAX` for sizes no blob can have.
+pub const fn blob_len_v2(dtype: Dtype, ni: usize, nw: usize) -> usize {
+    let base = blob_len(dtype, ni, nw);
+    let Some(extra) = ni.checked_mul(2 * dtype.size() + 1) else {
+        return usize::MAX;
+    };
+    match base.checked_add(extra + dtype.size()) {
+        Some(t) if base != usize::MAX => t,
+        _ => usize::MAX,
+    }
+}
+
 /// `ni + 3 ni nw + nw` without overflow (`None` if it would overflow; 32-bit targets).
 const fn n_weights(ni: usize, nw: usize) -> Option<usize> {
     let Some(nn) = ni.checked_mul(nw) else {
@@ -322,7 +366,7 @@ impl BlobHeader {
             return Err(BlobError::BadMagic);
         }
         let version = u16::from_le_bytes([bytes[4], bytes[5]]);
-        if version != BLOB_VERSION {
+        if version != 1 && version != 2 {
             return Err(BlobError::UnsupportedVersion { found: version });
         }
         let dtype = Dtype::from_code(bytes[6]).ok_or(BlobError::UnknownDtype { code: bytes[6] })?;
@@ -336,7 +380,11 @@ impl BlobHeader {
             Some(len) if ni > 0 && nw > 0 && u32::try_from(len) == Ok(stored) => len,
             _ => return Err(BlobError::InconsistentSizes),
         };
-        let expected = blob_len(dtype, ni, nw);
+        let expected = if version == 1 {
+            blob_len(dtype, ni, nw)
+        } else {
+            blob_len_v2(dtype, ni, nw)
+        };
         if bytes.len() != expected {
             return Err(BlobError::BadLength {
                 expected,
@@ -369,6 +417,22 @@ impl BlobHeader {
 pub fn decode<T: BlobScalar, const NI: usize, const NW: usize>(
     bytes: &[u8],
 ) -> Result<(Weights<T, NI, NW>, SrwnnConfig<T>), BlobError> {
+    decode_normalized(bytes).map(|(w, c, _)| (w, c))
+}
+
+/// A network's weights, configuration and, for a version-2 blob, its normalization (`None`
+/// for version 1: the caller's preset supplies it, see [`v1_normalization`]).
+pub type Decoded<T, const NI: usize, const NW: usize> = (
+    Weights<T, NI, NW>,
+    SrwnnConfig<T>,
+    Option<Normalization<T, NI>>,
+);
+
+/// [`decode`], and the normalization of a version-2 blob (checked: known feature codes,
+/// finite offsets, finite non-zero scales and output scale).
+pub fn decode_normalized<T: BlobScalar, const NI: usize, const NW: usize>(
+    bytes: &[u8],
+) -> Result<Decoded<T, NI, NW>, BlobError> {
     let h = BlobHeader::parse(bytes)?;
     if h.dtype != T::DTYPE {
         return Err(BlobError::WrongDtype {
@@ -405,7 +469,83 @@ pub fn decode<T: BlobScalar, const NI: usize, const NW: usize>(
     if let Some(index) = w.first_non_finite() {
         return Err(BlobError::NonFiniteWeight { index });
     }
-    Ok((w, config))
+    if h.version == 1 {
+        return Ok((w, config, None));
+    }
+    let output_scale = next();
+    let offset: [T; NI] = core::array::from_fn(|_| next());
+    let scale: [T; NI] = core::array::from_fn(|_| next());
+    let codes = &bytes[bytes.len() - BLOB_CHECKSUM_LEN - NI..bytes.len() - BLOB_CHECKSUM_LEN];
+    let mut features = [Feature::E4; NI];
+    for (f, &code) in features.iter_mut().zip(codes) {
+        *f = Feature::from_code(code).ok_or(BlobError::UnknownFeature { code })?;
+    }
+    let norm = Normalization {
+        inputs: InputSpec {
+            features,
+            offset,
+            scale,
+        },
+        output_scale,
+    };
+    check_normalization(&norm)?;
+    Ok((w, config, Some(norm)))
+}
+
+/// The normalization a version-1 blob of `NI` inputs loads with: the paper's (`(e4, de4)`,
+/// SI units, 1 N) for two inputs, `InputSpec::extended` with the tuned 10 N for five, `None`
+/// for other sizes (no preset has them).
+pub fn v1_normalization<T: crate::Real, const NI: usize>() -> Option<Normalization<T, NI>> {
+    let (inputs, output_scale): (InputSpec<T, NI>, T) = match NI {
+        2 => {
+            let p = InputSpec::<T, 2>::paper();
+            (spec_of(&p.features, &p.offset, &p.scale)?, T::one())
+        }
+        5 => {
+            let e = InputSpec::<T, 5>::extended();
+            (
+                spec_of(&e.features, &e.offset, &e.scale)?,
+                crate::c(crate::hybrid::TUNED_OUTPUT_SCALE),
+            )
+        }
+        _ => return None,
+    };
+    Some(Normalization {
+        inputs,
+        output_scale,
+    })
+}
+
+/// An input spec of `NI` inputs from slices of that length.
+fn spec_of<T: Copy, const NI: usize>(
+    features: &[Feature],
+    offset: &[T],
+    scale: &[T],
+) -> Option<InputSpec<T, NI>> {
+    Some(InputSpec {
+        features: features.try_into().ok()?,
+        offset: offset.try_into().ok()?,
+        scale: scale.try_into().ok()?,
+    })
+}
+
+fn check_normalization<T: RealField + Copy, const NI: usize>(
+    n: &Normalization<T, NI>,
+) -> Result<(), BlobError> {
+    if !(n.output_scale.is_finite() && n.output_scale != T::zero()) {
+        return Err(BlobError::InvalidNormalization("output_scale"));
+    }
+    if n.inputs.offset.iter().any(|v| !v.is_finite()) {
+        return Err(BlobError::InvalidNormalization("inputs.offset"));
+    }
+    if n.inputs
+        .scale
+        .iter()
+        .any(|v| !(v.is_finite() && *v != T::zero()))
+    {
+        return Err(BlobError::InvalidNormalization("inputs.scale"));
+    }
+    Ok(())
 }
 
 /// Writes the blob of `weights` and `config` into the front of `out`; returns its length
@@ -416,7 +556,31 @@ pub fn encode<T: BlobScalar, const NI: usize, const NW: usize>(
     config: &SrwnnConfig<T>,
     out: &mut [u8],
 ) -> Result<usize, BlobError> {
-    let needed = blob_len(T::DTYPE, NI, NW);
+    encode_any(weights, config, None, out)
+}
+
+/// Writes the version-2 blob of `weights`, `config` and the network's normalization `norm`
+/// (input spec and output scale) into the front of `out`; returns its length
+/// ([`blob_len_v2`]). Refuses what [`encode`] refuses and an invalid normalization.
+pub fn encode_normalized<T: BlobScalar, const NI: usize, const NW: usize>(
+    weights: &Weights<T, NI, NW>,
+    config: &SrwnnConfig<T>,
+    norm: &Normalization<T, NI>,
+    out: &mut [u8],
+) -> Result<usize, BlobError> {
+    encode_any(weights, config, Some(norm), out)
+}
+
+fn encode_any<T: BlobScalar, const NI: usize, const NW: usize>(
+    weights: &Weights<T, NI, NW>,
+    config: &SrwnnConfig<T>,
+    norm: Option<&Normalization<T, NI>>,
+    out: &mut [u8],
+) -> Result<usize, BlobError> {
+    let needed = match norm {
+        None => blob_len(T::DTYPE, NI, NW),
+        Some(_) => blob_len_v2(T::DTYPE, NI, NW),
+    };
     let (Ok(ni), Ok(nw), Ok(len)) = (
         u16::try_from(NI),
         u16::try_from(NW),
@@ -442,9 +606,13 @@ pub fn encode<T: BlobScalar, const NI: usize, const NW: usize>(
     if let Some(index) = weights.first_non_finite() {
         return Err(BlobError::NonFiniteWeight { index });
     }
+    if let Some(n) = norm {
+        check_normalization(n)?;
+    }
+    let version: u16 = if norm.is_some() { 2 } else { 1 };
     let out = &mut out[..needed];
     out[0..4].copy_from_slice(&BLOB_MAGIC);
-    out[4..6].copy_from_slice(&BLOB_VERSION.to_le_bytes());
+    out[4..6].copy_from_slice(&version.to_le_bytes());
     // The dtype code is its size in bytes (4 or 8), which fits in a byte.
     out[6] = if T::DTYPE == Dtype::F32 { 4 } else { 8 };
     out[7] = 0;
@@ -456,8 +624,25 @@ pub fn encode<T: BlobScalar, const NI: usize, const NW: usize>(
     let values = [config.d_min, config.sensitivity_limit]
         .into_iter()
         .chain(weights.iter());
-    for (chunk, v) in out[BLOB_HEADER_LEN..body].chunks_exact_mut(s).zip(values) {
+    let codes_at = match norm {
+        None => body,
+        Some(_) => body - NI,
+    };
+    let mut chunks = out[BLOB_HEADER_LEN..codes_at].chunks_exact_mut(s);
+    // The values drive the zip, so that no chunk is taken after the last value.
+    for (v, chunk) in values.zip(chunks.by_ref()) {
         v.write_le(chunk);
+    }
+    if let Some(n) = norm {
+        let extra = core::iter::once(n.output_scale)
+            .chain(n.inputs.offset)
+            .chain(n.inputs.scale);
+        for (chunk, v) in chunks.zip(extra) {
+            v.write_le(chunk);
+        }
+        for (b, f) in out[codes_at..body].iter_mut().zip(n.inputs.features) {
+            *b = f.code();
+        }
     }
     let crc = crc32(&out[..body]);
     out[body..].copy_from_slice(&crc.to_le_bytes());

@@ -25,6 +25,8 @@
 //! assert!(e.to_string().contains("needs 5 inputs"));
 //! ```
 
+use slidercrank_control::hybrid::normalization::Normalization;
+use slidercrank_control::hybrid::{Feature, InputSpec};
 use slidercrank_control::srwnn::{Srwnn, SrwnnConfig, Weights};
 
 use super::presets::Preset;
@@ -54,6 +56,50 @@ pub struct SrwnnWeights {
     /// The flat weight vector `[a_k, m_jk, d_jk, theta_jk, w_j]`, j major; its length is
     /// `N_i + 3 N_i N_w + N_w`.
     pub weights: Vec<f64>,
+    /// The network's own normalization (input spec and output scale; from a version-2 weight
+    /// blob), which replaces the hybrid preset's; `None`: the preset's.
+    pub normalization: Option<NetworkNormalization>,
+}
+
+/// A hybrid network's input spec and output scale, of any size.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetworkNormalization {
+    /// The feature of each input.
+    pub features: Vec<Feature>,
+    /// Subtracted from each feature.
+    pub offset: Vec<f64>,
+    /// Multiplies each feature after the offset.
+    pub scale: Vec<f64>,
+    /// Force per unit of network output, N.
+    pub output_scale: f64,
+}
+
+impl NetworkNormalization {
+    /// The plain data of a normalization.
+    pub fn of<const NI: usize>(n: &Normalization<f64, NI>) -> Self {
+        NetworkNormalization {
+            features: n.inputs.features.to_vec(),
+            offset: n.inputs.offset.to_vec(),
+            scale: n.inputs.scale.to_vec(),
+            output_scale: n.output_scale,
+        }
+    }
+
+    /// As the control crate's type of `NI` inputs, validated (`None` for another length or an
+    /// invalid value: an offset not finite, a scale not finite or zero, an output scale not
+    /// finite and > 0).
+    pub fn to_normalization<const NI: usize>(&self) -> Option<Normalization<f64, NI>> {
+        let inputs = InputSpec {
+            features: self.features.as_slice().try_into().ok()?,
+            offset: self.offset.as_slice().try_into().ok()?,
+            scale: self.scale.as_slice().try_into().ok()?,
+        };
+        inputs.validate().ok()?;
+        (self.output_scale.is_finite() && self.output_scale > 0.0).then_some(Normalization {
+            inputs,
+            output_scale: self.output_scale,
+        })
+    }
 }
 
 impl SrwnnWeights {
@@ -65,6 +111,7 @@ impl SrwnnWeights {
             n_wavelons: NW,
             config: *net.config(),
             weights: net.weights().iter().collect(),
+            normalization: None,
         }
     }
 
@@ -127,6 +174,20 @@ pub fn check_hybrid_network(preset: Preset, net: &SrwnnWeights) -> Result<(), Cl
     }
     if net.weights.iter().any(|v| !v.is_finite()) {
         return Err(ClosedLoopError::NonFinite("network"));
+    }
+    if let Some(n) = &net.normalization {
+        let ok = n.features.len() == needs
+            && match needs {
+                2 => n.to_normalization::<2>().is_some(),
+                5 => n.to_normalization::<5>().is_some(),
+                _ => false,
+            };
+        if !ok {
+            return Err(ClosedLoopError::Setting(
+                "network normalization",
+                "must have one feature, finite offset and finite non-zero scale per input and a finite output scale > 0",
+            ));
+        }
     }
     let c = net.config;
     if !(c.d_min.is_finite() && c.d_min > 0.0) {

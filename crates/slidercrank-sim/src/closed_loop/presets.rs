@@ -431,7 +431,7 @@ impl HybridBuild<'_> {
         macro_rules! arm {
             ($($n:literal),*) => {
                 match net.n_wavelons {
-                    $( $n => self.build(resized(&base, net.to_weights::<NI, $n>()?, net.config)), )*
+                    $( $n => self.build(resized(&normalized(base, net), net.to_weights::<NI, $n>()?, net.config)), )*
                     _ => Err(ClosedLoopError::NetworkNodes {
                         n_inputs: net.n_inputs,
                         n_wavelons: net.n_wavelons,
@@ -442,6 +442,23 @@ impl HybridBuild<'_> {
         // The list is HYBRID_NODES (a test checks that both agree).
         arm!(1, 2, 3, 4, 5, 6, 8, 10, 12, 16)
     }
+}
+
+/// `base` with the input spec and output scale of `net`'s own normalization, if it has one
+/// (checked by [`check_hybrid_network`]; an invalid one leaves `base` as it is).
+fn normalized<const NI: usize, const NW0: usize>(
+    mut base: HybridConfig<f64, NI, NW0>,
+    net: &SrwnnWeights,
+) -> HybridConfig<f64, NI, NW0> {
+    if let Some(n) = net
+        .normalization
+        .as_ref()
+        .and_then(|n| n.to_normalization::<NI>())
+    {
+        base.inputs = n.inputs;
+        base.output_scale = n.output_scale;
+    }
+    base
 }
 
 /// A hybrid configuration with everything of `base` but the network: `weights` (of any node
