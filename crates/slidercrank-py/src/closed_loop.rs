@@ -581,12 +581,15 @@ fn setting_dict<'py>(py: Python<'py>, s: &Setting) -> Result<Bound<'py, PyDict>>
     };
     d.set_item("type", ty)?;
     d.set_item("choices", choices)?;
+    // The tuner's search range (`slidercrank.tune`): (low, high, log) or None.
+    d.set_item("search", s.search.map(|r| (r.low, r.high, r.log)))?;
     Ok(d)
 }
 
 /// The schema of every setting, from the Rust tables: `{"controllers": {kind: [setting,
 /// ...]}, "observer": [setting, ...], "presets": [...]}`, each setting a dict `name`, `unit`,
-/// `doc`, `type` (`float`, `bool`, `choice`) and `choices`.
+/// `doc`, `type` (`float`, `bool`, `choice`), `choices` and `search` (the tuner's range
+/// `(low, high, log)`, or None).
 #[pyfunction]
 fn closed_loop_schema(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
     let d = PyDict::new(py);

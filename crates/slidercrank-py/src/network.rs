@@ -11,11 +11,13 @@ use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use pyo3::types::{PyDict, PyList, PyTuple};
+use slidercrank_control::hybrid::normalization::Normalization;
+use slidercrank_control::hybrid::{Feature, InputSpec};
 use slidercrank_control::srwnn::{
-    decode, encode, BlobError, BlobHeader, Dtype, GradientMode, LearningRates, Srwnn, SrwnnConfig,
-    SrwnnError, SrwnnState, Weights,
+    decode_normalized, encode, encode_normalized, BlobError, BlobHeader, Dtype, GradientMode,
+    LearningRates, Srwnn, SrwnnConfig, SrwnnError, SrwnnState, Weights,
 };
-use slidercrank_sim::closed_loop::network::SrwnnWeights;
+use slidercrank_sim::closed_loop::network::{NetworkNormalization, SrwnnWeights};
 use slidercrank_sim::train::{
     self, OptimizerKind, Sequence, TeacherDataConfig, TrainConfig, TrainError, TrainReport,
 };
@@ -210,8 +212,13 @@ pub(crate) trait DynNet: Send + Sync {
     ) -> core::result::Result<TrainReport, TrainError>;
     fn evaluate(&self, seqs: &[(Vec<f64>, Vec<f64>)]) -> core::result::Result<f64, TrainError>;
     fn boxed_clone(&self) -> Box<dyn DynNet>;
-    /// The weight blob of the network in `dtype` (the control crate's writer).
-    fn to_blob(&self, dtype: Dtype) -> core::result::Result<Vec<u8>, BlobError>;
+    /// The weight blob of the network in `dtype` (the control crate's writer): version 2 with
+    /// `norm` (which must have `NI` inputs), else version 1.
+    fn to_blob(
+        &self,
+        dtype: Dtype,
+        norm: Option<&NetworkNormalization>,
+    ) -> core::result::Result<Vec<u8>, BlobError>;
     /// The weights as the body of a Rust `const` of type `Weights<T, NI, NW>` in `dtype`.
     fn rust_literal(&self, dtype: Dtype) -> String;
 }
@@ -327,12 +334,30 @@ impl<const NI: usize, const NW: usize> DynNet for Srwnn<f64, NI, NW> {
     fn boxed_clone(&self) -> Box<dyn DynNet> {
         Box::new(*self)
     }
-    fn to_blob(&self, dtype: Dtype) -> core::result::Result<Vec<u8>, BlobError> {
+    fn to_blob(
+        &self,
+        dtype: Dtype,
+        norm: Option<&NetworkNormalization>,
+    ) -> core::result::Result<Vec<u8>, BlobError> {
         let cfg = *Srwnn::config(self);
         let w = Srwnn::weights(self);
-        let mut out = vec![0u8; slidercrank_control::srwnn::blob_len(dtype, NI, NW)];
+        let norm = match norm {
+            None => None,
+            Some(n) => Some(
+                n.to_normalization::<NI>()
+                    .ok_or(BlobError::InvalidNormalization("inputs"))?,
+            ),
+        };
+        let len = match norm {
+            None => slidercrank_control::srwnn::blob_len(dtype, NI, NW),
+            Some(_) => slidercrank_control::srwnn::blob_len_v2(dtype, NI, NW),
+        };
+        let mut out = vec![0u8; len];
         match dtype {
-            Dtype::F64 => encode(w, &cfg, &mut out)?,
+            Dtype::F64 => match &norm {
+                None => encode(w, &cfg, &mut out)?,
+                Some(n) => encode_normalized(w, &cfg, n, &mut out)?,
+            },
             Dtype::F32 => {
                 // Rounded to the nearest f32; a weight beyond the f32 range becomes infinite
                 // and the writer refuses it.
@@ -343,7 +368,20 @@ impl<const NI: usize, const NW: usize> DynNet for Srwnn<f64, NI, NW> {
                     d_min: cfg.d_min as f32,
                     sensitivity_limit: cfg.sensitivity_limit as f32,
                 };
-                encode(&w32, &c32, &mut out)?
+                match &norm {
+                    None => encode(&w32, &c32, &mut out)?,
+                    Some(n) => {
+                        let n32 = Normalization {
+                            inputs: InputSpec {
+                                features: n.inputs.features,
+                                offset: n.inputs.offset.map(|v| v as f32),
+                                scale: n.inputs.scale.map(|v| v as f32),
+                            },
+                            output_scale: n.output_scale as f32,
+                        };
+                        encode_normalized(&w32, &c32, &n32, &mut out)?
+                    }
+                }
             }
         };
         Ok(out)
@@ -372,6 +410,61 @@ impl<const NI: usize, const NW: usize> DynNet for Srwnn<f64, NI, NW> {
     }
 }
 
+/// A normalization from Python values, checked against `ni` inputs; errors name the argument.
+fn parse_normalization(
+    ni: usize,
+    features: &[String],
+    offset: Vec<f64>,
+    scale: Vec<f64>,
+    output_scale: f64,
+) -> Result<NetworkNormalization> {
+    for (name, len) in [
+        ("features", features.len()),
+        ("offset", offset.len()),
+        ("scale", scale.len()),
+    ] {
+        if len != ni {
+            return Err(Error::value(
+                name,
+                format!("must have one entry per input ({ni}), got {len}"),
+            ));
+        }
+    }
+    let features = features
+        .iter()
+        .map(|f| {
+            Feature::parse(f).ok_or_else(|| {
+                let names: Vec<&str> = Feature::ALL.iter().map(|f| f.name()).collect();
+                Error::value(
+                    "features",
+                    format!("{f:?} is not a feature (valid: {})", names.join(", ")),
+                )
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if let Some(v) = offset.iter().find(|v| !v.is_finite()) {
+        return Err(Error::value("offset", format!("must be finite, got {v}")));
+    }
+    if let Some(v) = scale.iter().find(|v| !(v.is_finite() && **v != 0.0)) {
+        return Err(Error::value(
+            "scale",
+            format!("must be finite and non-zero, got {v}"),
+        ));
+    }
+    if !(output_scale.is_finite() && output_scale > 0.0) {
+        return Err(Error::value(
+            "output_scale",
+            format!("must be finite and > 0, got {output_scale}"),
+        ));
+    }
+    Ok(NetworkNormalization {
+        features,
+        offset,
+        scale,
+        output_scale,
+    })
+}
+
 /// How a new network gets its weights.
 enum Init<'a> {
     Random(u64),
@@ -380,19 +473,23 @@ enum Init<'a> {
     Blob(&'a [u8], Dtype),
 }
 
-fn build<const NI: usize, const NW: usize>(
-    init: Init<'_>,
-    cfg: SrwnnConfig<f64>,
-) -> Result<Box<dyn DynNet>> {
-    let (w, cfg) = match init {
-        Init::Random(seed) => (*Srwnn::<f64, NI, NW>::random(seed).weights(), cfg),
+/// A network and the normalization its blob carried (version 2; `None` otherwise).
+type Built = (Box<dyn DynNet>, Option<NetworkNormalization>);
+
+fn build<const NI: usize, const NW: usize>(init: Init<'_>, cfg: SrwnnConfig<f64>) -> Result<Built> {
+    let (w, cfg, norm) = match init {
+        Init::Random(seed) => (*Srwnn::<f64, NI, NW>::random(seed).weights(), cfg, None),
         Init::Given(v) => (
             Weights::from_slice(v).map_err(|e| net_err("weights", e))?,
             cfg,
+            None,
         ),
-        Init::Blob(bytes, Dtype::F64) => decode::<f64, NI, NW>(bytes).map_err(blob_err)?,
+        Init::Blob(bytes, Dtype::F64) => {
+            let (w, c, n) = decode_normalized::<f64, NI, NW>(bytes).map_err(blob_err)?;
+            (w, c, n.as_ref().map(NetworkNormalization::of))
+        }
         Init::Blob(bytes, Dtype::F32) => {
-            let (w, c) = decode::<f32, NI, NW>(bytes).map_err(blob_err)?;
+            let (w, c, n) = decode_normalized::<f32, NI, NW>(bytes).map_err(blob_err)?;
             let flat: Vec<f64> = w.iter().map(f64::from).collect();
             (
                 Weights::from_slice(&flat).map_err(|e| net_err("data", e))?,
@@ -400,6 +497,12 @@ fn build<const NI: usize, const NW: usize>(
                     d_min: f64::from(c.d_min),
                     sensitivity_limit: f64::from(c.sensitivity_limit),
                 },
+                n.map(|n| NetworkNormalization {
+                    features: n.inputs.features.to_vec(),
+                    offset: n.inputs.offset.iter().map(|v| f64::from(*v)).collect(),
+                    scale: n.inputs.scale.iter().map(|v| f64::from(*v)).collect(),
+                    output_scale: f64::from(n.output_scale),
+                }),
             )
         }
     };
@@ -407,7 +510,7 @@ fn build<const NI: usize, const NW: usize>(
         SrwnnError::InvalidConfig(n) => Error::value(n, "must be finite and > 0"),
         other => net_err("weights", other),
     })?;
-    Ok(Box::new(net))
+    Ok((Box::new(net), norm))
 }
 
 macro_rules! dispatch {
@@ -419,12 +522,7 @@ macro_rules! dispatch {
     };
 }
 
-fn build_dyn(
-    ni: usize,
-    nw: usize,
-    init: Init<'_>,
-    cfg: SrwnnConfig<f64>,
-) -> Result<Box<dyn DynNet>> {
+fn build_dyn(ni: usize, nw: usize, init: Init<'_>, cfg: SrwnnConfig<f64>) -> Result<Built> {
     let r = dispatch!(ni, nw, init, cfg;
         1 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
         2 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
@@ -461,7 +559,7 @@ fn make_config(d_min: f64, sensitivity_limit: f64) -> Result<SrwnnConfig<f64>> {
 pub(crate) fn weights_of_blob(name: &str, bytes: &[u8]) -> Result<SrwnnWeights> {
     let bad = |why: String| Error::value(name, format!("is not a valid SRWNN weight blob: {why}"));
     let h = BlobHeader::parse(bytes).map_err(|e| bad(format!("it {e}")))?;
-    let net = build_dyn(
+    let (net, normalization) = build_dyn(
         h.n_inputs,
         h.n_wavelons,
         Init::Blob(bytes, h.dtype),
@@ -476,13 +574,15 @@ pub(crate) fn weights_of_blob(name: &str, bytes: &[u8]) -> Result<SrwnnWeights> 
         n_wavelons: net.n_wavelons(),
         config: net.config(),
         weights: net.weights(),
+        normalization,
     })
 }
 
 /// The `SRWNN` object of a network's plain data (memory reset), e.g. a run's final network.
 pub(crate) fn srwnn_of_weights(w: &SrwnnWeights) -> Result<PySrwnn> {
     Ok(PySrwnn {
-        inner: build_dyn(w.n_inputs, w.n_wavelons, Init::Given(&w.weights), w.config)?,
+        inner: build_dyn(w.n_inputs, w.n_wavelons, Init::Given(&w.weights), w.config)?.0,
+        norm: w.normalization.clone(),
     })
 }
 
@@ -495,18 +595,22 @@ pub(crate) fn srwnn_of_weights(w: &SrwnnWeights) -> Result<PySrwnn> {
 #[pyclass(name = "SRWNN", module = "slidercrank._native")]
 pub(crate) struct PySrwnn {
     inner: Box<dyn DynNet>,
+    /// The hybrid normalization the network was trained for (written into its blob).
+    norm: Option<NetworkNormalization>,
 }
 
 impl PySrwnn {
     /// The blob in `dt`, with the error of `to_bytes` (for the checks `to_rust` shares).
     fn to_bytes_checked(&self, dt: Dtype, dtype: &str) -> Result<Vec<u8>> {
-        self.inner.to_blob(dt).map_err(|e| match e {
-            BlobError::NonFiniteWeight { index } => Error::value(
-                "dtype",
-                format!("{dtype:?} cannot hold weight {index} (outside the {dtype} range)"),
-            ),
-            other => Error::value("dtype", format!("{dtype:?}: the blob {other}")),
-        })
+        self.inner
+            .to_blob(dt, self.norm.as_ref())
+            .map_err(|e| match e {
+                BlobError::NonFiniteWeight { index } => Error::value(
+                    "dtype",
+                    format!("{dtype:?} cannot hold weight {index} (outside the {dtype} range)"),
+                ),
+                other => Error::value("dtype", format!("{dtype:?}: the blob {other}")),
+            })
     }
 
     fn read_weights(&self, name: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<f64>> {
@@ -553,7 +657,8 @@ impl PySrwnn {
             None => Init::Random(seed),
         };
         Ok(Self {
-            inner: build_dyn(n_inputs, n_wavelons, init, cfg)?,
+            inner: build_dyn(n_inputs, n_wavelons, init, cfg)?.0,
+            norm: None,
         })
     }
 
@@ -562,6 +667,7 @@ impl PySrwnn {
     fn paper() -> Self {
         Self {
             inner: Box::new(Srwnn::<f64, 2, 2>::paper()),
+            norm: None,
         }
     }
 
@@ -575,6 +681,10 @@ impl PySrwnn {
             .map_err(|e| Error::Runtime(format!("the tuned preset's network is invalid: {e}")))?;
         Ok(Self {
             inner: Box::new(net),
+            norm: Some(NetworkNormalization::of(&Normalization {
+                inputs: cfg.inputs,
+                output_scale: cfg.output_scale,
+            })),
         })
     }
 
@@ -615,17 +725,15 @@ impl PySrwnn {
         };
         let h = BlobHeader::parse(&bytes).map_err(blob_err)?;
         let init = Init::Blob(&bytes, h.dtype);
-        Ok(Self {
-            inner: build_dyn(h.n_inputs, h.n_wavelons, init, SrwnnConfig::default()).map_err(
-                |e| match e {
-                    Error::Value(m) if m.starts_with("n_") => Error::value(
-                        "data",
-                        format!("holds a network of a size this build does not support: {m}"),
-                    ),
-                    other => other,
-                },
-            )?,
-        })
+        let (inner, norm) = build_dyn(h.n_inputs, h.n_wavelons, init, SrwnnConfig::default())
+            .map_err(|e| match e {
+                Error::Value(m) if m.starts_with("n_") => Error::value(
+                    "data",
+                    format!("holds a network of a size this build does not support: {m}"),
+                ),
+                other => other,
+            })?;
+        Ok(Self { inner, norm })
     }
 
     /// Rust source declaring the weights as `pub const {name}:
@@ -656,7 +764,27 @@ impl PySrwnn {
             body = self.inner.rust_literal(dt).replace('\n', "\n    "),
             dmin = num(cfg.d_min),
             lim = num(cfg.sensitivity_limit),
-        ))
+        ) + &match &self.norm {
+            None => String::new(),
+            Some(n) => {
+                let list = |v: &[f64]| v.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", ");
+                let feats = n
+                    .features
+                    .iter()
+                    .map(|f| format!("slidercrank_control::hybrid::Feature::{}", f.rust_name()))
+                    .collect::<Vec<_>>()
+                    .join(",\n            ");
+                format!(
+                    "\n/// Input spec the exported SRWNN was trained with.\n\
+                     pub const {name}_INPUTS: slidercrank_control::hybrid::InputSpec<{ty}, {ni}> =\n    slidercrank_control::hybrid::InputSpec {{\n        features: [\n            {feats},\n        ],\n        offset: [{off}],\n        scale: [{sc}],\n    }};\n\
+                     \n/// Output scale the exported SRWNN was trained with, N per network unit.\n\
+                     pub const {name}_OUTPUT_SCALE: {ty} = {os};\n",
+                    off = list(&n.offset),
+                    sc = list(&n.scale),
+                    os = num(n.output_scale),
+                )
+            }
+        })
     }
 
     /// Number of inputs N_i.
@@ -824,7 +952,54 @@ impl PySrwnn {
     fn copy(&self) -> Self {
         Self {
             inner: self.inner.boxed_clone(),
+            norm: self.norm.clone(),
         }
+    }
+
+    /// The hybrid normalization the network carries (written into its blob, version 2), as a
+    /// dict `features` (names), `offset`, `scale`, `output_scale` (N); None if it has none (a
+    /// hybrid then takes its preset's).
+    #[getter]
+    fn input_spec<'py>(&self, py: Python<'py>) -> Result<Option<Bound<'py, PyDict>>> {
+        let Some(n) = &self.norm else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        let names: Vec<&str> = n.features.iter().map(|f| f.name()).collect();
+        d.set_item("features", names)?;
+        d.set_item("offset", n.offset.clone())?;
+        d.set_item("scale", n.scale.clone())?;
+        d.set_item("output_scale", n.output_scale)?;
+        Ok(Some(d))
+    }
+
+    /// A copy that carries the hybrid normalization `features` (one name per input), `offset`,
+    /// `scale` (finite, scales non-zero) and `output_scale` (N, finite and > 0); `None` for
+    /// every argument removes it.
+    #[pyo3(signature = (features, offset, scale, output_scale))]
+    fn with_input_spec(
+        &self,
+        features: Option<Vec<String>>,
+        offset: Option<Vec<f64>>,
+        scale: Option<Vec<f64>>,
+        output_scale: Option<f64>,
+    ) -> Result<Self> {
+        let norm = match (features, offset, scale, output_scale) {
+            (None, None, None, None) => None,
+            (Some(f), Some(o), Some(s), Some(c)) => {
+                Some(parse_normalization(self.inner.n_inputs(), &f, o, s, c)?)
+            }
+            _ => {
+                return Err(Error::value(
+                    "features",
+                    "offset, scale and output_scale must be given together (or all None)",
+                ))
+            }
+        };
+        Ok(Self {
+            inner: self.inner.boxed_clone(),
+            norm,
+        })
     }
 
     fn __copy__(&self) -> Self {
@@ -1224,7 +1399,8 @@ fn teacher_record<'py>(py: Python<'py>, runs: &[train::TeacherRun]) -> Result<Bo
 #[pyfunction]
 #[pyo3(signature = (*, mech=None, reference=None, inputs="tuned", runs=8, t_final=5.0, dt=1e-3,
     inertia_range=(0.7, 1.3), noise_std=None, observer=true, theta0_offset=0.1,
-    omega0_offset=0.5, kp=400.0, kv=40.0, delta=0.02, force_limit=200.0, seed=0, record=false))]
+    omega0_offset=0.5, kp=400.0, kv=40.0, delta=0.02, force_limit=200.0, seed=0, record=false,
+    input_spec=None))]
 #[allow(clippy::too_many_arguments)]
 fn hybrid_teacher_data<'py>(
     py: Python<'py>,
@@ -1245,6 +1421,7 @@ fn hybrid_teacher_data<'py>(
     force_limit: f64,
     seed: u64,
     record: bool,
+    input_spec: Option<&Bound<'py, PyDict>>,
 ) -> Result<TeacherArrays<'py>> {
     let nominal = mech.map(|m| m.inner).unwrap_or_else(SliderCrank::paper);
     let noise = match noise_std {
@@ -1271,7 +1448,7 @@ fn hybrid_teacher_data<'py>(
             four
         }
     };
-    let (lambda, output_scale, mut obs_cfg) = match inputs {
+    let (lambda, mut output_scale, mut obs_cfg) = match inputs {
         "tuned" => {
             let c = tuned_hybrid_config();
             (c.smc.lambda, c.output_scale, c.observer)
@@ -1288,6 +1465,33 @@ fn hybrid_teacher_data<'py>(
         }
     };
     obs_cfg.model = nominal;
+    // A normalization of the caller's (a design's): its inputs and output scale replace the
+    // preset's; the sliding-surface slope and the observer stay the preset's.
+    let custom = match input_spec {
+        None => None,
+        Some(d) => {
+            let item = |k: &str| -> Result<Bound<'py, PyAny>> {
+                d.get_item(k)?
+                    .ok_or_else(|| Error::value("input_spec", format!("needs the key {k:?}")))
+            };
+            let f: Vec<String> = item("features")?.extract()?;
+            let n = parse_normalization(
+                f.len(),
+                &f,
+                item("offset")?.extract()?,
+                item("scale")?.extract()?,
+                item("output_scale")?.extract()?,
+            )?;
+            if n.features.len() != 5 {
+                return Err(Error::value(
+                    "input_spec",
+                    format!("must have 5 inputs, got {}", n.features.len()),
+                ));
+            }
+            output_scale = n.output_scale;
+            n.to_normalization::<5>()
+        }
+    };
     let (references, listed) = teacher_references(reference, runs, &nominal)?;
     let mut cfg = TeacherDataConfig {
         nominal,
@@ -1311,7 +1515,9 @@ fn hybrid_teacher_data<'py>(
     let (out, (x, y), ni) = py
         .detach(|| -> core::result::Result<_, TrainError> {
             let out = train::generate_teacher_runs(&cfg)?;
-            let (xy, ni) = if name == "tuned" {
+            let (xy, ni) = if let Some(n) = &custom {
+                (hybrid_xy(&out, &n.inputs, lambda, output_scale), 5)
+            } else if name == "tuned" {
                 let spec = slidercrank_control::hybrid::InputSpec::<f64, 5>::extended();
                 (hybrid_xy(&out, &spec, lambda, output_scale), 5)
             } else {
@@ -1348,8 +1554,56 @@ fn hybrid_teacher_data<'py>(
     ))
 }
 
+/// The hybrid's normalization derived from a mechanism, the reference family's characteristic
+/// frequency `omega` (rad/s) and the actuator limit `force_limit` (N), as a dict `features`,
+/// `offset`, `scale`, `output_scale` and `force_rms` (the RMS inverse-dynamics force of the
+/// design reference, N); equations in docs/normalization.md.
+#[pyfunction]
+#[pyo3(signature = (mech=None, *, omega=2.5133, force_limit=40.0, error_fraction=1.0/600.0,
+    error_rate=10.0))]
+fn hybrid_normalization<'py>(
+    py: Python<'py>,
+    mech: Option<PyRef<'py, PySliderCrank>>,
+    omega: f64,
+    force_limit: f64,
+    error_fraction: f64,
+    error_rate: f64,
+) -> Result<Bound<'py, PyDict>> {
+    use slidercrank_control::hybrid::normalization as hn;
+    let mech = mech.map(|m| m.inner).unwrap_or_else(SliderCrank::paper);
+    positive("omega", omega)?;
+    positive("error_fraction", error_fraction)?;
+    positive("error_rate", error_rate)?;
+    if force_limit.is_nan() || force_limit <= 0.0 {
+        return Err(Error::value(
+            "force_limit",
+            format!("must be > 0 (inf: none), got {force_limit}"),
+        ));
+    }
+    let env = hn::ReferenceEnvelope::full_stroke(&mech, omega);
+    let rules = hn::NormalizationRules {
+        error_fraction,
+        error_rate,
+        ..Default::default()
+    };
+    let n = hn::derive(&mech, &env, force_limit, &rules)
+        .map_err(|e| Error::value("mech", format!("gives no normalization: {e}")))?;
+    let d = PyDict::new(py);
+    let names: Vec<&str> = n.inputs.features.iter().map(|f| f.name()).collect();
+    d.set_item("features", names)?;
+    d.set_item("offset", n.inputs.offset.to_vec())?;
+    d.set_item("scale", n.inputs.scale.to_vec())?;
+    d.set_item("output_scale", n.output_scale)?;
+    d.set_item(
+        "force_rms",
+        hn::inverse_dynamics_rms(&mech, &env.design_reference(), rules.force_samples),
+    )?;
+    Ok(d)
+}
+
 /// Adds this part's classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(hybrid_normalization, m)?)?;
     m.add_class::<PySrwnn>()?;
     m.add_function(wrap_pyfunction!(train_srwnn, m)?)?;
     m.add_function(wrap_pyfunction!(hybrid_teacher_data, m)?)?;

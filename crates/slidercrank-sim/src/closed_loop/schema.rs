@@ -32,8 +32,19 @@ pub enum Range {
     NonNegative,
 }
 
+/// The range a tuner searches for a real setting (`slidercrank.tune`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Search {
+    /// Lowest value searched (inside the setting's valid range).
+    pub low: f64,
+    /// Highest value searched (> `low`).
+    pub high: f64,
+    /// Searched on a log scale (`low > 0`).
+    pub log: bool,
+}
+
 /// One setting of a controller or of the observer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Setting {
     /// The name.
     pub name: &'static str,
@@ -45,9 +56,17 @@ pub struct Setting {
     pub ty: SettingType,
     /// Valid range of a real value.
     pub range: Range,
+    /// The range a tuner searches (`None`: not tuned by default).
+    pub search: Option<Search>,
 }
 
 impl Setting {
+    /// The setting with a search range `[low, high]` (log scale if `log`).
+    pub const fn searched(mut self, low: f64, high: f64, log: bool) -> Setting {
+        self.search = Some(Search { low, high, log });
+        self
+    }
+
     /// Checks a value (a switch as 0/1, a choice as its index); the message names the setting
     /// as `owner name ...`.
     pub fn check(&self, value: f64) -> Result<(), &'static str> {
@@ -76,6 +95,7 @@ const fn f(name: &'static str, unit: &'static str, range: Range, doc: &'static s
         doc,
         ty: SettingType::Float,
         range,
+        search: None,
     }
 }
 
@@ -86,6 +106,7 @@ const fn b(name: &'static str, doc: &'static str) -> Setting {
         doc,
         ty: SettingType::Bool,
         range: Range::Any,
+        search: None,
     }
 }
 
@@ -97,15 +118,17 @@ const SMC: [Setting; 6] = [
         "1/s",
         Pos,
         "slope of the sliding surface s4 = de4 + lambda e4",
-    ),
-    f("ka", "N", NonNeg, "switching gain of ka sw(s4)"),
-    f("kb", "N s/m", NonNeg, "linear gain of kb s4"),
+    )
+    .searched(5.0, 500.0, true),
+    f("ka", "N", NonNeg, "switching gain of ka sw(s4)").searched(0.01, 40.0, true),
+    f("kb", "N s/m", NonNeg, "linear gain of kb s4").searched(10.0, 1e5, true),
     f(
         "boundary_layer",
         "m/s",
         NonNeg,
         "boundary layer of the saturated switching function (0: sign)",
-    ),
+    )
+    .searched(1e-3, 1.0, true),
     b(
         "paper_literal",
         "the sliding law as printed in the paper (eq. 36) instead of the usual one",
@@ -125,37 +148,43 @@ const HYBRID_OWN: [Setting; 19] = [
         "",
         NonNeg,
         "adaptation rate of the linear weights a",
-    ),
+    )
+    .searched(1.000000e+03, 1.000000e+08, true),
     f(
         "rate_m",
         "",
         NonNeg,
         "adaptation rate of the wavelet translations m",
-    ),
+    )
+    .searched(1.000000e-01, 1.000000e+03, true),
     f(
         "rate_d",
         "",
         NonNeg,
         "adaptation rate of the wavelet dilations d",
-    ),
+    )
+    .searched(1.000000e-01, 1.000000e+03, true),
     f(
         "rate_theta",
         "",
         NonNeg,
         "adaptation rate of the self-recurrent weights theta",
-    ),
+    )
+    .searched(1.000000e-01, 1.000000e+03, true),
     f(
         "rate_w",
         "",
         NonNeg,
         "adaptation rate of the output weights w",
-    ),
+    )
+    .searched(1.000000e+03, 1.000000e+07, true),
     f(
         "sigma",
         "1/s",
         NonNeg,
         "leak of the weights towards their offline values",
-    ),
+    )
+    .searched(1e-3, 1.0, true),
     f(
         "radius",
         "",
@@ -200,12 +229,13 @@ const HYBRID_OWN: [Setting; 19] = [
         "1/m",
         NonNeg,
         "e-modification: the leak is sigma + e_modification |s4| (0: plain sigma leak)",
-    ),
+    )
+    .searched(10.0, 1e5, true),
     b(
         "exact_gradient",
         "exact (RTRL) gradient instead of the truncated one",
     ),
-    f("output_scale", "N", Pos, "force per unit of network output"),
+    f("output_scale", "N", Pos, "force per unit of network output").searched(1.0, 100.0, true),
     f(
         "smc_force_limit",
         "N",
@@ -234,15 +264,15 @@ const fn concat<const A: usize, const B: usize, const N: usize>(
 const HYBRID: [Setting; 25] = concat(SMC, HYBRID_OWN);
 
 const COMPUTED_TORQUE: [Setting; 2] = [
-    f("kp", "1/s^2", Pos, "position gain of the slider error"),
-    f("kv", "1/s", Pos, "velocity gain of the slider error"),
+    f("kp", "1/s^2", Pos, "position gain of the slider error").searched(10.0, 1e5, true),
+    f("kv", "1/s", Pos, "velocity gain of the slider error").searched(1.0, 1e3, true),
 ];
 
 const COMPUTED_TORQUE_FULL: [Setting; 7] = [
-    f("kp", "1/s^2", Pos, "position gain of the slider error"),
-    f("kv", "1/s", Pos, "velocity gain of the slider error"),
-    f("kp_crank", "1/s^2", Pos, "position gain of the crank error"),
-    f("kv_crank", "1/s", Pos, "velocity gain of the crank error"),
+    f("kp", "1/s^2", Pos, "position gain of the slider error").searched(10.0, 1e5, true),
+    f("kv", "1/s", Pos, "velocity gain of the slider error").searched(1.0, 1e3, true),
+    f("kp_crank", "1/s^2", Pos, "position gain of the crank error").searched(10.0, 1e5, true),
+    f("kv_crank", "1/s", Pos, "velocity gain of the crank error").searched(1.0, 1e3, true),
     f(
         "blend_lo",
         "m/rad",
@@ -264,11 +294,11 @@ const COMPUTED_TORQUE_FULL: [Setting; 7] = [
 ];
 
 const WNN: [Setting; 11] = [
-    f("lambda", "1/s", Pos, "slope of the sliding surface"),
-    f("eta_w", "", NonNeg, "learning rate of the output weights"),
-    f("eta_m", "", NonNeg, "learning rate of the translations"),
-    f("eta_d", "", NonNeg, "learning rate of the dilations"),
-    f("k_rb", "N", NonNeg, "initial gain of the robust term"),
+    f("lambda", "1/s", Pos, "slope of the sliding surface").searched(5.0, 500.0, true),
+    f("eta_w", "", NonNeg, "learning rate of the output weights").searched(1e3, 1e7, true),
+    f("eta_m", "", NonNeg, "learning rate of the translations").searched(0.1, 1e3, true),
+    f("eta_d", "", NonNeg, "learning rate of the dilations").searched(0.1, 1e3, true),
+    f("k_rb", "N", NonNeg, "initial gain of the robust term").searched(0.01, 10.0, true),
     f("eta_rb", "", NonNeg, "adaptation rate of the robust gain"),
     f(
         "k_rb_max",
@@ -283,14 +313,14 @@ const WNN: [Setting; 11] = [
         "boundary layer of the robust term (0: sign)",
     ),
     f("kp", "N/m", NonNeg, "proportional gain on the slider error"),
-    f("kd", "N s/m", NonNeg, "derivative gain on the slider error"),
+    f("kd", "N s/m", NonNeg, "derivative gain on the slider error").searched(1.0, 1e4, true),
     b("adapt", "online learning"),
 ];
 
 const PID: [Setting; 3] = [
-    f("kp", "N/m", NonNeg, "proportional gain"),
-    f("ki", "N/(m s)", NonNeg, "integral gain"),
-    f("kd", "N s/m", NonNeg, "derivative gain"),
+    f("kp", "N/m", NonNeg, "proportional gain").searched(1e3, 1e6, true),
+    f("ki", "N/(m s)", NonNeg, "integral gain").searched(1e4, 1e8, true),
+    f("kd", "N s/m", NonNeg, "derivative gain").searched(1e2, 1e5, true),
 ];
 
 /// The names of the observer's model terms (the `model_term` choice), in code order.
@@ -303,13 +333,15 @@ pub const OBSERVER_SETTINGS: &[Setting] = &[
         "rad/s",
         Pos,
         "natural frequency of the linear error dynamics (k1 = wn^2 on every coordinate)",
-    ),
+    )
+    .searched(10.0, 300.0, true),
     f(
         "zeta",
         "",
         Pos,
         "damping of the linear error dynamics (lp = 2 zeta wn on every coordinate)",
-    ),
+    )
+    .searched(0.3, 3.0, false),
     f("k0", "", NonNeg, "switching gain on every coordinate"),
     f(
         "boundary_layer",
@@ -334,6 +366,7 @@ pub const OBSERVER_SETTINGS: &[Setting] = &[
               paper-literal open chain D^-1 (tau - C qd - g)) or none",
         ty: SettingType::Choice(MODEL_TERMS),
         range: Range::Any,
+        search: None,
     },
 ];
 
@@ -376,5 +409,35 @@ mod tests {
         let mt = find(ControllerKind::Pid, "observer.model_term").unwrap();
         assert!(mt.check(2.0).is_ok() && mt.check(3.0).is_err() && mt.check(0.5).is_err());
         assert!(find(ControllerKind::Pid, "lambda").is_none());
+    }
+
+    /// Every search range is inside the setting's valid range, ordered, and positive where it
+    /// is searched on a log scale; the PID's is the issue's.
+    #[test]
+    fn search_ranges_are_valid() {
+        let all = ControllerKind::ALL
+            .iter()
+            .flat_map(|k| settings(*k).iter())
+            .chain(OBSERVER_SETTINGS.iter());
+        let mut n = 0;
+        for s in all {
+            if let Some(r) = s.search {
+                n += 1;
+                assert_eq!(s.ty, SettingType::Float, "{}", s.name);
+                assert!(r.low < r.high, "{}", s.name);
+                assert!(!r.log || r.low > 0.0, "{}", s.name);
+                assert!(
+                    s.check(r.low).is_ok() && s.check(r.high).is_ok(),
+                    "{}",
+                    s.name
+                );
+            }
+        }
+        assert!(n >= 20);
+        let kp = find(ControllerKind::Pid, "kp").unwrap().search.unwrap();
+        assert_eq!((kp.low, kp.high, kp.log), (1e3, 1e6, true));
+        for k in ControllerKind::ALL {
+            assert!(settings(k).iter().any(|s| s.search.is_some()), "{k:?}");
+        }
     }
 }
