@@ -27,8 +27,8 @@ RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
 	$(shell find crates -path '*/src/*.rs' -o -name Cargo.toml 2>/dev/null)
 PIP := $(VPY) -m pip --disable-pip-version-check
 # The optional extras the tests use: dask (the LocalCluster sweep test), control (interop),
-# pandas (the sweep table).
-EXTRAS := dev,cluster,control,sweep
+# pandas (the sweep table), optuna (sc.tune).
+EXTRAS := dev,cluster,control,sweep,tune
 
 .PHONY: help setup demo test rust-test rust-doc embedded-check firmware ffi python-check python-doc docs clean
 

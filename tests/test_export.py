@@ -123,7 +123,9 @@ def reseal(b: bytearray) -> bytes:
     [
         (lambda b: b[:10], "shorter than the 16-byte header"),
         (lambda b: b"XXXX" + b[4:], "magic"),
-        (lambda b: b[:4] + b"\x02\x00" + b[6:], "format version 2"),
+        (lambda b: b[:4] + b"\x03\x00" + b[6:], "format version 3"),
+        # Version 2 exists (with a normalization): a version-1 body is too short for it.
+        (lambda b: b[:4] + b"\x02\x00" + b[6:], "header implies"),
         (lambda b: b[:6] + b"\x05" + b[7:], "unknown dtype code 5"),
         (lambda b: b[:-1], "header implies"),
         (lambda b: b + b"\x00", "header implies"),

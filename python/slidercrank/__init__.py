@@ -28,8 +28,10 @@ from slidercrank._native import (
     __version__,
 )
 from slidercrank.batch import BatchError, SweepResult, simulate_many, sweep
+from slidercrank.design import DesignResult, design
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, teacher_data, train
+from slidercrank.normalization import hybrid_normalization
 from slidercrank.reproduce import Reproduction, reproduce
 from slidercrank.simulate import (
     ComputedTorqueConfig,
@@ -45,6 +47,7 @@ from slidercrank.simulate import (
     settings,
     simulate,
 )
+from slidercrank.tune import Criterion, TuneResult, tune
 
 __all__ = [
     "SRWNN",
@@ -52,6 +55,8 @@ __all__ = [
     "ComputedTorqueConfig",
     "ComputedTorqueFullConfig",
     "ControllerConfig",
+    "Criterion",
+    "DesignResult",
     "HybridConfig",
     "MultiSine",
     "OpenLoopResult",
@@ -65,9 +70,12 @@ __all__ = [
     "SliderCrank",
     "SmcConfig",
     "SweepResult",
+    "TuneResult",
     "WnnConfig",
     "__version__",
     "default_initial_state",
+    "design",
+    "hybrid_normalization",
     "observer_settings",
     "open_loop",
     "reproduce",
@@ -77,4 +85,5 @@ __all__ = [
     "sweep",
     "teacher_data",
     "train",
+    "tune",
 ]

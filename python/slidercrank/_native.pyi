@@ -137,6 +137,7 @@ __all__ += [
     "SRWNN",
     "SRWNN_SUPPORTED_N_INPUTS",
     "SRWNN_SUPPORTED_N_WAVELONS",
+    "hybrid_normalization",
     "hybrid_teacher_data",
     "train_srwnn",
 ]
@@ -166,6 +167,15 @@ class SRWNN:
     @staticmethod
     def from_bytes(data: bytes | bytearray | memoryview) -> SRWNN: ...
     def to_rust(self, name: str, dtype: str = "f64") -> str: ...
+    @property
+    def input_spec(self) -> dict[str, Any] | None: ...
+    def with_input_spec(
+        self,
+        features: list[str] | None,
+        offset: list[float] | None,
+        scale: list[float] | None,
+        output_scale: float | None,
+    ) -> SRWNN: ...
     @property
     def n_inputs(self) -> int: ...
     @property
@@ -233,9 +243,18 @@ def hybrid_teacher_data(
     force_limit: float = 200.0,
     seed: int = 0,
     record: bool = False,
+    input_spec: dict[str, Any] | None = None,
 ) -> tuple[
     NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], dict[str, Any] | None
 ]: ...
+def hybrid_normalization(
+    mech: SliderCrank | None = None,
+    *,
+    omega: float = 2.5133,
+    force_limit: float = 40.0,
+    error_fraction: float = ...,
+    error_rate: float = 10.0,
+) -> dict[str, Any]: ...
 
 # ---------------------------------------------------------------------------------------------
 # closed_loop.rs: closed-loop runs
@@ -286,7 +305,9 @@ __all__ += ["MultiSine", "PointToPoint", "SampledReference", "Sine"]
 class Sine:
     """a_d(t) = offset + amplitude sin(omega t) (m; the default is the paper's)."""
 
-    def __new__(cls, offset: float = 0.3, amplitude: float = 0.3, omega: float = 2.5133) -> Sine: ...
+    def __new__(
+        cls, offset: float = 0.3, amplitude: float = 0.3, omega: float = 2.5133
+    ) -> Sine: ...
     @property
     def offset(self) -> float: ...
     @property

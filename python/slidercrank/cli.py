@@ -11,6 +11,9 @@ Sub-commands:
   hybrid's network on the reference family (:func:`slidercrank.training.train_hybrid`) and
   writes it as the Rust constant of ``crates/slidercrank-control/src/hybrid/tuned_weights.rs``
   (the generator of the shipped weights; recipe in ``docs/tuning.md``).
+* ``slidercrank design mech.toml --out DIR [--budget N] [--quiet]``: designs, tunes with equal
+  budget and compares every controller for the mechanism of the file; writes the network
+  blobs, a Rust source, a C header, a report with figures (:mod:`slidercrank.design`).
 
 Each sub-command is one ``_add_<name>(subparsers)`` function that registers its parser and
 sets ``func`` to the function that runs it (returning the exit status).
@@ -300,9 +303,7 @@ def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
         default=d["t_final"],
         help=f"length of each run, s ({d['t_final']:g})",
     )
-    p.add_argument(
-        "--lr", type=float, default=lr, help=f"Adam learning rate, first epoch ({lr:g})"
-    )
+    p.add_argument("--lr", type=float, default=lr, help=f"Adam learning rate, first epoch ({lr:g})")
     p.add_argument(
         "--lr-final",
         type=float,
@@ -311,6 +312,36 @@ def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
     p.set_defaults(func=_cmd_train_hybrid)
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    from slidercrank.design import design
+
+    say = (lambda _s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
+    r = design(args.mech_file, args.out, budget=args.budget, progress=not args.quiet, log=say)
+    if not args.quiet:
+        print((r.out / "report.md").read_text(encoding="utf-8"))
+        print(f"wrote {r.out} in {r.seconds:.0f} s")
+    return 0
+
+
+def _add_design(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "design",
+        help="design, tune with equal budget and compare every controller for a mechanism file",
+        description="Reads a mechanism file (TOML: geometry, masses, force limit, sample time, "
+        "reference family, plant mismatch, noise; see slidercrank.design), trains the hybrid's "
+        "network on that mechanism, tunes every controller with the same budget and criterion, "
+        "evaluates them on held-out references and a Monte Carlo of plants, and writes the "
+        "network blobs, design.rs, design.h, report.md with figures and the mechanism file.",
+    )
+    p.add_argument("mech_file", type=Path, help="the mechanism file (TOML)")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument(
+        "--budget", type=int, default=None, help="trials per controller (default: the file's)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress and no report on stdout")
+    p.set_defaults(func=_cmd_design)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -340,6 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demo(sub)
     _add_reproduce(sub)
     _add_train_hybrid(sub)
+    _add_design(sub)
     return parser
 
 

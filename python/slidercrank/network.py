@@ -30,9 +30,7 @@ from slidercrank import _native
 __all__ = ["GROUPS", "INPUT_SPECS", "SRWNN", "teacher_data", "train"]
 
 #: A slider reference of the closed loop (any of the four reference classes).
-ReferenceLike = (
-    _native.Sine | _native.PointToPoint | _native.MultiSine | _native.SampledReference
-)
+ReferenceLike = _native.Sine | _native.PointToPoint | _native.MultiSine | _native.SampledReference
 _REFERENCE_TYPES = (
     _native.Sine,
     _native.PointToPoint,
@@ -462,6 +460,7 @@ class SRWNN:
             and np.array_equal(a.weights, b.weights)
             and np.array_equal(a.memory, b.memory)
             and np.array_equal(a.sensitivities, b.sensitivities)
+            and a.input_spec == b.input_spec
         )
 
     # Mutable (weights and state change), so not hashable.
@@ -692,12 +691,80 @@ class SRWNN:
         """
         return cls._wrap(_native.SRWNN.from_bytes(data))
 
+    @property
+    def input_spec(self) -> dict[str, Any] | None:
+        """The hybrid normalization the network was trained for, or None.
+
+        A dict ``features`` (one name per input, e.g. ``"e4"``, ``"ref_pos"``), ``offset``,
+        ``scale`` (the input is ``(feature - offset) * scale``) and ``output_scale`` (N per
+        network unit). A network that has one writes it into its blob (version 2) and its
+        :meth:`to_rust` source, and a hybrid run with it uses it instead of its preset's; one
+        without (None) takes the preset's (``"tuned"``: ``InputSpec::extended``, 10 N).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> sc.SRWNN.tuned().input_spec["features"]
+        ['e4', 'de4', 'ref_pos', 'ref_vel', 'ref_acc']
+        >>> sc.SRWNN.paper().input_spec is None
+        True
+        """
+        return self._net.input_spec
+
+    def with_input_spec(self, spec: Mapping[str, Any] | None) -> SRWNN:
+        """A copy of the network that carries the hybrid normalization ``spec``.
+
+        Parameters
+        ----------
+        spec : dict or None
+            ``features``, ``offset``, ``scale``, ``output_scale`` as :attr:`input_spec` gives
+            them (e.g. :func:`slidercrank.hybrid_normalization`); None removes it.
+
+        Returns
+        -------
+        SRWNN
+            The copy (weights, configuration and state of this one).
+
+        Raises
+        ------
+        ValueError
+            For a wrong length, an unknown feature, a non-finite offset, a zero or non-finite
+            scale, an output scale not > 0 (named).
+
+        Examples
+        --------
+        >>> import slidercrank as sc
+        >>> spec = sc.hybrid_normalization(sc.SliderCrank(l1=0.15, l2=0.45, lc1=0.075, lc2=0.225))
+        >>> net = sc.SRWNN.tuned().with_input_spec(spec)
+        >>> net.input_spec["offset"][2]
+        0.15
+        >>> sc.SRWNN.from_bytes(net.to_bytes()) == net
+        True
+        """
+        if spec is None:
+            return SRWNN._wrap(self._net.with_input_spec(None, None, None, None))
+        if not isinstance(spec, Mapping):
+            raise TypeError(f"spec must be a dict or None, got {type(spec).__name__}")
+        missing = [k for k in ("features", "offset", "scale", "output_scale") if k not in spec]
+        if missing:
+            raise ValueError(f"spec lacks {', '.join(missing)}")
+        return SRWNN._wrap(
+            self._net.with_input_spec(
+                [str(f) for f in spec["features"]],
+                [float(v) for v in spec["offset"]],
+                [float(v) for v in spec["scale"]],
+                float(spec["output_scale"]),
+            )
+        )
+
     def to_rust(self, name: str, dtype: str = "f64") -> str:
         """Rust source declaring the weights and configuration as constants.
 
         ``pub const {name}: slidercrank_control::srwnn::Weights<{dtype}, NI, NW>`` and
         ``pub const {name}_CONFIG: slidercrank_control::srwnn::SrwnnConfig<{dtype}>``, for a
-        firmware crate to ``include!`` or paste. The literals are the shortest decimals that
+        firmware crate to ``include!`` or paste; a network with an :attr:`input_spec` also
+        gets ``{name}_INPUTS: slidercrank_control::hybrid::InputSpec<{dtype}, NI>`` and
+        ``{name}_OUTPUT_SCALE: {dtype}``. The literals are the shortest decimals that
         read back to the same values, so the constants are bit-exact.
 
         Parameters
@@ -913,6 +980,7 @@ def teacher_data(
     omega0_offset: float = ...,
     teacher: Mapping[str, float] | None = ...,
     record: Literal[False] = False,
+    input_spec: Mapping[str, Any] | None = ...,
 ) -> tuple[FloatArray, FloatArray]: ...
 
 
@@ -933,6 +1001,7 @@ def teacher_data(
     omega0_offset: float = ...,
     teacher: Mapping[str, float] | None = ...,
     record: Literal[True],
+    input_spec: Mapping[str, Any] | None = ...,
 ) -> tuple[FloatArray, FloatArray, dict[str, FloatArray]]: ...
 
 
@@ -952,6 +1021,7 @@ def teacher_data(
     omega0_offset: float = 0.5,
     teacher: Mapping[str, float] | None = None,
     record: bool = False,
+    input_spec: Mapping[str, Any] | None = None,
 ) -> tuple[FloatArray, FloatArray] | tuple[FloatArray, FloatArray, dict[str, FloatArray]]:
     """Training data for a hybrid controller's network: closed-loop runs of a mechanism under
     the model-based teacher, as the inputs the hybrid's network would see and the force it
@@ -1005,6 +1075,11 @@ def teacher_data(
         ``delta`` (m/rad, 0.02) and ``force_limit`` (N, 200).
     record : bool
         Also return the recorded samples (a dict, see below).
+    input_spec : dict, optional
+        A hybrid normalization (``features``, ``offset``, ``scale``, ``output_scale``, as
+        :func:`slidercrank.hybrid_normalization` derives it for a mechanism; 5 inputs) that
+        replaces the input spec and output scale of ``inputs`` (whose sliding-surface slope
+        and observer stay).
 
     Returns
     -------
@@ -1091,6 +1166,7 @@ def teacher_data(
         omega0_offset=float(omega0_offset),
         seed=int(seed),
         record=bool(record),
+        input_spec=None if input_spec is None else dict(input_spec),
         **gains,
     )
     if rec is None:
