@@ -85,7 +85,7 @@ def test_version_1_and_version_2_blobs_both_load() -> None:
         assert back.input_spec is not None
         assert back.input_spec["output_scale"] == 10.0
         if dtype == "f64":
-            assert back == tuned
+            assert back == tuned and back.input_spec == tuned.input_spec
     # A derived spec round-trips; removing it goes back to version 1.
     spec = sc.hybrid_normalization(sc.SliderCrank(**SMALL), omega=2.0)
     net = tuned.with_input_spec(spec)

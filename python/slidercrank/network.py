@@ -449,7 +449,9 @@ class SRWNN:
         """Equal networks have the same sizes, configuration, weights and recurrent state
         (memory, sensitivities, clip count), compared exactly: they give the same outputs
         from here on. A network and its blob (:meth:`to_bytes`) compare equal after
-        :meth:`reset` (a blob holds no state; :func:`train` leaves the network reset)."""
+        :meth:`reset` (a blob holds no state; :func:`train` leaves the network reset). The
+        :attr:`input_spec` a network carries is not compared (it does not change its
+        outputs)."""
         if not isinstance(other, SRWNN):
             return NotImplemented
         a, b = self._net, other._net
@@ -460,7 +462,6 @@ class SRWNN:
             and np.array_equal(a.weights, b.weights)
             and np.array_equal(a.memory, b.memory)
             and np.array_equal(a.sensitivities, b.sensitivities)
-            and a.input_spec == b.input_spec
         )
 
     # Mutable (weights and state change), so not hashable.
