@@ -28,9 +28,11 @@ from slidercrank._native import (
     __version__,
 )
 from slidercrank.batch import BatchError, SweepResult, simulate_many, sweep
+from slidercrank.design import DesignResult, design
 from slidercrank.faults import SensorFault, random_bursts
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, teacher_data, train
+from slidercrank.normalization import hybrid_normalization
 from slidercrank.reproduce import Reproduction, reproduce
 from slidercrank.simulate import (
     ComputedTorqueConfig,
@@ -47,6 +49,7 @@ from slidercrank.simulate import (
     settings,
     simulate,
 )
+from slidercrank.tune import Criterion, TuneResult, tune
 
 __all__ = [
     "SRWNN",
@@ -54,6 +57,8 @@ __all__ = [
     "ComputedTorqueConfig",
     "ComputedTorqueFullConfig",
     "ControllerConfig",
+    "Criterion",
+    "DesignResult",
     "HybridConfig",
     "MultiSine",
     "OpenLoopResult",
@@ -68,9 +73,12 @@ __all__ = [
     "SliderCrank",
     "SmcConfig",
     "SweepResult",
+    "TuneResult",
     "WnnConfig",
     "__version__",
     "default_initial_state",
+    "design",
+    "hybrid_normalization",
     "observer_settings",
     "open_loop",
     "random_bursts",
@@ -82,4 +90,5 @@ __all__ = [
     "sweep",
     "teacher_data",
     "train",
+    "tune",
 ]
