@@ -18,7 +18,7 @@ use slidercrank_control::smc::Smc;
 use slidercrank_control::wnn::WaiWnn;
 use slidercrank_control::Real;
 
-use super::network::SrwnnWeights;
+use super::network::{NetworkNormalization, SrwnnWeights};
 
 /// The estimate and the output of one sample, in `f64`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,8 +68,18 @@ impl<T: Real> NetworkOf for FullComputedTorque<T> {}
 impl<T: Real, const NW: usize> NetworkOf for WaiWnn<T, NW> {}
 impl<T: Real> NetworkOf for Pid<T> {}
 impl<T: Real, const NI: usize, const NW: usize> NetworkOf for Hybrid<T, NI, NW> {
+    /// The adapted network, with the normalization it ran with (so that carrying it into
+    /// another run keeps its input spec and output scale).
     fn network_of(&self) -> Option<SrwnnWeights> {
-        Some(SrwnnWeights::of(self.network()))
+        let cfg = self.config();
+        let mut w = SrwnnWeights::of(self.network());
+        w.normalization = Some(NetworkNormalization {
+            features: cfg.inputs.features.to_vec(),
+            offset: cfg.inputs.offset.iter().map(|&x| up(x)).collect(),
+            scale: cfg.inputs.scale.iter().map(|&x| up(x)).collect(),
+            output_scale: up(cfg.output_scale),
+        });
+        Some(w)
     }
 }
 
