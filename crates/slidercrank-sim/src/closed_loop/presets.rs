@@ -302,6 +302,13 @@ fn hybrid_with_network<const NI: usize, const NW0: usize>(
     net: &SrwnnWeights,
     observer: ObserverConfig<f64>,
 ) -> Result<BoxedLoop, ClosedLoopError> {
+    // A network that carries its own normalization brings its input spec (its output scale is
+    // set with the network: `HybridPreset::set_network`).
+    let mut base = *base;
+    if let Some(n) = net.normalization.as_ref().and_then(|n| n.to_normalization::<NI>()) {
+        base.inputs = n.inputs;
+    }
+    let base = &base;
     macro_rules! arm {
         ($($n:literal),*) => {
             match net.n_wavelons {
@@ -357,6 +364,9 @@ impl ControllerPreset for HybridPreset {
 
     fn set_network(cfg: &mut Self::Config, net: &SrwnnWeights) -> Result<(), ClosedLoopError> {
         check_hybrid_network(cfg.preset, net)?;
+        if let Some(n) = &net.normalization {
+            cfg.settings.output_scale = n.output_scale;
+        }
         cfg.network = Some(net.clone());
         Ok(())
     }
@@ -425,6 +435,10 @@ pub fn configure<K: ControllerPreset>(
             ForceLimit::new(l).ok_or(ClosedLoopError::OutOfRange("force_limit"))?
         };
     }
+    // The network first, so that an override (say of the output scale) applies on top of it.
+    if let Some(net) = &spec.network {
+        K::set_network(&mut cfg, net)?;
+    }
     for (name, v) in &spec.overrides {
         let r = match name.strip_prefix("observer.") {
             Some(n) => schema::apply(schema::OBSERVER, &mut obs, n, *v),
@@ -443,10 +457,7 @@ fn build<K: ControllerPreset>(
     nominal: &Params<f64>,
     force_limit: Option<f64>,
 ) -> Result<BoxedLoop, ClosedLoopError> {
-    let (mut cfg, obs) = configure::<K>(spec, nominal, force_limit)?;
-    if let Some(net) = &spec.network {
-        K::set_network(&mut cfg, net)?;
-    }
+    let (cfg, obs) = configure::<K>(spec, nominal, force_limit)?;
     K::build(cfg, obs)
 }
 

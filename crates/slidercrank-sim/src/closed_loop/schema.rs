@@ -241,7 +241,7 @@ pub const SMC: Table<SmcConfig<f64>> = &[
         "lambda",
         "1/s",
         Positive,
-        log(1.0, 300.0),
+        log(5.0, 500.0),
         "slope of the sliding surface s4 = de4 + lambda e4",
         |c| c.lambda
     ),
@@ -249,7 +249,7 @@ pub const SMC: Table<SmcConfig<f64>> = &[
         "ka",
         "N",
         NonNegative,
-        log(0.01, 20.0),
+        log(0.01, 40.0),
         "switching gain of ka sw(s4)",
         |c| c.ka
     ),
@@ -257,7 +257,7 @@ pub const SMC: Table<SmcConfig<f64>> = &[
         "kb",
         "N s/m",
         NonNegative,
-        log(1.0, 5000.0),
+        log(10.0, 1e5),
         "linear gain of kb s4",
         |c| c.kb
     ),
@@ -267,7 +267,7 @@ pub const SMC: Table<SmcConfig<f64>> = &[
             "m/s",
             SettingType::Float,
             Range::NonNegative,
-            log(1e-3, 0.2),
+            log(1e-3, 1.0),
             "boundary layer of the saturated switching function (0: sign)",
         ),
         get: |c| layer_of(&c.switching),
@@ -295,7 +295,7 @@ pub const SMC: Table<SmcConfig<f64>> = &[
         "ds4_filter",
         "s",
         NonNegative,
-        log(1e-4, 0.02),
+        None,
         "time constant of the filter on the derivative of s4 (0: none)",
         |c| c.ds4_filter
     ),
@@ -362,7 +362,7 @@ pub const HYBRID: Table<HybridSettings> = &[
         "sigma",
         "1/s",
         NonNegative,
-        log(1e-3, 10.0),
+        log(1e-3, 1.0),
         "leak of the weights towards their offline values",
         |c| c.adaptation.sigma
     ),
@@ -382,7 +382,7 @@ pub const HYBRID: Table<HybridSettings> = &[
         "dead_zone",
         "m/s",
         NonNegative,
-        log(1e-6, 1e-2),
+        None,
         "no adaptation while |s4| is below it",
         |c| c.adaptation.s4_dead_zone
     ),
@@ -432,7 +432,7 @@ pub const HYBRID: Table<HybridSettings> = &[
         "e_modification",
         "1/m",
         NonNegative,
-        log(1.0, 1e5),
+        log(10.0, 1e5),
         "e-modification: the leak is sigma + e_modification |s4| (0: plain sigma leak)",
         |c| c.adaptation.e_modification
     ),
@@ -470,7 +470,7 @@ pub const COMPUTED_TORQUE: Table<SlaveRowComputedTorqueConfig<f64>> = &[
         "kp",
         "1/s^2",
         Positive,
-        log(100.0, 1e5),
+        log(10.0, 1e5),
         "position gain of the slider error",
         |c| c.kp
     ),
@@ -478,7 +478,7 @@ pub const COMPUTED_TORQUE: Table<SlaveRowComputedTorqueConfig<f64>> = &[
         "kv",
         "1/s",
         Positive,
-        log(5.0, 1000.0),
+        log(1.0, 1e3),
         "velocity gain of the slider error",
         |c| c.kv
     ),
@@ -490,7 +490,7 @@ pub const COMPUTED_TORQUE_FULL: Table<FullComputedTorqueConfig<f64>> = &[
         "kp",
         "1/s^2",
         Positive,
-        log(100.0, 1e5),
+        log(10.0, 1e5),
         "position gain of the slider error",
         |c| c.kp
     ),
@@ -498,7 +498,7 @@ pub const COMPUTED_TORQUE_FULL: Table<FullComputedTorqueConfig<f64>> = &[
         "kv",
         "1/s",
         Positive,
-        log(5.0, 1000.0),
+        log(1.0, 1e3),
         "velocity gain of the slider error",
         |c| c.kv
     ),
@@ -506,7 +506,7 @@ pub const COMPUTED_TORQUE_FULL: Table<FullComputedTorqueConfig<f64>> = &[
         "kp_crank",
         "1/s^2",
         Positive,
-        log(100.0, 1e5),
+        log(10.0, 1e5),
         "position gain of the crank error",
         |c| c.kp_crank
     ),
@@ -514,7 +514,7 @@ pub const COMPUTED_TORQUE_FULL: Table<FullComputedTorqueConfig<f64>> = &[
         "kv_crank",
         "1/s",
         Positive,
-        log(5.0, 1000.0),
+        log(1.0, 1e3),
         "velocity gain of the crank error",
         |c| c.kv_crank
     ),
@@ -550,7 +550,7 @@ pub const WNN: Table<WaiWnnConfig<f64, WNN_NW>> = &[
         "lambda",
         "1/s",
         Positive,
-        log(5.0, 300.0),
+        log(5.0, 500.0),
         "slope of the sliding surface",
         |c| c.lambda
     ),
@@ -582,7 +582,7 @@ pub const WNN: Table<WaiWnnConfig<f64, WNN_NW>> = &[
         "k_rb",
         "N",
         NonNegative,
-        log(0.1, 20.0),
+        log(0.01, 10.0),
         "initial gain of the robust term",
         |c| c.k_rb
     ),
@@ -590,7 +590,7 @@ pub const WNN: Table<WaiWnnConfig<f64, WNN_NW>> = &[
         "eta_rb",
         "",
         NonNegative,
-        log(0.1, 100.0),
+        None,
         "adaptation rate of the robust gain",
         |c| c.eta_rb
     ),
@@ -606,7 +606,7 @@ pub const WNN: Table<WaiWnnConfig<f64, WNN_NW>> = &[
         "boundary_layer",
         "m/s",
         NonNegative,
-        log(1e-3, 0.2),
+        None,
         "boundary layer of the robust term (0: sign)",
         |c| c.boundary_layer
     ),
@@ -622,7 +622,7 @@ pub const WNN: Table<WaiWnnConfig<f64, WNN_NW>> = &[
         "kd",
         "N s/m",
         NonNegative,
-        log(1.0, 2000.0),
+        log(1.0, 1e4),
         "derivative gain on the slider error",
         |c| c.kd
     ),
@@ -691,7 +691,7 @@ pub const OBSERVER: Table<ObserverConfig<f64>> = &[
             "rad/s",
             SettingType::Float,
             Range::Positive,
-            log(5.0, 400.0),
+            log(10.0, 300.0),
             "natural frequency of the linear error dynamics (k1 = wn^2 on every coordinate; \
              the damping zeta is kept)",
         ),
@@ -720,7 +720,7 @@ pub const OBSERVER: Table<ObserverConfig<f64>> = &[
             "",
             SettingType::Float,
             Range::NonNegative,
-            log(1e-3, 10.0),
+            None,
             "switching gain on every coordinate",
         ),
         get: |c| c.k0[0],
@@ -732,7 +732,7 @@ pub const OBSERVER: Table<ObserverConfig<f64>> = &[
             "rad or m",
             SettingType::Float,
             Range::NonNegative,
-            log(1e-4, 1e-2),
+            None,
             "boundary layer of the switching term (0: sign)",
         ),
         get: |c| layer_of(&c.switching),
