@@ -337,7 +337,7 @@ impl Feature {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hybrid::TUNED_FORCE_LIMIT;
+    use crate::control::TUNED_FORCE_LIMIT;
     use crate::hybrid::TUNED_OUTPUT_SCALE;
     use crate::model::Params;
 
