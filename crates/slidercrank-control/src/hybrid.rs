@@ -55,7 +55,7 @@ use crate::observer::gt;
 use crate::observer::{Observer, ObserverConfig, ObserverOutput};
 use crate::reference::ReferenceSample;
 use crate::smc::{slider_errors, SmcConfig, SmcState};
-use crate::srwnn::{sum_sq, sum_sq_diff, GradientMode, PerGroup, Srwnn, SrwnnConfig, Weights};
+use crate::srwnn::{guard_dilation, GradientMode, PerGroup, Srwnn, SrwnnConfig, Weights};
 use crate::{c, Real};
 use nalgebra::Vector4;
 
@@ -438,10 +438,9 @@ pub struct Hybrid<T: Real, const NI: usize, const NW: usize> {
     inv_b_max: T,
     /// `|W|` of the current weights (updated with them, reported in every output).
     weight_norm: T,
-    /// Scratch: `dU_NN/dW` of the current step and the adapted weights (kept in the
-    /// controller so that a step neither zeroes nor copies them).
+    /// Scratch: `dU_NN/dW` of the current step (kept in the controller so that a step
+    /// neither zeroes nor copies it).
     grad: Weights<T, NI, NW>,
-    next: Weights<T, NI, NW>,
     /// `s4` through the adaptation's low-pass (`Adaptation::s4_filter`).
     s4_filtered: T,
     /// How long the force has been clipped without a break, s.
@@ -477,7 +476,6 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
             inv_b_max: inverse_max_authority(&cfg.observer.model),
             weight_norm: net.weights().norm_squared().native_sqrt(),
             grad: Weights::zeros(),
-            next: Weights::zeros(),
             s4_filtered: T::zero(),
             saturated_for: T::zero(),
         })
@@ -515,30 +513,34 @@ impl<T: Real, const NI: usize, const NW: usize> Hybrid<T, NI, NW> {
     }
 }
 
-/// Writes the adapted weights after one step into `w` (before the dilation guard) and
-/// returns `|w|^2`, or `None` if they would not be finite. `g` is `dU_NN/dW`, `s4` the
-/// sliding variable as the law sees it, `leak_rate` the leak (1/s) of this step.
+/// Writes the adapted weights after one step into `w` (every entry, dilation guard applied)
+/// and returns `|w|^2`, or `None` if they would not be finite. `g` is `dU_NN/dW` and `g2`
+/// its squared norm, `s4` the sliding variable as the law sees it, `leak_rate` the leak
+/// (1/s) of this step, `dmin` the network's dilation guard.
 ///
-/// One pass over the weight groups computes the update with the leak, the squared
-/// distance to `W0` (for the projection) and `|w|^2`, with four partial sums so that it
-/// vectorizes; a second pass applies the projection, with a zero factor inside the ball.
-/// `active = false` (dead zone, frozen under saturation) runs the same passes with a zero
-/// step and no leak, which leaves the weights as they are: the cost of a step does not
-/// depend on the data.
+/// One pass over the weights, a single loop per group with four partial sums (so that it
+/// vectorizes on the host and loads every weight once on an in-order core), computes the
+/// update with the leak, the guard on the dilations, `|w - W0|^2` and `|w|^2`. Only when the
+/// result lies outside the ball of the projection does a second pass project it (and guard
+/// and sum again). `active = false` (dead zone, frozen under saturation) runs the first pass
+/// with a zero step and no leak, which leaves the weights as they are. So a step costs one
+/// pass, or two when the projection acts (`firmware/step_probe.rs` measures both).
 #[allow(clippy::too_many_arguments)]
 fn adapted<T: Real, const NI: usize, const NW: usize>(
     ad: &Adaptation<T>,
     current: &Weights<T, NI, NW>,
     w0: &Weights<T, NI, NW>,
     g: &Weights<T, NI, NW>,
+    g2: T,
     s4: T,
     leak_rate: T,
     dt: T,
     active: bool,
+    dmin: T,
     w: &mut Weights<T, NI, NW>,
 ) -> Option<T> {
     let norm = if ad.normalize {
-        T::one() + g.norm_squared()
+        T::one() + g2
     } else {
         T::one()
     };
@@ -551,43 +553,111 @@ fn adapted<T: Real, const NI: usize, const NW: usize>(
     let w0p = w0.parts();
     let mut d2 = T::zero();
     let mut n2 = T::zero();
-    for (((out, cur), (g, w0)), rate) in w
+    for (i, (((out, cur), (g, w0)), rate)) in w
         .parts_mut()
         .into_iter()
         .zip(cur)
         .zip(g.parts().into_iter().zip(w0p))
         .zip(rates)
+        .enumerate()
     {
-        let kr = k * rate;
-        // A pure elementwise pass, then the two sums of squares with partial sums: each
-        // vectorizes (a single loop doing both did not).
-        for (((o, c), g), w0) in out.iter_mut().zip(cur).zip(g).zip(w0) {
-            *o = *c + (kr * *g - leak * (*c - *w0));
-        }
-        d2 += sum_sq_diff(out, w0);
-        n2 += sum_sq(out);
+        // Group 2 is the dilations.
+        let (a, b) = update_part(out, cur, g, w0, k * rate, leak, (i == 2).then_some(dmin));
+        d2 += a;
+        n2 += b;
     }
-    if ad.radius.is_finite() {
+    // w = w0 + (w - w0) radius / n outside the ball, written as w + (w0 - w) f with
+    // f = 1 - radius / n. Without an update nothing moves: weights projected onto the sphere
+    // by an earlier step may sit an ulp outside it.
+    if ad.radius.is_finite() && active {
         let n = d2.native_sqrt();
         if !n.is_finite() {
             return None;
         }
-        // w = w0 + (w - w0) radius / n outside the ball, written as w + (w0 - w) f with
-        // f = 1 - radius / n, and f = 0 inside (then w + (w0 - w) 0 is w exactly), so the
-        // pass runs every step. Without an update f is 0 too: weights projected onto the
-        // sphere by an earlier step may sit an ulp outside it, and must not move.
-        let f = (T::one() - ad.radius / n).max(T::zero()) * on;
-        // |w|^2 again from the projected weights: the closed form from |w|^2, |w0|^2 and
-        // |w - w0|^2 saves 2.5% of a step but cancels badly after a large update.
-        n2 = T::zero();
-        for (p, p0) in w.parts_mut().into_iter().zip(w0.parts()) {
-            for (v, v0) in p.iter_mut().zip(p0) {
-                *v += (*v0 - *v) * f;
+        let f = T::one() - ad.radius / n;
+        if f > T::zero() {
+            // |w|^2 again from the projected weights: the closed form from |w|^2, |w0|^2
+            // and |w - w0|^2 cancels badly after a large update.
+            n2 = T::zero();
+            for (i, (p, p0)) in w.parts_mut().into_iter().zip(w0.parts()).enumerate() {
+                n2 += project_part(p, p0, f, (i == 2).then_some(dmin));
             }
-            n2 += sum_sq(p);
         }
     }
     n2.is_finite().then_some(n2)
+}
+
+/// `out = cur + (kr g - leak (cur - w0))` entrywise, then the dilation guard if `dmin` is
+/// given; returns `(|out - w0|^2, |out|^2)`, each with the partial sums of
+/// [`Weights::norm_squared`] (four, then the remainder).
+#[inline(always)]
+fn update_part<T: Real>(
+    out: &mut [T],
+    cur: &[T],
+    g: &[T],
+    w0: &[T],
+    kr: T,
+    leak: T,
+    dmin: Option<T>,
+) -> (T, T) {
+    let one = |o: &mut T, c: T, g: T, w0: T| -> (T, T) {
+        let mut v = c + (kr * g - leak * (c - w0));
+        if let Some(dmin) = dmin {
+            v = guard_dilation(v, dmin);
+        }
+        *o = v;
+        let d = v - w0;
+        (d * d, v * v)
+    };
+    let mut acc = [T::zero(); 4];
+    let mut nrm = [T::zero(); 4];
+    let mut co = out.chunks_exact_mut(4);
+    let mut cc = cur.chunks_exact(4);
+    let mut cg = g.chunks_exact(4);
+    let mut c0 = w0.chunks_exact(4);
+    for ((o, c), (g, w0)) in (&mut co).zip(&mut cc).zip((&mut cg).zip(&mut c0)) {
+        for l in 0..4 {
+            let (a, b) = one(&mut o[l], c[l], g[l], w0[l]);
+            acc[l] += a;
+            nrm[l] += b;
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let mut t = (nrm[0] + nrm[1]) + (nrm[2] + nrm[3]);
+    let rest = co.into_remainder().iter_mut().zip(cc.remainder());
+    for ((o, c), (g, w0)) in rest.zip(cg.remainder().iter().zip(c0.remainder())) {
+        let (a, b) = one(o, *c, *g, *w0);
+        s += a;
+        t += b;
+    }
+    (s, t)
+}
+
+/// `p += (p0 - p) f` entrywise, then the dilation guard if `dmin` is given; returns `|p|^2`
+/// with the partial sums of [`Weights::norm_squared`] (so the same value).
+#[inline(always)]
+fn project_part<T: Real>(p: &mut [T], p0: &[T], f: T, dmin: Option<T>) -> T {
+    let one = |v: &mut T, v0: T| -> T {
+        let mut u = *v + (v0 - *v) * f;
+        if let Some(dmin) = dmin {
+            u = guard_dilation(u, dmin);
+        }
+        *v = u;
+        u * u
+    };
+    let mut acc = [T::zero(); 4];
+    let mut cp = p.chunks_exact_mut(4);
+    let mut c0 = p0.chunks_exact(4);
+    for (v, v0) in (&mut cp).zip(&mut c0) {
+        for l in 0..4 {
+            acc[l] += one(&mut v[l], v0[l]);
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (v, v0) in cp.into_remainder().iter_mut().zip(c0.remainder()) {
+        s += one(v, *v0);
+    }
+    s
 }
 
 impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, NW> {
@@ -614,14 +684,19 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
         let Ok(y) = self.net.compute(&x) else {
             return self.last.held(Fault::NonFiniteOutput);
         };
-        if ad.enabled
-            && self
+        // dU_NN/dW = c_y dy/dW and its squared norm.
+        let g2 = if ad.enabled {
+            let c_y = self.cfg.output_scale;
+            match self
                 .net
-                .gradient_into(&x, ad.gradient, &mut self.grad)
-                .is_err()
-        {
-            return self.last.held(Fault::NonFiniteOutput);
-        }
+                .scaled_gradient_into(&x, ad.gradient, c_y, &mut self.grad)
+            {
+                Ok(g2) => g2,
+                Err(_) => return self.last.held(Fault::NonFiniteOutput),
+            }
+        } else {
+            T::zero()
+        };
         let u_nn = self.cfg.output_scale * y;
         let u = parts.u + u_nn;
         if !(u_nn.is_finite() && u.is_finite()) {
@@ -646,38 +721,32 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
             };
             let frozen =
                 saturated && ad.freeze_when_saturated && self.saturated_for > ad.freeze_delay;
-            let mut s = self.s4_filtered.max(-ad.s4_limit).min(ad.s4_limit);
+            // The clip by comparisons (`max`/`min` are calls on a Cortex-M); s4 is finite.
+            let f = self.s4_filtered;
+            let mut s = if f > ad.s4_limit {
+                ad.s4_limit
+            } else if f < -ad.s4_limit {
+                -ad.s4_limit
+            } else {
+                f
+            };
             // Outside the dead zone and not frozen: the update moves the weights. Otherwise
             // the same passes run with a zero step (constant cost per step).
             let active = self.s4_filtered.abs() > ad.s4_dead_zone && !frozen;
             let leak_rate = ad.sigma + ad.e_modification * s.abs();
-            // dU_NN/dW = c_y dy/dW.
-            if self.cfg.output_scale != T::one() {
-                self.grad.scale(self.cfg.output_scale);
-            }
             if ad.authority_weighting {
                 let r = self.cfg.observer.model.reduced(measurement.q[0]);
                 s *= r.da * r.da / r.j * self.inv_b_max;
             }
+            let dmin = self.net.config().d_min;
+            let (current, spare) = self.net.weights_and_spare();
             let next = adapted(
-                &ad,
-                self.net.weights(),
-                &self.w0,
-                &self.grad,
-                s,
-                leak_rate,
-                dt,
-                active,
-                &mut self.next,
+                &ad, current, &self.w0, &self.grad, g2, s, leak_rate, dt, active, dmin, spare,
             );
             match next {
                 Some(n2) => {
-                    // The guard rarely changes anything; then the norm is already known.
-                    let n2 = if self.net.set_finite_weights(&self.next) {
-                        self.net.weights().norm_squared()
-                    } else {
-                        n2
-                    };
+                    // Every entry written, finite and guarded.
+                    self.net.commit_spare_weights();
                     self.weight_norm = n2.native_sqrt();
                 }
                 None => self.rejected = self.rejected.saturating_add(1),

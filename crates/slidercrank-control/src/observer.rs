@@ -118,7 +118,16 @@ impl<T: Real> Switching<T> {
                 }
             }
             Switching::Saturation { boundary_layer } => {
-                (x / boundary_layer).max(-T::one()).min(T::one())
+                // Comparisons rather than `max`/`min`, which are calls of `fmaxf`/`fminf` on
+                // a Cortex-M (the same value for every input but NaN, which stays NaN here).
+                let v = x / boundary_layer;
+                if v > T::one() {
+                    T::one()
+                } else if v < -T::one() {
+                    -T::one()
+                } else {
+                    v
+                }
             }
         }
     }

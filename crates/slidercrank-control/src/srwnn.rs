@@ -60,7 +60,7 @@ pub(crate) use exp::exp_f32;
 pub use exp::exp_poly;
 pub use optim::{Adam, Momentum, Optimizer, Sgd};
 pub use rng::SplitMix64;
-pub(crate) use weights::{sum_sq, sum_sq_diff};
+pub(crate) use weights::sum_sq;
 pub use weights::{Group, Slot, Weights};
 
 use nalgebra::RealField;
@@ -326,7 +326,11 @@ pub fn wavelet<T: RealField + Copy>(z: T) -> (T, T) {
 /// clip count), not the scratch buffers a step is computed in.
 #[derive(Clone, Copy)]
 pub struct Srwnn<T, const NI: usize, const NW: usize> {
-    weights: Weights<T, NI, NW>,
+    /// `weights[wcur as usize]` are the weights; a training or adaptation step writes the new
+    /// ones into the other buffer and commits them by flipping `wcur` (no copy of the weight
+    /// vector per step, and nothing changes if the step fails), like `states` and `cur`.
+    weights: [Weights<T, NI, NW>; 2],
+    wcur: bool,
     config: SrwnnConfig<T>,
     /// `states[cur as usize]` is the recurrent state; a step is computed into the other one and
     /// committed by flipping `cur` (no copy, and nothing changes if the step fails). A `bool`
@@ -337,13 +341,11 @@ pub struct Srwnn<T, const NI: usize, const NW: usize> {
     sens_clips: u32,
     /// Per-step scratch (not part of the network's value).
     tmp: Scratch<T, NI, NW>,
-    /// The weights of a training step in progress (not part of the network's value).
-    wnext: Weights<T, NI, NW>,
 }
 
 impl<T: RealField + Copy, const NI: usize, const NW: usize> PartialEq for Srwnn<T, NI, NW> {
     fn eq(&self, other: &Self) -> bool {
-        self.weights == other.weights
+        self.weights() == other.weights()
             && self.config == other.config
             && self.state() == other.state()
             && self.sens_clips == other.sens_clips
@@ -353,7 +355,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> PartialEq for Srwnn<
 impl<T: RealField + Copy, const NI: usize, const NW: usize> core::fmt::Debug for Srwnn<T, NI, NW> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("Srwnn")
-            .field("weights", &self.weights)
+            .field("weights", self.weights())
             .field("config", &self.config)
             .field("state", self.state())
             .field("sens_clips", &self.sens_clips)
@@ -389,13 +391,13 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// The network from its parts (no checks, no guard), memory reset.
     fn from_parts(weights: Weights<T, NI, NW>, config: SrwnnConfig<T>) -> Self {
         Self {
-            weights,
+            weights: [weights, Weights::zeros()],
+            wcur: false,
             config,
             states: [SrwnnState::zeros(); 2],
             cur: false,
             sens_clips: 0,
             tmp: Scratch::zeros(),
-            wnext: Weights::zeros(),
         }
     }
 
@@ -423,7 +425,33 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
 
     /// The current weights.
     pub fn weights(&self) -> &Weights<T, NI, NW> {
-        &self.weights
+        &self.weights[usize::from(self.wcur)]
+    }
+
+    /// The current weights, mutably (only for in-place changes that keep them finite and
+    /// guarded).
+    #[inline(always)]
+    fn weights_mut(&mut self) -> &mut Weights<T, NI, NW> {
+        &mut self.weights[usize::from(self.wcur)]
+    }
+
+    /// The current weights and the spare buffer (its contents are garbage) that a new weight
+    /// vector is computed into, committed by [`Self::commit_spare_weights`].
+    #[inline(always)]
+    pub(crate) fn weights_and_spare(&mut self) -> (&Weights<T, NI, NW>, &mut Weights<T, NI, NW>) {
+        let [w0, w1] = &mut self.weights;
+        if !self.wcur {
+            (&*w0, w1)
+        } else {
+            (&*w1, w0)
+        }
+    }
+
+    /// Makes the spare buffer the current weights. The caller must have written every entry
+    /// of it, finite and with the dilation guard applied ([`guard_dilation`]).
+    #[inline(always)]
+    pub(crate) fn commit_spare_weights(&mut self) {
+        self.wcur = !self.wcur;
     }
 
     /// The configuration.
@@ -446,23 +474,9 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if let Some(index) = weights.first_non_finite() {
             return Err(SrwnnError::NonFiniteWeight { index });
         }
-        self.weights = weights;
+        *self.weights_mut() = weights;
         self.guard_dilations();
         Ok(())
-    }
-
-    /// Replaces the weights with ones the caller has checked to be finite (dilation guard
-    /// applied); returns `true` if the guard changed a dilation.
-    pub(crate) fn set_finite_weights(&mut self, weights: &Weights<T, NI, NW>) -> bool {
-        self.weights = *weights;
-        let dmin = self.config.d_min;
-        let mut changed = false;
-        for d in self.weights.d.as_flattened_mut() {
-            let g = guard_dilation(*d, dmin);
-            changed |= g != *d;
-            *d = g;
-        }
-        changed
     }
 
     /// The recurrent state (memory and sensitivities).
@@ -499,12 +513,12 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
 
     /// Euclidean norm of the flat weight vector.
     pub fn weight_norm(&self) -> T {
-        self.weights.norm()
+        self.weights().norm()
     }
 
     fn guard_dilations(&mut self) {
         let dmin = self.config.d_min;
-        for row in self.weights.d.iter_mut() {
+        for row in self.weights_mut().d.iter_mut() {
             for d in row.iter_mut() {
                 if d.abs() < dmin {
                     *d = if d.is_sign_negative() && *d != T::zero() {
@@ -520,7 +534,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     /// `W += scale * delta` (all groups), then the dilation guard. If the result would not be
     /// finite, nothing changes and an error is returned.
     pub fn apply_update(&mut self, delta: &Weights<T, NI, NW>, scale: T) -> Result<(), SrwnnError> {
-        self.weights = self.updated_grouped(delta, &PerGroup::uniform(T::one()), scale)?;
+        *self.weights_mut() = self.updated_grouped(delta, &PerGroup::uniform(T::one()), scale)?;
         Ok(())
     }
 
@@ -532,7 +546,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         rates: &PerGroup<T>,
         scale: T,
     ) -> Result<(), SrwnnError> {
-        self.weights = self.updated_grouped(delta, rates, scale)?;
+        *self.weights_mut() = self.updated_grouped(delta, rates, scale)?;
         Ok(())
     }
 
@@ -545,7 +559,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         rates: &PerGroup<T>,
         scale: T,
     ) -> Result<Weights<T, NI, NW>, SrwnnError> {
-        let mut w = self.weights;
+        let mut w = *self.weights();
         let (sa, sm, sd, st, sw) = (
             scale * rates.a,
             scale * rates.m,
@@ -601,11 +615,11 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if limits.d < self.config.d_min {
             return Err(SrwnnError::InvalidConfig("limits.d"));
         }
-        let w = self.weights.map_grouped(|g, v| {
+        let w = self.weights().map_grouped(|g, v| {
             let l = limits.get(g);
             v.max(-l).min(l)
         });
-        self.weights = w;
+        *self.weights_mut() = w;
         self.guard_dilations();
         Ok(())
     }
@@ -616,10 +630,10 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         if !is_positive(max_norm) || !max_norm.is_finite() {
             return Err(SrwnnError::InvalidConfig("max_norm"));
         }
-        let n = self.weights.norm();
+        let n = self.weights().norm();
         if n > max_norm {
             let s = max_norm / n;
-            self.weights = self.weights.map(|v| v * s);
+            *self.weights_mut() = self.weights().map(|v| v * s);
             self.guard_dilations();
         }
         Ok(())
@@ -638,7 +652,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         let mut next = SrwnnState::zeros();
         let mut tmp = Scratch::zeros();
         compute_step(
-            &self.weights,
+            self.weights(),
             &self.config,
             self.state(),
             x,
@@ -682,7 +696,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         // The gradient goes straight into the update (no gradient vector in between), and
         // the new weights into the spare buffer, copied in on success.
         self.trained(x, mode, lr, e)?;
-        self.weights = self.wnext;
+        self.commit_spare_weights();
         self.commit();
         Ok(e)
     }
@@ -721,7 +735,8 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     pub(crate) fn compute(&mut self, x: &[T; NI]) -> Result<T, SrwnnError> {
         let [s0, s1] = &mut self.states;
         let (old, next) = if !self.cur { (&*s0, s1) } else { (&*s1, s0) };
-        compute_step(&self.weights, &self.config, old, x, next, &mut self.tmp)?;
+        let w = &self.weights[usize::from(self.wcur)];
+        compute_step(w, &self.config, old, x, next, &mut self.tmp)?;
         Ok(self.tmp.y)
     }
 
@@ -749,7 +764,37 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
         mode: GradientMode,
         out: &mut Weights<T, NI, NW>,
     ) -> Result<(), SrwnnError> {
-        gradient_step(self.state(), self.next_state(), &self.tmp, x, mode, out)
+        gradient_step(
+            self.state(),
+            self.next_state(),
+            &self.tmp,
+            x,
+            mode,
+            T::one(),
+            out,
+        )?;
+        Ok(())
+    }
+
+    /// Writes `scale dy/dW` of the computed (not yet committed) step into `out` and returns
+    /// its squared norm; errors as [`Self::gradient_into`].
+    #[inline(always)]
+    pub(crate) fn scaled_gradient_into(
+        &self,
+        x: &[T; NI],
+        mode: GradientMode,
+        scale: T,
+        out: &mut Weights<T, NI, NW>,
+    ) -> Result<T, SrwnnError> {
+        gradient_step(
+            self.state(),
+            self.next_state(),
+            &self.tmp,
+            x,
+            mode,
+            scale,
+            out,
+        )
     }
 
     /// Writes into `wnext` the weights after one plain gradient step `W_g += e lr_g dy/dW_g`
@@ -766,20 +811,25 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Srwnn<T, NI, NW> {
     ) -> Result<(), SrwnnError> {
         let Self {
             weights,
+            wcur,
             config,
             states,
             cur,
             tmp,
-            wnext,
             ..
         } = self;
+        let [w0, w1] = weights;
+        let (current, spare) = if !*wcur { (&*w0, w1) } else { (&*w1, w0) };
         let (old, next) = (&states[usize::from(*cur)], &states[usize::from(!*cur)]);
-        train_update(weights, config.d_min, old, next, tmp, x, mode, lr, e, wnext)
+        train_update(current, config.d_min, old, next, tmp, x, mode, lr, e, spare)
     }
 }
 
-/// `dy/dW` of a computed step (`old`: the state before it, `next`: the state it computed)
-/// into `out`; `NonFiniteResult` on a non-finite gradient. Not inlined, like
+/// `scale dy/dW` of a computed step (`old`: the state before it, `next`: the state it
+/// computed) into `out`; returns its squared norm, summed as [`Weights::norm_squared`] sums
+/// it (four partial sums per group; the same value), in the same pass over the wavelons.
+/// `NonFiniteResult` on a non-finite gradient. With `scale = 1` the gradient is `dy/dW`
+/// exactly (the wavelon factor `scale c_jk` is then `c_jk`). Not inlined, like
 /// [`compute_step`], so that the arguments are known not to alias.
 #[inline(never)]
 fn gradient_step<T: RealField + Copy, const NI: usize, const NW: usize>(
@@ -788,26 +838,59 @@ fn gradient_step<T: RealField + Copy, const NI: usize, const NW: usize>(
     tmp: &Scratch<T, NI, NW>,
     x: &[T; NI],
     mode: GradientMode,
+    scale: T,
     out: &mut Weights<T, NI, NW>,
-) -> Result<(), SrwnnError> {
-    out.a = *x;
-    out.w = tmp.big_phi;
+) -> Result<T, SrwnnError> {
+    for (o, v) in out.a.iter_mut().zip(x) {
+        *o = scale * *v;
+    }
+    for (o, v) in out.w.iter_mut().zip(&tmp.big_phi) {
+        *o = scale * *v;
+    }
     let coef = tmp.coef.as_flattened();
     let om = out.m.as_flattened_mut();
     let od = out.d.as_flattened_mut();
     let ot = out.theta.as_flattened_mut();
-    let mut ok = true;
-    for i in 0..NI * NW {
-        let c = coef[i];
+    let zero = T::zero();
+    let (mut am, mut ad, mut at) = ([zero; 4], [zero; 4], [zero; 4]);
+    let mut one = |i: usize| -> (T, T, T) {
+        let c = scale * coef[i];
         let dp = dphi_of(old, next, tmp, mode, i);
         let (gm, gd, gt) = (c * dp[0], c * dp[1], c * dp[2]);
         om[i] = gm;
         od[i] = gd;
         ot[i] = gt;
-        ok &= finite(gm + gd + gt);
+        (gm * gm, gd * gd, gt * gt)
+    };
+    let n = NI * NW;
+    let full = n - n % 4;
+    for j in 0..full / 4 {
+        for l in 0..4 {
+            let (m, d, t) = one(4 * j + l);
+            am[l] += m;
+            ad[l] += d;
+            at[l] += t;
+        }
     }
+    let fold = |a: [T; 4]| (a[0] + a[1]) + (a[2] + a[3]);
+    let (mut sm, mut sd, mut st) = (fold(am), fold(ad), fold(at));
+    for i in full..n {
+        let (m, d, t) = one(i);
+        sm += m;
+        sd += d;
+        st += t;
+    }
+    let g2 = (((sum_sq(&out.a) + sm) + sd) + st) + sum_sq(&out.w);
+    // A finite sum of squares means finite entries; otherwise look (entries may be finite
+    // with squares beyond the range: then the norm is infinite, as `norm_squared` says).
+    let ok = g2.is_finite()
+        || om
+            .iter()
+            .zip(od.iter())
+            .zip(ot.iter())
+            .all(|((m, d), t)| finite(*m + *d + *t));
     if ok {
-        Ok(())
+        Ok(g2)
     } else {
         Err(SrwnnError::NonFiniteResult)
     }
@@ -933,7 +1016,6 @@ fn compute_step<T: RealField + Copy, const NI: usize, const NW: usize>(
     let zero = T::zero();
     let xr = [*x; NW];
     let mut clips = 0u32;
-    let mut clipped = false;
     let mut ok = true;
     {
         let xs = xr.as_flattened();
@@ -947,62 +1029,79 @@ fn compute_step<T: RealField + Copy, const NI: usize, const NW: usize>(
         let zs = p.z.as_flattened_mut();
         let dfs = p.df.as_flattened_mut();
         let ids = p.inv_d.as_flattened_mut();
-        // Three short passes instead of one long loop body: each pass is a few
-        // independent operations per wavelon, so the out-of-order core overlaps many
-        // wavelons; a single body with the division and the exp in one dependency chain
-        // was latency-bound (measured about 1.6x slower).
         let half: T = nalgebra::convert(0.5);
-        for i in 0..NI * NW {
-            let inv_d = one / dd[i];
-            ids[i] = inv_d;
-            zs[i] = (xs[i] + th[i] * mem[i] - mm[i]) * inv_d;
-        }
-        for i in 0..NI * NW {
-            let z = zs[i];
-            dfs[i] = exp_poly(-half * (z * z));
-        }
-        for i in 0..NI * NW {
+        // The last stage of a wavelon from its `z`, `exp(-z^2/2)` and `1/d`: `phi`, `phi'`
+        // and the sensitivities, and whether they need the exact clamp (see `big` below).
+        let tail = |i: usize, z: T, g: T, inv_d: T, phi: &mut [T], pn: &mut [[T; 3]]| {
             let t = th[i];
             let m = mem[i];
             let s = sens[i];
-            let z = zs[i];
-            let g = dfs[i];
             // phi(z) = -z exp(-z^2/2), phi'(z) = (z^2 - 1) exp(-z^2/2): as in `wavelet`.
             let f = -z * g;
             let df = (z * z - one) * g;
-            let dfi = df * ids[i];
-            let mut q = [
+            let dfi = df * inv_d;
+            let q = [
                 dfi * (t * s[0] - one),
                 dfi * (t * s[1] - z),
                 dfi * (m + t * s[2]),
             ];
-            for v in q.iter_mut() {
-                // Clamp to [-lim, lim]. Written as `if bound < v { bound } else { v }` the two
-                // selects are exactly maxpd/minpd (and NaN fails the comparisons and stays
-                // NaN, caught by `ok` below). `c != v` flags a clip (and a NaN, harmless:
-                // the recount below finds no clip then, and the step fails anyway).
-                let lo = if -lim > *v { -lim } else { *v };
-                let c = if lim < lo { lim } else { lo };
-                clipped |= c != *v;
-                *v = c;
-            }
-            ok &= finite(f + q[0] + q[1] + q[2]);
             phi[i] = f;
             pn[i] = q;
-            dfs[i] = df;
-        }
-        if clipped {
-            // Rare (never with sane weights): count the clipped entries.
+            let size = (f.abs() + q[0].abs()) + (q[1].abs() + q[2].abs());
+            let within = size <= lim; // false for NaN
+            (df, !within)
+        };
+        // `big` flags a wavelon whose `|phi| + |P_m| + |P_d| + |P_theta|` is above the
+        // sensitivity limit or not finite (NaN fails the comparison). Without one, no entry
+        // needs its clamp and every entry is finite: one comparison per wavelon instead of a
+        // clamp and a finiteness check per entry (on an in-order core each float comparison
+        // is a compare, a flag transfer and a conditional move). The exact clamp, the count
+        // and the check run only if some wavelon is flagged (never with sane weights).
+        let mut big = false;
+        if cfg!(target_arch = "arm") {
+            // In-order cores (Cortex-M): one loop, each wavelon's intermediate values stay in
+            // registers instead of going through the scratch arrays. The same operations as
+            // the three passes below, so the same bits.
             for i in 0..NI * NW {
-                let (t, s, z) = (th[i], sens[i], zs[i]);
-                let dfi = dfs[i] * ids[i];
-                for v in [
-                    dfi * (t * s[0] - one),
-                    dfi * (t * s[1] - z),
-                    dfi * (mem[i] + t * s[2]),
-                ] {
-                    clips += u32::from(v > lim) + u32::from(v < -lim);
+                let inv_d = one / dd[i];
+                let z = (xs[i] + th[i] * mem[i] - mm[i]) * inv_d;
+                let g = exp_poly(-half * (z * z));
+                let (df, b) = tail(i, z, g, inv_d, phi, pn);
+                big |= b;
+                ids[i] = inv_d;
+                zs[i] = z;
+                dfs[i] = df;
+            }
+        } else {
+            // Three short passes instead of one long loop body: each pass is a few
+            // independent operations per wavelon, so the out-of-order core overlaps many
+            // wavelons; a single body with the division and the exp in one dependency chain
+            // was latency-bound (measured about 1.6x slower on x86-64).
+            for i in 0..NI * NW {
+                let inv_d = one / dd[i];
+                ids[i] = inv_d;
+                zs[i] = (xs[i] + th[i] * mem[i] - mm[i]) * inv_d;
+            }
+            for i in 0..NI * NW {
+                let z = zs[i];
+                dfs[i] = exp_poly(-half * (z * z));
+            }
+            for i in 0..NI * NW {
+                let (df, b) = tail(i, zs[i], dfs[i], ids[i], phi, pn);
+                big |= b;
+                dfs[i] = df;
+            }
+        }
+        if big {
+            for i in 0..NI * NW {
+                for v in pn[i].iter_mut() {
+                    // Clamp to [-lim, lim]; NaN stays NaN (caught by `ok`).
+                    clips += u32::from(*v > lim) + u32::from(*v < -lim);
+                    let lo = if -lim > *v { -lim } else { *v };
+                    *v = if lim < lo { lim } else { lo };
                 }
+                let q = pn[i];
+                ok &= finite(phi[i] + q[0] + q[1] + q[2]);
             }
         }
     }

@@ -133,6 +133,15 @@ fn main() -> ! {
             observed(firmware_config::<f32>()),
             n32 / 4 + 1,
         );
+        // The worst case of the adaptation: a projection radius so small that every active
+        // step projects (the second pass over the weights runs).
+        let mut projecting = firmware_config::<f32>();
+        projecting.adaptation.radius = 1e-3;
+        report(
+            "f32-hybrid-5x8-projecting",
+            observed(projecting),
+            n32 / 4 + 1,
+        );
     } else {
         nofit::<f32>("f32-hybrid-5x8");
     }

@@ -402,23 +402,3 @@ pub(crate) fn sum_sq<T: RealField + Copy>(v: &[T]) -> T {
     }
     s
 }
-
-/// `sum (v_i - w_i)^2` with four partial sums (`v`, `w` of equal length).
-#[inline(always)]
-pub(crate) fn sum_sq_diff<T: RealField + Copy>(v: &[T], w: &[T]) -> T {
-    let mut acc = [T::zero(); 4];
-    let mut cv = v.chunks_exact(4);
-    let mut cw = w.chunks_exact(4);
-    for (a, b) in (&mut cv).zip(&mut cw) {
-        for l in 0..4 {
-            let d = a[l] - b[l];
-            acc[l] += d * d;
-        }
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (a, b) in cv.remainder().iter().zip(cw.remainder()) {
-        let d = *a - *b;
-        s += d * d;
-    }
-    s
-}
