@@ -10,7 +10,11 @@
 #   4. fails if the f32-only build links any software double-precision routine (and checks that
 #      the same scan finds them in the f64 build, so the scan itself works);
 #   5. counts the instructions of each controller step under QEMU (-singlestep -d exec) and
-#      writes them, with sizes and stack peaks, to target/budget-<target>.txt.
+#      writes them, with sizes and stack peaks, to target/budget-<target>.txt;
+#   6. (M4F) processor in the loop: the `pil` binary under QEMU controls the simulated plant
+#      over the emulated UART; its forces must equal the host's f32 run bit for bit and a
+#      changed gain must be refused at the handshake (crates/slidercrank-sim/tests/pil.rs,
+#      SLIDERCRANK_PIL_SECONDS long, default 1).
 # Ends with one summary line. Where neither the tools nor a way to build for the targets can be
 # had, prints one SKIPPED line and exits 0, except under CI=true, where that is a failure.
 #
@@ -150,6 +154,11 @@ for t in "${TARGETS[@]}"; do
         --bin closed-loop --bin panic-never --bin step-probe ||
         fail "$t: the build failed (a panic-never link error means a panic path survived)"
     for b in closed-loop panic-never step-probe; do cp "$rel/$b" "$keep/$b"; done
+    if [[ $t == thumbv7em-* ]]; then
+        fw_cargo "$mode" "$t" build --release --quiet --features rt --bin pil ||
+            fail "$t: the processor-in-the-loop binary failed to build"
+        cp "$rel/pil" "$keep/pil"
+    fi
     say "$t: panic-never links (f32 + f64 and f32-only): no panic path survives"
 
     # --- 5. Under QEMU, against the host ----------------------------------------------------------
@@ -186,18 +195,36 @@ $got32"
     # --- 7. Step cost, sizes, stack ------------------------------------------------------------------
     bash "$FW/step_count.sh" "$t" "$keep" >"$OUT/budget-$t.txt" || fail "$t: step count failed"
     sed "s/^/firmware: $t: /" "$OUT/budget-$t.txt"
+    # --- 8. Processor in the loop (M4F): the host's plant, the firmware's controller -------------
+    if [[ $t == thumbv7em-* ]]; then
+        # SLIDERCRANK_PIL_SECONDS=10 for the full reproduction-length run (measured 762 s wall
+        # on the shared 2-vCPU guest at load 15, about 76 ms a sample; see docs/pil.md).
+        pil_s=${SLIDERCRANK_PIL_SECONDS:-1}
+        say "$t: processor in the loop ($pil_s s at 1 kHz under QEMU, cargo test --test pil)"
+        pil_start=$SECONDS
+        (cd "$ROOT" && SLIDERCRANK_PIL_ELF="$keep/pil" SLIDERCRANK_PIL_SECONDS="$pil_s" \
+            cargo test --quiet -p slidercrank-sim \
+            --test pil -- --nocapture --test-threads 1) >"$OUT/pil-$t.txt" 2>&1 ||
+            fail "$t: the processor-in-the-loop test failed (see $OUT/pil-$t.txt)"
+        grep '^PIL' "$OUT/pil-$t.txt" | sed "s/^/firmware: $t: /"
+        say "$t: processor in the loop: forces equal the host's f32 run bit for bit, a changed gain is refused ($((SECONDS - pil_start)) s)"
+    fi
     summary+=("$t ok")
 done
 
-# --- 8. Targets on the M4F ---------------------------------------------------------------------------
-# The targets: the 2x2 f32 step within 3,500 instructions, the 5x8 f32 step within 20% of a
-# 1 kHz period at 168 MHz (33,600 cycles). A step above the regression bounds (4,500
-# instructions; 33,600 cycles) fails the check; the 2x2 target is reported either way.
+# --- 9. Targets on the M4F ---------------------------------------------------------------------------
+# The targets: the 2x2 f32 step within 3,500 instructions; the 5x8 f32 step within a 10 kHz
+# period at 168 MHz with 30% headroom (11,760 estimated cycles), reported for the ordinary step
+# and for the step whose projection acts (the worst case of the adaptation). A step above the
+# regression bounds (4,500 instructions; 33,600 cycles, 20% of a 1 kHz period) fails the check;
+# the targets are reported either way.
 m4=$OUT/budget-thumbv7em-none-eabihf.txt
 f32_2x2=$(awk '$1 == "step" && $2 == "f32-hybrid-2x2" {print $5}' "$m4")
 f32_5x8_cycles=$(awk '$1 == "step" && $2 == "f32-hybrid-5x8" {print $9}' "$m4")
-if [[ "$f32_2x2" -le 3500 ]]; then verdict="met"; else verdict="missed by $((f32_2x2 - 3500))"; fi
-say "M4F f32 2x2 step: max $f32_2x2 instructions (target 3500: $verdict); f32 5x8 step: max ~$f32_5x8_cycles cycles (target 33600)"
+f32_5x8_proj=$(awk '$1 == "step" && $2 == "f32-hybrid-5x8-projecting" {print $9}' "$m4")
+verdict() { if [[ "$1" -le "$2" ]]; then echo "met"; else echo "missed by $(($1 - $2))"; fi; }
+say "M4F f32 2x2 step: max $f32_2x2 instructions (target 3500: $(verdict "$f32_2x2" 3500)); f32 5x8 step: max ~$f32_5x8_cycles cycles (target 11760: $(verdict "$f32_5x8_cycles" 11760)), ~$f32_5x8_proj when the projection acts ($(verdict "$f32_5x8_proj" 11760))"
+[[ "$f32_5x8_proj" -le 33600 ]] || fail "the M4F f32 5x8 step with the projection takes ~$f32_5x8_proj cycles, above 33600"
 [[ "$f32_2x2" -le 4500 ]] || fail "the M4F f32 2x2 step takes $f32_2x2 instructions, above the 4500 regression bound"
 [[ "$f32_5x8_cycles" -le 33600 ]] || fail "the M4F f32 5x8 step takes ~$f32_5x8_cycles cycles, above 33600 (20% of 1 ms at 168 MHz)"
 

@@ -29,6 +29,7 @@ pub mod kernels;
 pub mod model;
 pub mod observer;
 pub mod pid;
+pub mod pil;
 pub mod reference;
 pub mod smc;
 pub mod srwnn;
