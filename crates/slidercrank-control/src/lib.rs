@@ -30,6 +30,7 @@ pub mod model;
 pub mod observed;
 pub mod observer;
 pub mod pid;
+pub mod pil;
 pub mod reference;
 pub mod smc;
 pub mod srwnn;
