@@ -120,7 +120,7 @@ done
 
 # --- 3. The host's binary (it prints, per target, what that target's closed-loop prints) ---------
 cargo build --release --quiet --bin host
-# The host binary also checks that firmware_config() is tuned_project() (status 2 if not).
+# The host binary also checks that firmware_config() is (HybridConfig::tuned(), ObserverConfig::tuned()) (status 2 if not).
 host_any=$(target/release/host) || fail "the host binary failed (see its message above)"
 STEPS_RUN=$(sed -n '1s/.*steps=\([0-9]*\).*/\1/p' <<<"$host_any")
 

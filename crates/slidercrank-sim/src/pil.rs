@@ -24,7 +24,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector4;
 use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
-use slidercrank_control::hybrid::ObservedController;
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::pil::{
     decode_frame, encode_frame, fault_from_code, reference_fields, Reply, Request, MAX_FRAME,
     MAX_PAYLOAD, VERSION,

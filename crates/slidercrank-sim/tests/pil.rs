@@ -9,7 +9,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, ObservedController, TUNED_NI, TUNED_NW};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig, TUNED_NI, TUNED_NW};
+use slidercrank_control::observed::ObservedController;
+use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::pil::config_hash;
 use slidercrank_sim::closed_loop::{run_closed_loop, ClosedLoopConfig, VelocitySource};
 use slidercrank_sim::pil::{
@@ -36,8 +38,8 @@ fn scenario() -> ClosedLoopConfig {
 }
 
 fn local() -> TargetController<LocalTarget<Hybrid<f32, TUNED_NI, TUNED_NW>>> {
-    let cfg = Cfg::tuned_project();
-    let ctrl = ObservedController::new(cfg.observer, Hybrid::new(cfg).unwrap()).unwrap();
+    let cfg = Cfg::tuned();
+    let ctrl = ObservedController::new(ObserverConfig::tuned(), Hybrid::new(cfg).unwrap()).unwrap();
     TargetController::new(LocalTarget { ctrl })
 }
 
@@ -71,7 +73,7 @@ fn pil_forces_equal_the_host_f32_run_bit_for_bit() {
     let sock = socket("equal");
     let t0 = Instant::now();
     let (_qemu, stream) = spawn_qemu(&elf, &sock).unwrap();
-    let target = SerialTarget::connect(stream, config_hash(&Cfg::tuned_project())).unwrap();
+    let target = SerialTarget::connect(stream, config_hash(&(Cfg::tuned(), ObserverConfig::<f32>::tuned()))).unwrap();
     let mut pil = TargetController::new(target);
     let pil_run = run_closed_loop(&mut pil, None, &cfg).unwrap();
     let t_pil = t0.elapsed();
@@ -112,16 +114,16 @@ fn pil_forces_equal_the_host_f32_run_bit_for_bit() {
 #[test]
 fn pil_handshake_refuses_another_configuration() {
     let Some(elf) = elf() else { return };
-    let mut changed = Cfg::tuned_project();
+    let mut changed = Cfg::tuned();
     changed.smc.kb += 1.0;
     let sock = socket("refuse");
     let (_qemu, stream) = spawn_qemu(&elf, &sock).unwrap();
-    let r = SerialTarget::connect(stream, config_hash(&changed));
+    let r = SerialTarget::connect(stream, config_hash(&(changed, ObserverConfig::<f32>::tuned())));
     let _ = std::fs::remove_file(&sock);
     match r {
         Err(PilError::ConfigMismatch { host, target }) => {
-            assert_eq!(host, config_hash(&changed));
-            assert_eq!(target, config_hash(&Cfg::tuned_project()));
+            assert_eq!(host, config_hash(&(changed, ObserverConfig::<f32>::tuned())));
+            assert_eq!(target, config_hash(&(Cfg::tuned(), ObserverConfig::<f32>::tuned())));
         }
         Err(e) => panic!("expected a configuration mismatch, got {e}"),
         Ok(_) => panic!("a changed gain was accepted"),

@@ -105,6 +105,7 @@ fn main() -> ! {
     cp.SYST.enable_counter();
     uart_init();
     let cfg = firmware_config::<f32>();
+    // The pair, controller and observer: a changed observer gain is refused too.
     let hash = config_hash(&cfg);
     let Ok(mut ctrl) = observed(cfg) else {
         debug::exit(debug::EXIT_FAILURE);

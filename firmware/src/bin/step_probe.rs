@@ -136,7 +136,7 @@ fn main() -> ! {
         // The worst case of the adaptation: a projection radius so small that every active
         // step projects (the second pass over the weights runs).
         let mut projecting = firmware_config::<f32>();
-        projecting.adaptation.radius = 1e-3;
+        projecting.0.adaptation.radius = 1e-3;
         report(
             "f32-hybrid-5x8-projecting",
             observed(projecting),
