@@ -13,7 +13,7 @@ use slidercrank_control::hybrid::{Hybrid, HybridConfig, TUNED_NI, TUNED_NW};
 use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::pil::config_hash;
-use slidercrank_sim::closed_loop::{run_closed_loop, ClosedLoopConfig, VelocitySource};
+use slidercrank_sim::closed_loop::{run_closed_loop, ClosedLoopConfig, Unobserved, VelocitySource};
 use slidercrank_sim::pil::{
     spawn_qemu, LocalTarget, PilError, SerialTarget, TargetController, QEMU_INSTRUCTIONS_PER_TICK,
 };
@@ -66,7 +66,7 @@ fn pil_forces_equal_the_host_f32_run_bit_for_bit() {
     let cfg = scenario();
     let t0 = Instant::now();
     let mut host = local();
-    let host_run = run_closed_loop(&mut host, None, &cfg).unwrap();
+    let host_run = run_closed_loop(&mut Unobserved(&mut host), &cfg).unwrap();
     let t_host = t0.elapsed();
     assert!(host_run.status.is_completed(), "{}", host_run.status);
 
@@ -75,7 +75,7 @@ fn pil_forces_equal_the_host_f32_run_bit_for_bit() {
     let (_qemu, stream) = spawn_qemu(&elf, &sock).unwrap();
     let target = SerialTarget::connect(stream, config_hash(&(Cfg::tuned(), ObserverConfig::<f32>::tuned()))).unwrap();
     let mut pil = TargetController::new(target);
-    let pil_run = run_closed_loop(&mut pil, None, &cfg).unwrap();
+    let pil_run = run_closed_loop(&mut Unobserved(&mut pil), &cfg).unwrap();
     let t_pil = t0.elapsed();
     let _ = std::fs::remove_file(&sock);
     assert!(pil.error.is_none(), "{:?}", pil.error);
