@@ -34,6 +34,13 @@ pub mod smc;
 pub mod srwnn;
 pub mod wnn;
 
+/// The nalgebra types of this crate's public API, re-exported so that a user needs no
+/// nalgebra dependency of their own (and cannot pick one of another version): the model's
+/// coordinates and velocities are [`Vector4`], its inertia matrix a [`Matrix4`], the
+/// constraint Jacobian a [`Matrix3x4`], the constraint forces a [`Vector3`]. The whole crate
+/// is `slidercrank_control::nalgebra`.
+pub use nalgebra::{self, Matrix3x4, Matrix4, RealField, Vector3, Vector4};
+
 #[cfg(test)]
 mod test_support;
 

@@ -10,3 +10,8 @@ pub mod integrate;
 pub mod metrics;
 pub mod plant;
 pub mod train;
+
+/// The controller crate this simulator runs, and the nalgebra types of the public API
+/// (states and coordinates are [`Vector4`]), re-exported so that a user needs neither as a
+/// dependency of their own.
+pub use slidercrank_control::{self, nalgebra, Matrix3x4, Matrix4, RealField, Vector3, Vector4};
