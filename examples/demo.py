@@ -1,4 +1,8 @@
-"""Open-loop demo of the slider-crank plant, using the Python API directly.
+"""
+The plant in open loop
+======================
+
+Open-loop demo of the slider-crank plant, using the Python API directly.
 
 Runs the plant from the spec's initial state (slider at mid-stroke, moving as the paper's
 reference does) under a sinusoidal slider force, prints a short summary and writes
@@ -15,13 +19,13 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 import slidercrank as sc
+from slidercrank import figures
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").strip().splitlines()[0])
     parser.add_argument("--out", default="results")
     parser.add_argument("--t-final", type=float, default=10.0)
     args = parser.parse_args()
@@ -43,9 +47,10 @@ def main() -> None:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    fig = Figure(figsize=(7.0, 7.0), layout="constrained")
-    res.plot(list(fig.subplots(3, 1, sharex=True)))
-    fig.savefig(out / "open_loop.png", dpi=100)
+    with figures.style():
+        fig, axes = figures.new_figure(3, 1, height=6.0, sharex=True)
+        res.plot(list(axes))
+        figures.save(fig, out / "open_loop.png")
     print(f"wrote {out / 'open_loop.png'}")
 
 

@@ -1,4 +1,8 @@
-"""Generalization study of the tuned controllers: held-out references, off-nominal plants and a
+"""
+Generalization and Monte Carlo
+==============================
+
+Generalization study of the tuned controllers: held-out references, off-nominal plants and a
 Monte Carlo of plants, for the tuned hybrid, the WNN and the PID.
 
     .venv/bin/python examples/generalization.py [--out table.md] [--mc 100]
@@ -261,10 +265,48 @@ def targets(study: Study, hybrid: str = "hybrid") -> list[tuple[str, bool]]:
     return out
 
 
+def figure(study: Study, path: Path) -> Path:
+    """The study as one figure: RMS e4 per case and controller (held-out references and
+    off-nominal plants), and the Monte Carlo's distribution of RMS e4 per controller (its
+    empirical CDF; diverged runs at the top, off scale)."""
+    from slidercrank import figures
+
+    cs = study.controllers
+    with figures.style():
+        fig, (a1, a2) = figures.new_figure(1, 2, height=3.0, width_ratios=[2.2, 1.0])
+        keys = [c.key for c in study.cases]
+        x = np.arange(len(keys))
+        w = 0.8 / len(cs)
+        for i, c in enumerate(cs):
+            v = [1e3 * study.rows[k][c].rms_e4 for k in keys]
+            a1.bar(x + (i - (len(cs) - 1) / 2) * w, v, w, color=figures.color(c),
+                   label=figures.LABELS.get(c, c))  # fmt: skip
+        a1.set_yscale("log")
+        a1.set_xticks(x, keys)
+        a1.axhline(1e3 * TARGET_RMS_E4, color="0.3", lw=0.7, ls=":", label="target 0.2 mm")
+        a1.set_ylabel("RMS e4 [mm] over [2.5, 10] s")
+        a1.set_title("held-out references (H) and off-nominal plants (N0, P)", loc="left")
+        a1.legend(ncols=2)
+        for c in cs:
+            v = np.sort(1e3 * study.mc_rms.get(c, np.array([])))
+            if v.size:
+                a2.step(v, np.arange(1, v.size + 1) / v.size, where="post",
+                        color=figures.color(c), label=figures.LABELS.get(c, c))  # fmt: skip
+        a2.set_xscale("log")
+        a2.set_xlabel("RMS e4 [mm]")
+        a2.set_ylabel("fraction of plants")
+        n = len(study.mc_rms.get(cs[0], ()))
+        a2.set_title(f"Monte Carlo: {n} plants, U[0.7, 1.3] x nominal", loc="left")
+        return figures.save(fig, path)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    p = argparse.ArgumentParser(description=(__doc__ or "").strip().splitlines()[0])
     p.add_argument("--out", type=Path, help="write the Markdown table (and targets) here")
     p.add_argument("--mc", type=int, default=MC_PLANTS, help="Monte Carlo plants (0: none)")
+    p.add_argument("--fig", type=Path, help="write the study's figure (PNG) here")
+    p.add_argument("--check", action=argparse.BooleanOptionalAction, default=True,
+                   help="exit with status 1 when a target is missed (default)")  # fmt: skip
     args = p.parse_args(argv)
     if args.mc < 0:
         p.error(f"--mc must be >= 0, got {args.mc}")
@@ -279,8 +321,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(text)
     if args.out is not None:
         args.out.write_text(text)
-    return 0 if all(ok for _, ok in tg) else 1
+    if args.fig is not None:
+        print(f"wrote {figure(study, args.fig)}")
+    return 0 if all(ok for _, ok in tg) or not args.check else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # (No SystemExit on success, so that the documentation's gallery can run the file.)
+    if status := main():
+        sys.exit(status)

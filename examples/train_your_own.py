@@ -1,4 +1,8 @@
-"""Train a hybrid controller's network for a mechanism of your own, from Python, end to end.
+"""
+Your own mechanism: training a hybrid's network
+================================================
+
+Train a hybrid controller's network for a mechanism of your own, from Python, end to end.
 
     .venv/bin/python examples/train_your_own.py [--out results/train_your_own.png] [--quick]
 
@@ -136,12 +140,18 @@ def run(out: Path, quick: bool = False, progress: bool = True) -> dict[str, Any]
 
 
 def _figure(out: Path, results: dict[str, sc.SimulationResult], loss: np.ndarray) -> None:
-    from matplotlib.figure import Figure
+    from slidercrank import figures
 
-    fig = Figure(figsize=(9.0, 10.0), layout="constrained")
-    ax = fig.subplots(4, 1)
+    with figures.style():
+        _draw(out, results, loss)
+
+
+def _draw(out: Path, results: dict[str, sc.SimulationResult], loss: np.ndarray) -> None:
+    from slidercrank import figures
+
+    fig, ax = figures.new_figure(4, 1, height=8.0)
     first = next(iter(results.values()))
-    ax[0].plot(first.t, first.reference[:, 0] * 1e3, "k--", lw=1, label="reference a_d")
+    ax[0].plot(first.t, first.reference[:, 0] * 1e3, label="reference a_d", **figures.REFERENCE)
     for name, r in results.items():
         ax[0].plot(r.t, r.q[:, 3] * 1e3, lw=1, label=name)
         ax[1].plot(r.t, r.e4 * 1e3, lw=1, label=name)
@@ -162,12 +172,12 @@ def _figure(out: Path, results: dict[str, sc.SimulationResult], loss: np.ndarray
         f"{TEST_PLANT:g}x plant, 40 N"
     )
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
+    figures.save(fig, out)
 
 
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     """The command line; returns what :func:`run` returns."""
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=(__doc__ or "").strip().splitlines()[0])
     p.add_argument("--out", default="results/train_your_own.png", help="the figure (PNG)")
     p.add_argument("--quick", action="store_true", help="a shortened run (for the tests)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -147,9 +147,9 @@ for t in "${TARGETS[@]}"; do
     cp "$rel/closed-loop" "$keep/closed-loop-f32"
     cp "$rel/panic-never" "$keep/panic-never-f32"
     fw_cargo "$mode" "$t" build --release --quiet --features rt \
-        --bin closed-loop --bin panic-never --bin step-probe ||
+        --bin closed-loop --bin panic-never --bin step-probe --bin guide ||
         fail "$t: the build failed (a panic-never link error means a panic path survived)"
-    for b in closed-loop panic-never step-probe; do cp "$rel/$b" "$keep/$b"; done
+    for b in closed-loop panic-never step-probe guide; do cp "$rel/$b" "$keep/$b"; done
     say "$t: panic-never links (f32 + f64 and f32-only): no panic path survives"
 
     # --- 5. Under QEMU, against the host ----------------------------------------------------------
@@ -167,6 +167,11 @@ $got"
 $host_f32
 $got32"
     qemu_run "$t" "$keep/panic-never" >/dev/null || fail "$t: panic-never exited non-zero"
+    # The firmware guide's program (docs/firmware-guide.md), on the board that holds it.
+    if [[ $t == thumbv7em-* ]]; then
+        guide=$(qemu_run "$t" "$keep/guide") || fail "$t: the guide's program failed: $guide"
+        say "$t: $guide"
+    fi
     ran=$(grep -v does-not-fit <<<"$host" | awk '{print $1 " " $2}' | paste -sd, - | sed 's/,/, /g')
     say "$t: QEMU matches the host bit for bit ($ran, $STEPS_RUN samples each)"
     if grep -q does-not-fit <<<"$host"; then

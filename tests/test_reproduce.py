@@ -30,6 +30,12 @@ def _check_outputs(out: Path, presets: list[str]) -> list[dict[str, str]]:
             for fig in ("fig4_tracking_error", "fig5_slider", "fig6_force", "fig7_crank_angle"):
                 f = out / f"{fig}_{p}_{plant}.png"
                 assert f.is_file() and f.stat().st_size > 10_000, f
+        f = out / f"summary_{p}.png"
+        assert f.is_file() and f.stat().st_size > 50_000, f
+    # The animation of the hybrid on the nominal plant, and a still of it.
+    shown = "tuned" if "tuned" in presets else presets[0]
+    for name in (f"hybrid_{shown}_nominal.gif", f"hybrid_{shown}_nominal_frame.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 10_000, name
     with (out / "metrics.csv").open() as f:
         rows = list(csv.DictReader(f))
     expected = [(p, plant, c) for p in presets for plant, _ in PLANTS for c, _ in CONTROLLERS]

@@ -47,6 +47,11 @@ $c_out
 Rust:
 $rust_out"
 say "the C example on the host equals the Rust API bit for bit ($(wc -l <<<"$c_out") controllers x 2000 samples)"
+# The firmware guide's C program (docs/firmware-guide.md): init, reset, step, status codes.
+cc "${CFLAGS[@]}" -DSC_GUIDE_HOST examples/c/guide.c "$ROOT/target/release/libslidercrank_ffi.a" \
+    -lpthread -ldl -lm -o "$OUT/guide_c"
+"$OUT/guide_c" || fail "the firmware guide's C program (examples/c/guide.c) failed"
+say "the firmware guide's C program runs on the host with the expected status codes"
 
 # --- 3. Cortex-M4F link ---------------------------------------------------------------------------
 skip_arm() {

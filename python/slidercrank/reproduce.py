@@ -7,8 +7,10 @@ as the ideal reference, on the nominal plant, on a plant whose masses and inerti
 above nominal, and on the nominal plant with friction, Coulomb friction and a load torque
 (:data:`DISTURBANCES`), every tuned controller held to the same 40 N actuator limit, and writes
 
-* the paper's figures 4-7 (tracking error e4, slider displacement with its reference, input
-  force F1, crank angle theta1 with its reference), one PNG per figure, plant and preset;
+* the paper's figures 4-7 (tracking error e4, slider displacement with its reference, one
+  panel per controller, input force F1, crank angle theta1 with its reference), one PNG per
+  figure, plant and preset, at print resolution, and a one-page summary per preset;
+* an animation of the hybrid on the nominal plant (``hybrid_<preset>_nominal.gif``);
 * ``metrics.csv`` and ``metrics.md``: one row per (preset, plant, controller);
 * plain-text statements on the runs (in ``metrics.md`` and on stdout): runs that diverged or
   whose plant failed (with the time), runs that completed but track with an RMS e4 above
@@ -31,9 +33,11 @@ import numpy as np
 
 from slidercrank._native import SliderCrank
 from slidercrank.batch import simulate_many
+from slidercrank.figures import PRINT_DPI
 from slidercrank.simulate import SimulationResult
 
 __all__ = [
+    "ANIMATION_SECONDS",
     "CONTROLLERS",
     "DISTURBANCES",
     "PLANTS",
@@ -65,6 +69,8 @@ PLANT_TEXT: dict[str, str] = {
     "heavy": "plant 1.3x heavier",
     "disturbed": "nominal plant + friction 0.02 N m s/rad, Coulomb 0.05 N m, load 0.1 N m",
 }
+#: Simulated seconds the reproduction's animation shows (one period of the reference).
+ANIMATION_SECONDS = 2.5
 #: The peak slider reference speed 0.3 * 2.5133 m/s.
 PEAK_SPEED = 0.3 * 2.5133
 #: A completed run whose RMS e4 exceeds this, m (10 mm, 1/60 of the 0.6 m stroke; 20 times
@@ -152,111 +158,176 @@ def _wrap(x: np.ndarray) -> np.ndarray:
 
 
 def _figures(rep: Reproduction, presets: Sequence[str], dpi: int) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from slidercrank import figures
 
     labels = dict(CONTROLLERS)
     styles: dict[str, dict[str, Any]] = {
-        "hybrid": {"color": "tab:red", "lw": 1.4},
-        "computed_torque": {"color": "tab:blue", "lw": 1.0},
-        "wnn": {"color": "tab:green", "lw": 1.0},
-        "computed_torque_full": {"color": "0.35", "lw": 1.0, "ls": ":"},
+        c: {"color": figures.color(c), "lw": 1.3 if c == "hybrid" else 0.9} for c, _ in CONTROLLERS
     }
-    for preset in presets:
-        for plant, _ in PLANTS:
-            runs = [(c, rep.results[(preset, plant, c)]) for c, _ in CONTROLLERS]
-            plant_txt = PLANT_TEXT[plant]
-            suffix = f"{preset}_{plant}"
-
-            def title(what: str, plant_txt: str = plant_txt, preset: str = preset) -> str:
-                return f"{what} - preset '{preset}', {plant_txt}"
-
-            def tag(c: str, r: SimulationResult) -> str:
-                return labels[c] + ("" if r.completed else f" [{r.status}]")
-
-            # Fig. 4: tracking error, full scale and zoomed on the proposed controller.
-            fig, (ax, az) = plt.subplots(2, 1, sharex=True, figsize=(9, 6.5))
-            for c, r in runs:
-                ax.plot(r.t, 1e3 * r.e4, label=tag(c, r), **styles[c])
-                az.plot(r.t, 1e3 * r.e4, label=tag(c, r), **styles[c])
-            ax.set_ylabel("tracking error e4 = a_d - a [mm]")
-            ax.set_title(title("Fig. 4: slider tracking error"))
-            az.set_xlabel("time t [s]")
-            az.set_ylabel("e4 [mm] (zoom)")
-            for a in (ax, az):
-                a.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
-            finite = [np.abs(1e3 * r.e4[r.t >= rep.window[0]]) for _, r in runs if r.completed]
-            peak = max((float(np.max(f)) for f in finite if f.size), default=0.0)
-            if 0 < peak < math.inf:
-                ax.set_ylim(-1.2 * peak, 1.2 * peak)
-            hyb = runs[0][1]
-            zoom = np.abs(1e3 * hyb.e4[hyb.t >= rep.window[0]])
-            zpeak = float(np.max(zoom)) if zoom.size and hyb.completed else 0.0
-            if 0 < zpeak < math.inf:
-                az.set_ylim(-3 * zpeak, 3 * zpeak)
-            rep.figures.append(_save(fig, rep.out_dir / f"fig4_tracking_error_{suffix}.png", dpi))
-
-            # Fig. 5: slider displacement and reference.
-            fig, ax = plt.subplots(figsize=(9, 4.5))
-            # The reference from the longest run (a diverged run stops early).
-            r0 = max((r for _, r in runs), key=lambda r: len(r.t))
-            ax.plot(r0.t, r0.a_d, "k--", lw=1.2, label="reference a_d")
-            for c, r in runs:
-                ax.plot(r.t, r.q[:, 3], label=tag(c, r), **styles[c])
-            ax.set_xlabel("time t [s]")
-            ax.set_ylabel("slider displacement a = q4 [m]")
-            ax.set_title(title("Fig. 5: slider displacement"))
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
-            rep.figures.append(_save(fig, rep.out_dir / f"fig5_slider_{suffix}.png", dpi))
-
-            # Fig. 6: input force.
-            fig, ax = plt.subplots(figsize=(9, 4.5))
-            for c, r in runs:
-                ax.plot(r.t, r.force, label=tag(c, r), **styles[c])
-            ax.set_xlabel("time t [s]")
-            ax.set_ylabel("input force F1 [N]")
-            ax.set_title(title("Fig. 6: input force"))
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
-            forces = [np.abs(r.force[r.t >= rep.window[0]]) for _, r in runs if r.completed]
-            fpeak = max((float(np.max(f)) for f in forces if f.size), default=0.0)
-            if 0 < fpeak < math.inf:
-                ax.set_ylim(-1.3 * fpeak, 1.3 * fpeak)
-            rep.figures.append(_save(fig, rep.out_dir / f"fig6_force_{suffix}.png", dpi))
-
-            # Fig. 7: crank angle (wrapped to (-pi, pi]) and its error.
-            fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
-            a1.plot(r0.t, _wrap(r0.theta1_d), "k--", lw=1.2, label="reference theta1_d(a_d)")
-            for c, r in runs:
-                a1.plot(r.t, _wrap(r.q[:, 0]), label=tag(c, r), **styles[c])
-                a2.plot(r.t, 1e3 * _wrap(r.theta1_d - r.q[:, 0]), label=tag(c, r), **styles[c])
-            a1.set_ylabel("crank angle theta1 [rad]\n(wrapped to (-pi, pi])")
-            a1.set_title(title("Fig. 7: crank angle"))
-            a2.set_ylabel("theta1_d - theta1 [mrad]")
-            a2.set_xlabel("time t [s]")
-            for a in (a1, a2):
-                a.grid(True, alpha=0.3)
-            a1.legend(fontsize=8, loc="upper right")
-            errs = [
-                np.abs(1e3 * _wrap(r.theta1_d - r.q[:, 0]))[r.t >= rep.window[0]]
-                for _, r in runs
-                if r.completed
-            ]
-            tpeak = max((float(np.max(e)) for e in errs if e.size), default=0.0)
-            if 0 < tpeak < math.inf:
-                a2.set_ylim(-1.2 * tpeak, 1.2 * tpeak)
-            rep.figures.append(_save(fig, rep.out_dir / f"fig7_crank_angle_{suffix}.png", dpi))
-            plt.close("all")
+    styles["computed_torque_full"]["ls"] = ":"
+    with figures.style():
+        for preset in presets:
+            for plant, _ in PLANTS:
+                _plant_figures(rep, preset, plant, labels, styles, dpi)
+            rep.figures.append(_summary_figure(rep, preset, dpi))
 
 
-def _save(fig: object, path: Path, dpi: int) -> Path:
-    fig.tight_layout()  # type: ignore[attr-defined]
-    fig.savefig(path, dpi=dpi)  # type: ignore[attr-defined]
-    return path
+def _plant_figures(
+    rep: Reproduction,
+    preset: str,
+    plant: str,
+    labels: dict[str, str],
+    styles: dict[str, dict[str, Any]],
+    dpi: int,
+) -> None:
+    """Figures 4-7 of one preset and plant (inside :func:`slidercrank.figures.style`)."""
+    from slidercrank import figures
+
+    runs = [(c, rep.results[(preset, plant, c)]) for c, _ in CONTROLLERS]
+    plant_txt = PLANT_TEXT[plant]
+    suffix = f"{preset}_{plant}"
+    ref = figures.REFERENCE
+
+    def title(what: str) -> str:
+        return f"{what} - preset '{preset}', {plant_txt}"
+
+    def tag(c: str, r: SimulationResult) -> str:
+        return labels[c] + ("" if r.completed else f" [{r.status}]")
+
+    # Fig. 4: tracking error, full scale and zoomed on the proposed controller.
+    fig, (ax, az) = figures.new_figure(2, 1, height=4.6, sharex=True)
+    for c, r in runs:
+        ax.plot(r.t, 1e3 * r.e4, label=tag(c, r), **styles[c])
+        az.plot(r.t, 1e3 * r.e4, label=tag(c, r), **styles[c])
+    ax.set_ylabel("tracking error e4 = a_d - a [mm]")
+    ax.set_title(title("Fig. 4: slider tracking error"))
+    az.set_xlabel("time t [s]")
+    az.set_ylabel("e4 [mm] (zoom)")
+    ax.legend(ncols=2)
+    finite = [np.abs(1e3 * r.e4[r.t >= rep.window[0]]) for _, r in runs if r.completed]
+    peak = max((float(np.max(f)) for f in finite if f.size), default=0.0)
+    if 0 < peak < math.inf:
+        ax.set_ylim(-1.2 * peak, 1.2 * peak)
+    hyb = runs[0][1]
+    zoom = np.abs(1e3 * hyb.e4[hyb.t >= rep.window[0]])
+    zpeak = float(np.max(zoom)) if zoom.size and hyb.completed else 0.0
+    if 0 < zpeak < math.inf:
+        az.set_ylim(-3 * zpeak, 3 * zpeak)
+    rep.figures.append(figures.save(fig, rep.out_dir / f"fig4_tracking_error_{suffix}.png", dpi))
+
+    # Fig. 5: slider displacement, one panel per controller, the reference drawn on top.
+    # The reference from the longest run (a diverged run stops early).
+    r0 = max((r for _, r in runs), key=lambda r: len(r.t))
+    fig, axs = figures.new_figure(len(runs), 1, height=1.45 * len(runs), sharex=True)
+    for a5, (c, r) in zip(axs, runs, strict=True):
+        a5.plot(r.t, r.q[:, 3], label=tag(c, r), **{**styles[c], "lw": 1.6})
+        a5.plot(r0.t, r0.a_d, label="reference a_d", **ref)
+        rms = 1e3 * float(r.metrics["rms_e4"])
+        a5.text(0.99, 0.04, f"RMS e4 = {rms:.3g} mm" if r.completed else r.status,
+                transform=a5.transAxes, ha="right", va="bottom")  # fmt: skip
+        a5.set_ylabel("a [m]")
+        a5.legend(loc="upper right", ncols=2)
+    axs[0].set_title(title("Fig. 5: slider displacement a = q4"))
+    axs[-1].set_xlabel("time t [s]")
+    rep.figures.append(figures.save(fig, rep.out_dir / f"fig5_slider_{suffix}.png", dpi))
+
+    # Fig. 6: input force.
+    fig, ax = figures.new_figure(1, 1, height=2.8)
+    for c, r in runs:
+        ax.plot(r.t, r.force, label=tag(c, r), **styles[c])
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("input force F1 [N]")
+    ax.set_title(title("Fig. 6: input force"))
+    ax.legend(ncols=2)
+    forces = [np.abs(r.force[r.t >= rep.window[0]]) for _, r in runs if r.completed]
+    fpeak = max((float(np.max(f)) for f in forces if f.size), default=0.0)
+    if 0 < fpeak < math.inf:
+        ax.set_ylim(-1.3 * fpeak, 1.3 * fpeak)
+    rep.figures.append(figures.save(fig, rep.out_dir / f"fig6_force_{suffix}.png", dpi))
+
+    # Fig. 7: crank angle (wrapped to (-pi, pi]) and its error.
+    fig, (a1, a2) = figures.new_figure(2, 1, height=4.2, sharex=True)
+    for c, r in runs:
+        a1.plot(r.t, _wrap(r.q[:, 0]), label=tag(c, r), **styles[c])
+        a2.plot(r.t, 1e3 * _wrap(r.theta1_d - r.q[:, 0]), label=tag(c, r), **styles[c])
+    a1.plot(r0.t, _wrap(r0.theta1_d), label="reference theta1_d(a_d)", **ref)
+    a1.set_ylabel("crank angle theta1 [rad]\n(wrapped to (-pi, pi])")
+    a1.set_title(title("Fig. 7: crank angle"))
+    a2.set_ylabel("theta1_d - theta1 [mrad]")
+    a2.set_xlabel("time t [s]")
+    a1.legend(loc="upper right", ncols=2)
+    errs = [
+        np.abs(1e3 * _wrap(r.theta1_d - r.q[:, 0]))[r.t >= rep.window[0]]
+        for _, r in runs
+        if r.completed
+    ]
+    tpeak = max((float(np.max(e)) for e in errs if e.size), default=0.0)
+    if 0 < tpeak < math.inf:
+        a2.set_ylim(-1.2 * tpeak, 1.2 * tpeak)
+    rep.figures.append(figures.save(fig, rep.out_dir / f"fig7_crank_angle_{suffix}.png", dpi))
+
+
+def _summary_figure(rep: Reproduction, preset: str, dpi: int) -> Path:
+    """One page: the mechanism, the hybrid's tracking on the nominal plant, every
+    controller's RMS e4 and peak force on every plant, the hybrid's force and its parts."""
+    from slidercrank import figures
+
+    fig = figures.new_figure(1, 1, height=9.0)[0]
+    fig.clear()
+    grid = fig.add_gridspec(4, 2, height_ratios=[1.15, 1, 1, 1.1])
+    nominal = SliderCrank()
+    hyb = rep.results[(preset, "nominal", "hybrid")]
+    ax = fig.add_subplot(grid[0, 0])
+    figures.draw_mechanism(ax, nominal, 1.0, labels=True)
+    ax.set_title("(a) the mechanism (paper's Table 1)", loc="left")
+    ax = fig.add_subplot(grid[0, 1])
+    ax.plot(hyb.t, hyb.q[:, 3], color=figures.color("hybrid"), lw=1.6, label="hybrid a")
+    ax.plot(hyb.t, hyb.a_d, label="reference a_d", **figures.REFERENCE)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("a [m]")
+    ax.legend(loc="upper right")
+    ax.set_title("(b) slider on the nominal plant", loc="left")
+    for col, plant in enumerate(("nominal", "heavy")):
+        ax = fig.add_subplot(grid[1, col])
+        for c, _ in CONTROLLERS:
+            r = rep.results[(preset, plant, c)]
+            e = np.abs(1e3 * r.e4)
+            ax.semilogy(r.t, np.maximum(e, 1e-6), color=figures.color(c), lw=0.8,
+                        label=figures.LABELS[c])  # fmt: skip
+        ax.set_ylim(1e-5, 1e2)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("|e4| [mm]")
+        ax.set_title(f"({'cd'[col]}) tracking error, {PLANT_TEXT[plant]}", loc="left")
+        if col == 0:
+            ax.legend(loc="upper right", ncols=2, fontsize=6)
+    ax = fig.add_subplot(grid[2, :])
+    width = 0.8 / len(CONTROLLERS)
+    xs = np.arange(len(PLANTS))
+    for i, (c, _) in enumerate(CONTROLLERS):
+        vals = [1e3 * float(rep.results[(preset, p, c)].metrics["rms_e4"]) for p, _ in PLANTS]
+        ok = [rep.results[(preset, p, c)].completed for p, _ in PLANTS]
+        vals = [v if k and math.isfinite(v) else math.nan for v, k in zip(vals, ok, strict=True)]
+        ax.bar(xs + (i - 1.5) * width, vals, width, color=figures.color(c),
+               label=figures.LABELS[c])  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_xticks(xs, [PLANT_TEXT[p].split(",")[0] for p, _ in PLANTS])
+    ax.set_ylabel(f"RMS e4 [mm], t in [{rep.window[0]:g}, {rep.window[1]:g}] s")
+    ax.set_title("(e) RMS tracking error of every controller on every plant", loc="left")
+    ax.legend(ncols=4, fontsize=6, loc="upper left")
+    ax = fig.add_subplot(grid[3, :])
+    n = len(hyb.force)
+    ax.plot(hyb.t[:n], hyb.force, color=figures.color("hybrid"), lw=1.0, label="F1 (applied)")
+    ax.plot(hyb.t[:n], hyb.u_smc[:n], color="0.45", lw=0.7, label="U_smc")
+    ax.plot(hyb.t[:n], hyb.u_nn[:n], color="#0072B2", lw=0.7, label="U_nn")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("force [N]")
+    ax.legend(loc="upper right", ncols=3)
+    ax.set_title("(f) the hybrid's force on the nominal plant and its two parts", loc="left")
+    fig.suptitle(
+        f"slidercrank: reproduction of the paper's numerical example (preset '{preset}')",
+        fontsize=10,
+    )
+    return figures.save(fig, rep.out_dir / f"summary_{preset}.png", dpi)
 
 
 def _targets(rep: Reproduction, preset: str) -> list[Target]:
@@ -383,13 +454,19 @@ def reproduce(
     *,
     t_final: float = 10.0,
     dt: float = 1e-3,
-    dpi: int = 110,
+    dpi: int = PRINT_DPI,
     quiet: bool = False,
+    animation: bool = True,
 ) -> Reproduction:
     """Runs the reproduction and writes its figures and tables into ``out_dir``.
 
     ``preset`` is ``"paper"``, ``"tuned"`` or ``"both"``. The metrics window is
-    ``[2.5 s, t_final]`` (``[t_final / 2, t_final]`` for runs shorter than 5 s).
+    ``[2.5 s, t_final]`` (``[t_final / 2, t_final]`` for runs shorter than 5 s). Figures are
+    written at ``dpi`` (print resolution by default), with a one-page summary per preset
+    (``summary_<preset>.png``); ``animation``: also writes ``hybrid_<preset>_nominal.gif``,
+    the hybrid on the nominal plant over the first :data:`ANIMATION_SECONDS` (the tuned
+    preset's when it ran, else the paper's), and its last frame as
+    ``hybrid_<preset>_nominal_frame.png``.
     """
     presets = _presets(preset)
     if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
@@ -423,6 +500,18 @@ def reproduce(
     results = simulate_many(scenarios)
     rep = Reproduction(out, float(t_final), window, dict(zip(keys, results, strict=True)))
     _figures(rep, presets, dpi)
+    if animation:
+        p = "tuned" if "tuned" in presets else presets[0]
+        run = rep.results[(p, "nominal", "hybrid")]
+        gif = out / f"hybrid_{p}_nominal.gif"
+        still = out / f"hybrid_{p}_nominal_frame.png"
+        run.animate(
+            gif,
+            mech=nominal,
+            t_range=(0.0, min(ANIMATION_SECONDS, float(run.t[-1]))),
+            poster=still,
+        )
+        rep.figures += [gif, still]
     for p in presets:
         rep.targets += _targets(rep, p)
         rep.statements += _statements(rep, p)

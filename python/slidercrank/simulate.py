@@ -38,9 +38,13 @@ from slidercrank._native import MultiSine, PointToPoint, SampledReference, Sine,
 from slidercrank.network import SRWNN
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     import pandas as pd
     from matplotlib.axes import Axes
     from matplotlib.lines import Line2D
+
+    from slidercrank.animation import Animation
 
 __all__ = [
     "CONTROLLERS",
@@ -575,29 +579,22 @@ class SimulationResult:
         return time_response(self)
 
     def plot(self, ax: Sequence[Axes] | None = None) -> list[Line2D]:
-        """Plots e4 (mm), the slider position with its reference, and F1 on three axes
-        (new figure when ``ax`` is None); returns the line handles."""
-        import matplotlib.pyplot as plt
+        """Plots e4 (mm), the slider position with its reference (drawn on top), and F1 on
+        three axes (new figure when ``ax`` is None), in the package's style; returns the line
+        handles (see :func:`slidercrank.figures.plot_record`)."""
+        from slidercrank.figures import plot_record
 
-        if ax is None:
-            _, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
-            ax = list(axes)
-        if len(ax) < 3:
-            raise ValueError(f"ax must hold 3 axes, got {len(ax)}")
-        name = f"{self.controller} ({self.preset})"
-        lines: list[Line2D] = []
-        lines += ax[0].plot(self.t, 1e3 * self.e4, label=name)
-        ax[0].set_ylabel("e4 = a_d - a [mm]")
-        lines += ax[1].plot(self.t, self.q[:, 3], label=name)
-        lines += ax[1].plot(self.t, self.a_d, "k--", lw=0.8, label="reference")
-        ax[1].set_ylabel("a [m]")
-        lines += ax[2].plot(self.t, self.force, label=name)
-        ax[2].set_ylabel("F1 [N]")
-        ax[2].set_xlabel("t [s]")
-        for a in ax[:3]:
-            a.grid(True, alpha=0.3)
-            a.legend(loc="upper right", fontsize=8)
-        return lines
+        return plot_record(self, ax)
+
+    def animate(self, path: str | Path, **options: Any) -> Animation:
+        """Writes an animation of the run to ``path``: the mechanism moving with the slider's
+        reference, the tracking error and the force (a GIF, or an MP4 where ffmpeg is
+        installed and ``path`` ends in ``.mp4``). ``options``: ``mech`` (the run's plant,
+        default the paper's), ``fps``, ``speed``, ``t_range``, ``dpi``, ``poster``; see
+        :func:`slidercrank.animation.animate`."""
+        from slidercrank.animation import animate
+
+        return animate(self, path, **options)
 
 
 def _resolve_preset(own: Any, preset: str | None) -> str:
@@ -906,4 +903,3 @@ def _with_defaults(doc: str) -> str:
 
 if simulate.__doc__ is not None:
     simulate.__doc__ = _with_defaults(simulate.__doc__)
-
