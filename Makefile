@@ -3,7 +3,10 @@
 #   make demo   set everything up (.venv, release build of the extension) and run the main job:
 #               the paper's reproduction (figures 4-7, metrics.csv/md, targets) into results/
 #   make test   set everything up and run every check (Rust and Python); .ci/run calls this
-#   make docs   the API references: Rust (cargo doc, target/doc) and Python (pdoc, docs/api)
+#   make docs   the documentation site (docs/_build/html: Sphinx, the gallery run from examples/,
+#               the executed tutorial), with the API references: Rust (cargo doc, target/doc) and
+#               Python (pdoc, docs/api)
+#   make wheel  an abi3 manylinux_2_28 wheel and the sdist (target/dist), each tested in a clean venv
 #
 # Needs only the toolchains: cargo (Rust >= 1.80) and python3 (>= 3.11) with pip and venv.
 # Network: crates.io and PyPI only (cargo fetches crates, pip fetches a current pip, numpy,
@@ -28,14 +31,16 @@ RUST_SOURCES := Cargo.toml Cargo.lock pyproject.toml \
 PIP := $(VPY) -m pip --disable-pip-version-check
 # The optional extras the tests use: dask (the LocalCluster sweep test), control (interop),
 # pandas (the sweep table).
-EXTRAS := dev,cluster,control,sweep
+EXTRAS := dev,cluster,control,sweep,docs
 
 .PHONY: help setup demo test rust-test rust-doc embedded-check firmware ffi python-check python-doc docs clean
+.PHONY: site site-check wheel publish-check citation-check
 
 help:
 	@echo "make demo   set up .venv and reproduce the paper's example (writes results/)"
 	@echo "make test   set up .venv and run all checks (cargo fmt/clippy/test, no_std build, ruff, mypy, stubtest, pytest)"
-	@echo "make docs   build the API references (target/doc for Rust, docs/api for Python)"
+	@echo "make docs   build the documentation site (docs/_build/html) with the API references"
+	@echo "make wheel  build the wheel and the sdist (target/dist) and test them in clean venvs"
 	@echo "make clean  remove .venv, build outputs and results/"
 
 # A virtual environment with the package installed (editable: Python files are used in place,
@@ -57,11 +62,11 @@ demo: setup
 	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
-test: rust-test embedded-check firmware ffi python-check docs
+test: rust-test embedded-check firmware ffi python-check docs site-check publish-check citation-check
 
 # The API references, built with every warning an error (a broken link or an undocumented
 # item fails `make test`).
-docs: rust-doc python-doc
+docs: rust-doc python-doc site
 
 rust-doc:
 	RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
@@ -105,5 +110,52 @@ python-check: setup
 	$(VPY) -m pytest --doctest-modules python/slidercrank --ignore=python/slidercrank/__main__.py
 
 clean:
-	rm -rf $(VENV) results $(EXT) tests/embedded/target firmware/target docs/api
+	rm -rf $(VENV) results $(EXT) tests/embedded/target firmware/target docs/api docs/_build docs/gallery docs/_generated
 	cargo clean
+
+# ---- Publishing: the documentation site, the wheel and the sdist, the crates, the citation ----
+
+SITE := docs/_build/html
+DIST := target/dist
+
+# The site: Sphinx runs the gallery (examples/ with small settings, docs/_ext/gallery_scraper.py)
+# and executes the tutorial notebook (an error in either fails the build); the pdoc and rustdoc
+# references are copied in (api/, rust/).
+site: setup rust-doc python-doc
+	rm -rf $(SITE) docs/gallery docs/_build/gallery-out docs/_build/.doctrees docs/_generated
+	$(VENV)/bin/sphinx-build -q -b html -d docs/_build/.doctrees docs $(SITE)
+	cp -r docs/api $(SITE)/api
+	cp -r target/doc $(SITE)/rust
+	@echo "site: $(SITE)/index.html"
+
+# The site in headless Chromium (Debian's chromium and chromium-driver, installed if missing).
+site-check: site
+	bash docs/install_browser.sh
+	$(VPY) docs/check_site.py $(SITE)
+
+# An abi3 wheel for manylinux_2_28 (maturin links with zig against that glibc) and the sdist,
+# from the same target/ as the earlier steps; tests/wheel/check.sh tests both in clean venvs.
+wheel: setup
+	$(PIP) install --quiet 'maturin[zig]>=1.9.4,<2'
+	rm -rf $(DIST)
+	# (maturin finds zig as `python -m ziglang` of the python on the PATH: the venv's.)
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/maturin build --release --zig \
+		--compatibility manylinux_2_28 --interpreter $(VPY) --out $(DIST)
+	$(VENV)/bin/maturin sdist --out $(DIST)
+	bash tests/wheel/check.sh $(DIST) $(abspath $(VPY))
+
+# `cargo publish --dry-run` of every publishable crate (packaged and built as crates.io would,
+# the unpublished workspace dependencies through cargo's temporary local registry), failing on
+# any warning but the dry run's own.
+publish-check:
+	cargo publish --dry-run --workspace --allow-dirty 2>&1 | tee target/publish-dry-run.log
+	@if grep '^warning' target/publish-dry-run.log | grep -v 'aborting upload due to dry run'; then \
+		echo "publish-check: cargo publish --dry-run warns (above)" >&2; exit 1; fi
+
+# CITATION.cff against the Citation File Format schema (cffconvert, in its own venv: it pins
+# old versions of its dependencies).
+CFF_VENV := target/cff-venv
+citation-check:
+	test -x $(CFF_VENV)/bin/cffconvert || { $(PYTHON) -m venv $(CFF_VENV) && \
+		$(CFF_VENV)/bin/pip install --quiet --disable-pip-version-check 'cffconvert==2.0.0'; }
+	$(CFF_VENV)/bin/cffconvert --validate -i CITATION.cff

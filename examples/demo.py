@@ -25,7 +25,7 @@ from slidercrank import figures
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=(__doc__ or "").strip().splitlines()[0])
+    parser = argparse.ArgumentParser(description="The plant in open loop.")
     parser.add_argument("--out", default="results")
     parser.add_argument("--t-final", type=float, default=10.0)
     args = parser.parse_args()

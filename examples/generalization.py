@@ -21,7 +21,7 @@ to be tuned to:
   independently from U[0.7, 1.3] x nominal (``numpy.random.default_rng(424242)``): median and
   worst RMS e4 and the number of runs that diverged.
 
-Per case: RMS e4 (mm) and max |F1| (N) noise-free, and the chattering (total variation of F1
+Per case: RMS e4 (mm) and max ``|F1|`` (N) noise-free, and the chattering (total variation of F1
 per second over the window) of the same case with 10 um Gaussian noise on the measured slider
 position (seed 0): the fairness criterion of docs/tuning.md asks chattering <= 1000 N/s and
 peak force <= 40 N on the nominal plant (row N0, the paper's reference).
@@ -301,7 +301,7 @@ def figure(study: Study, path: Path) -> Path:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=(__doc__ or "").strip().splitlines()[0])
+    p = argparse.ArgumentParser(description="Generalization study of the tuned controllers.")
     p.add_argument("--out", type=Path, help="write the Markdown table (and targets) here")
     p.add_argument("--mc", type=int, default=MC_PLANTS, help="Monte Carlo plants (0: none)")
     p.add_argument("--fig", type=Path, help="write the study's figure (PNG) here")

@@ -13,7 +13,7 @@ and an animation of the hybrid::
 
 ``make demo`` runs the full-length reproduction of both presets
 (``slidercrank reproduce --preset both --out results``); the documentation's gallery runs
-this example with ``--t-final 3`` to stay quick (metrics then over [1.5, 3] s).
+this example with ``--t-final 3 --dpi 100`` to stay quick (metrics then over [1.5, 3] s).
 """
 
 from __future__ import annotations
@@ -29,8 +29,9 @@ def main(argv: Sequence[str] | None = None) -> sc.Reproduction:
     p = argparse.ArgumentParser(description="The paper's numerical example, reproduced.")
     p.add_argument("--out", type=Path, default=Path("results/reproduction"))
     p.add_argument("--t-final", type=float, default=10.0)
+    p.add_argument("--dpi", type=int, default=300, help="resolution of the figures")
     args = p.parse_args(argv)
-    rep = sc.reproduce(args.out, "tuned", t_final=args.t_final)
+    rep = sc.reproduce(args.out, "tuned", t_final=args.t_final, dpi=args.dpi)
     print(f"\n{sum(t.passed for t in rep.targets)} of {len(rep.targets)} targets met")
     return rep
 

@@ -177,7 +177,7 @@ def _draw(out: Path, results: dict[str, sc.SimulationResult], loss: np.ndarray) 
 
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     """The command line; returns what :func:`run` returns."""
-    p = argparse.ArgumentParser(description=(__doc__ or "").strip().splitlines()[0])
+    p = argparse.ArgumentParser(description="Train a hybrid's network for your own mechanism.")
     p.add_argument("--out", default="results/train_your_own.png", help="the figure (PNG)")
     p.add_argument("--quick", action="store_true", help="a shortened run (for the tests)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
