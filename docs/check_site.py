@@ -24,6 +24,11 @@ from urllib.parse import unquote, urldefrag, urlparse
 
 #: Pages under these folders are link targets only (not crawled).
 NOT_CRAWLED = ("rust/",)
+#: Pages the crawl must reach from the entry page (the site's parts), and the Rust entry pages
+#: that must exist.
+REQUIRED = ("tutorial.html", "gallery/index.html", "firmware-guide.html", "api/slidercrank.html",
+            "gallery/reproduction.html")  # fmt: skip
+RUST = ("rust/slidercrank_control/index.html", "rust/slidercrank_sim/index.html")
 
 
 def _driver() -> object:
@@ -43,7 +48,8 @@ def _driver() -> object:
 
 
 _PAGE_JS = """
-const imgs = [...document.images].map(i => [i.currentSrc || i.src, i.complete && i.naturalWidth > 0]);
+const imgs = [...document.images]
+    .map(i => [i.currentSrc || i.src, i.complete && i.naturalWidth > 0]);
 const links = [...document.querySelectorAll('a[href]')].map(a => a.href);
 const ids = [...document.querySelectorAll('[id]')].map(e => e.id)
     .concat([...document.querySelectorAll('a[name]')].map(e => e.name));
@@ -112,6 +118,9 @@ def main(argv: list[str]) -> int:
                 )
     finally:
         drv.quit()  # type: ignore[attr-defined]
+    crawled = {p.relative_to(root).as_posix() for p in seen}
+    errors += [f"{r}: not reached from index.html" for r in REQUIRED if r not in crawled]
+    errors += [f"{r}: missing" for r in RUST if not (root / r).is_file()]
     for e in errors:
         print(f"check_site: {e}", file=sys.stderr)
     print(

@@ -56,7 +56,9 @@ sphinx_gallery_conf = {
     "examples_dirs": "../examples",
     "gallery_dirs": "gallery",
     # Run these; the others (the Optuna re-tuning, the scenario table) are not in the gallery.
-    "filename_pattern": r"/(reproduction|own_scenario|train_your_own|generalization|sweep|demo)\.py$",
+    "filename_pattern": (
+        r"/(reproduction|own_scenario|train_your_own|generalization|sweep|demo)\.py$"
+    ),
     "ignore_pattern": r"(retune_baselines|scenarios_table)\.py$",
     "within_subsection_order": "FileNameSortKey",
     "image_scrapers": (FileScraper(_OUT),),
