@@ -123,7 +123,7 @@ DIST := target/dist
 # references are copied in (api/, rust/).
 site: setup rust-doc python-doc
 	rm -rf $(SITE) docs/gallery docs/_build/gallery-out docs/_build/.doctrees docs/_generated
-	$(VENV)/bin/sphinx-build -q -b html -d docs/_build/.doctrees docs $(SITE)
+	$(VENV)/bin/sphinx-build -q -W --keep-going -b html -d docs/_build/.doctrees docs $(SITE)
 	cp -r docs/api $(SITE)/api
 	cp -r target/doc $(SITE)/rust
 	@echo "site: $(SITE)/index.html"

@@ -310,6 +310,8 @@ def _summary_figure(rep: Reproduction, preset: str, dpi: int) -> Path:
         ax.bar(xs + (i - 1.5) * width, vals, width, color=figures.color(c),
                label=figures.LABELS[c])  # fmt: skip
     ax.set_yscale("log")
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi * 100)  # room for the legend above the bars
     ax.set_xticks(xs, [PLANT_TEXT[p].split(",")[0] for p, _ in PLANTS])
     ax.set_ylabel(f"RMS e4 [mm], t in [{rep.window[0]:g}, {rep.window[1]:g}] s")
     ax.set_title("(e) RMS tracking error of every controller on every plant", loc="left")
@@ -321,8 +323,14 @@ def _summary_figure(rep: Reproduction, preset: str, dpi: int) -> Path:
     ax.plot(hyb.t[:n], hyb.u_nn[:n], color="#0072B2", lw=0.7, label="U_nn")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("force [N]")
+    f_max = float(np.nanmax(np.abs(hyb.force))) if n else 0.0
+    if 0 < f_max < math.inf:
+        ax.set_ylim(-1.5 * f_max, 1.5 * f_max)  # the parts before the limit may be far larger
     ax.legend(loc="upper right", ncols=3)
-    ax.set_title("(f) the hybrid's force on the nominal plant and its two parts", loc="left")
+    ax.set_title(
+        "(f) the hybrid's force on the nominal plant and its two parts (before the limit)",
+        loc="left",
+    )
     fig.suptitle(
         f"slidercrank: reproduction of the paper's numerical example (preset '{preset}')",
         fontsize=10,
