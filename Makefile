@@ -62,7 +62,7 @@ demo: setup
 	$(VENV)/bin/slidercrank reproduce --preset both --out results
 
 # Everything CI checks. The Rust checks come first (they need no Python environment).
-test: rust-test embedded-check firmware ffi python-check docs site-check publish-check citation-check
+test: rust-test embedded-check firmware ffi python-check docs site-check publish-check citation-check wheel
 
 # The API references, built with every warning an error (a broken link or an undocumented
 # item fails `make test`).
