@@ -12,7 +12,9 @@ use core::mem::size_of;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 // [guide:use]
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, ObservedController, TUNED_NI, TUNED_NW};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig, TUNED_NI, TUNED_NW};
+use slidercrank_control::observed::ObservedController;
+use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::model::SliderCrank;
 use slidercrank_control::reference::SineReference;
 use slidercrank_control::Vector4;
@@ -28,8 +30,9 @@ const DT: f32 = 1e-3;
 fn main() -> ! {
     // [guide:construct]
     // The configuration is validated once, here: `new` returns an error, never panics.
-    let cfg = HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned_project();
-    let observer = cfg.observer;
+    // The controller and its observer are configured apart, each by its `tuned()`.
+    let cfg = HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned();
+    let observer = ObserverConfig::tuned();
     let mut ctrl: Controller = match Hybrid::new(cfg).and_then(|h| Controller::new(observer, h)) {
         Ok(c) => c,
         Err(_) => exit(false),
