@@ -306,12 +306,14 @@ impl Reply {
     }
 }
 
-/// The wire code of a fault (0 none, 1 non-finite input, 2 non-finite output).
+/// The code of a fault, on the wire and in the simulator's record (0 none, 1 non-finite
+/// input, 2 non-finite output, 3 measurement rejected by the observer's gates).
 pub fn fault_code(f: Fault) -> u8 {
     match f {
         Fault::None => 0,
         Fault::NonFiniteInput => 1,
         Fault::NonFiniteOutput => 2,
+        Fault::MeasurementRejected => 3,
     }
 }
 
@@ -320,6 +322,7 @@ pub fn fault_from_code(c: u8) -> Fault {
     match c {
         0 => Fault::None,
         1 => Fault::NonFiniteInput,
+        3 => Fault::MeasurementRejected,
         _ => Fault::NonFiniteOutput,
     }
 }

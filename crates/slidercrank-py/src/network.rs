@@ -11,9 +11,9 @@ use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use pyo3::types::{PyDict, PyList, PyTuple};
-use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::hybrid::normalization::Normalization;
 use slidercrank_control::hybrid::{Feature, InputSpec};
+use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::srwnn::{
     decode_normalized, encode, encode_normalized, BlobError, BlobHeader, Dtype, GradientMode,
     LearningRates, Srwnn, SrwnnConfig, SrwnnError, SrwnnState, Weights,

@@ -446,15 +446,9 @@ impl fmt::Display for RunStatus {
 }
 
 /// Fault code of a recorded sample: 0 none, 1 non-finite input, 2 non-finite output,
-/// 3 measurement rejected by the observer's gates (the controller ran on the prediction).
-pub fn fault_code(f: Fault) -> u8 {
-    match f {
-        Fault::None => 0,
-        Fault::NonFiniteInput => 1,
-        Fault::NonFiniteOutput => 2,
-        Fault::MeasurementRejected => 3,
-    }
-}
+/// 3 measurement rejected by the observer's gates (the controller ran on the prediction); the
+/// same codes as the processor-in-the-loop protocol's.
+pub use slidercrank_control::pil::fault_code;
 
 /// One recorded controller sample of a closed-loop run (SI units). The force is held over
 /// `[t, t + dt)`; the state is the one at `t`.

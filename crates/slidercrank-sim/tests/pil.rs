@@ -73,7 +73,11 @@ fn pil_forces_equal_the_host_f32_run_bit_for_bit() {
     let sock = socket("equal");
     let t0 = Instant::now();
     let (_qemu, stream) = spawn_qemu(&elf, &sock).unwrap();
-    let target = SerialTarget::connect(stream, config_hash(&(Cfg::tuned(), ObserverConfig::<f32>::tuned()))).unwrap();
+    let target = SerialTarget::connect(
+        stream,
+        config_hash(&(Cfg::tuned(), ObserverConfig::<f32>::tuned())),
+    )
+    .unwrap();
     let mut pil = TargetController::new(target);
     let pil_run = run_closed_loop(&mut Unobserved(&mut pil), &cfg).unwrap();
     let t_pil = t0.elapsed();
@@ -118,12 +122,21 @@ fn pil_handshake_refuses_another_configuration() {
     changed.smc.kb += 1.0;
     let sock = socket("refuse");
     let (_qemu, stream) = spawn_qemu(&elf, &sock).unwrap();
-    let r = SerialTarget::connect(stream, config_hash(&(changed, ObserverConfig::<f32>::tuned())));
+    let r = SerialTarget::connect(
+        stream,
+        config_hash(&(changed, ObserverConfig::<f32>::tuned())),
+    );
     let _ = std::fs::remove_file(&sock);
     match r {
         Err(PilError::ConfigMismatch { host, target }) => {
-            assert_eq!(host, config_hash(&(changed, ObserverConfig::<f32>::tuned())));
-            assert_eq!(target, config_hash(&(Cfg::tuned(), ObserverConfig::<f32>::tuned())));
+            assert_eq!(
+                host,
+                config_hash(&(changed, ObserverConfig::<f32>::tuned()))
+            );
+            assert_eq!(
+                target,
+                config_hash(&(Cfg::tuned(), ObserverConfig::<f32>::tuned()))
+            );
         }
         Err(e) => panic!("expected a configuration mismatch, got {e}"),
         Ok(_) => panic!("a changed gain was accepted"),

@@ -305,7 +305,11 @@ fn hybrid_with_network<const NI: usize, const NW0: usize>(
     // A network that carries its own normalization brings its input spec (its output scale is
     // set with the network: `HybridPreset::set_network`).
     let mut base = *base;
-    if let Some(n) = net.normalization.as_ref().and_then(|n| n.to_normalization::<NI>()) {
+    if let Some(n) = net
+        .normalization
+        .as_ref()
+        .and_then(|n| n.to_normalization::<NI>())
+    {
         base.inputs = n.inputs;
     }
     let base = &base;
