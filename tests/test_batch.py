@@ -81,7 +81,7 @@ def test_empty_batch() -> None:
 def test_a_bad_scenario_is_named_by_index_before_anything_runs() -> None:
     scen = scenarios(4)
     scen[2] = {**scen[2], "dt": -1.0}
-    with pytest.raises(ValueError, match=r"^scenarios\[2\]: dt must be positive"):
+    with pytest.raises(ValueError, match=r"^scenarios\[2\]: dt must be > 0"):
         simulate_many(scen)
     with pytest.raises(TypeError, match=r"^scenarios\[1\]: .*t_fnal"):
         simulate_many([{}, {"t_fnal": 1.0}])

@@ -35,7 +35,7 @@
 //! use slidercrank_control::reference::SineReference;
 //!
 //! let mech = SliderCrank::<f32>::paper();
-//! let ctl = Hybrid::new(HybridConfig::with_weights()).unwrap();
+//! let ctl = Hybrid::new(HybridConfig::tuned()).unwrap();
 //! let mut oc = ObservedController::new(ObserverConfig::tuned(), ctl).unwrap();
 //! let r = SineReference::paper().sample(&mech, 0.0);
 //! let (q, _) = mech.state_from_reduced(r.theta1, r.omega1);

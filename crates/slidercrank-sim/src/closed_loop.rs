@@ -6,8 +6,10 @@
 //! 2. the measurement is `q_meas = Q(q_k + n_k)`: optional Gaussian noise `n_k` (seeded,
 //!    per coordinate) and encoder quantization `Q` (resolution in rad for the angles and in m for
 //!    the slider; 0 switches it off);
-//! 3. the velocity estimate comes from the observer (the default), which is fed `q_meas` and the
-//!    force held over the previous interval, or, for ablations, the true velocities `qd_k`;
+//! 3. the composition of observer and controller (`slidercrank_control::observed`, the one
+//!    the firmware runs) is given `q_meas`: the observer estimates the velocities from it and
+//!    the force it commanded over the previous interval (or, for ablations, the controller is
+//!    given the true velocities `qd_k`);
 //! 4. the controller is called with `Measurement { q: q_meas, qd: qd_hat }`, the reference sample
 //!    at `t_k` and `dt`; its force is clipped to the runner's force limit (the actuator);
 //! 5. the plant integrates `[t_k, t_k + dt]` with that force held (Dormand–Prince, see
@@ -22,7 +24,7 @@
 //! use nalgebra::Vector4;
 //! use slidercrank_control::control::{ControlOutput, Controller, Measurement};
 //! use slidercrank_control::reference::ReferenceSample;
-//! use slidercrank_sim::closed_loop::{run_closed_loop, ClosedLoopConfig, VelocitySource};
+//! use slidercrank_sim::closed_loop::{run_closed_loop, ClosedLoopConfig, Unobserved, VelocitySource};
 //!
 //! /// A slider PD law with a spring-like feed-forward, enough to follow slowly.
 //! struct Pd;
@@ -39,7 +41,8 @@
 //! let mut cfg = ClosedLoopConfig::paper();
 //! cfg.t_final = 1.0;
 //! cfg.velocity = VelocitySource::True;
-//! let run = run_closed_loop(&mut Pd, None, &cfg).unwrap();
+//! // A bare controller given the true velocities; `ObservedController` puts the observer in front.
+//! let run = run_closed_loop(&mut Unobserved(Pd), &cfg).unwrap();
 //! assert_eq!(run.len(), 1000);
 //! assert!(run.status.is_completed());
 //! ```

@@ -90,7 +90,11 @@ fn every_supported_node_count_builds_for_both_input_specs() {
             spec.network = Some(net.clone());
             let ctrl = build_controller(&spec, &Params::paper(), None)
                 .unwrap_or_else(|e| panic!("{preset:?} {nw}: {e}"));
-            assert_eq!(ctrl.network(), Some(net), "{preset:?} {nw}");
+            // The network it reports is the one it was given, with the normalization it runs
+            // with (the preset's input spec and output scale).
+            let mut got = ctrl.network().expect("a hybrid has a network");
+            assert!(got.normalization.take().is_some(), "{preset:?} {nw}");
+            assert_eq!(got, net, "{preset:?} {nw}");
         }
     }
 }
