@@ -14,8 +14,8 @@
 use nalgebra::Vector4;
 use slidercrank_control::control::{ConfigError, ControlOutput, Controller};
 use slidercrank_control::hybrid::{Hybrid, HybridConfig, TUNED_NI, TUNED_NW, TUNED_WEIGHTS};
-use slidercrank_control::observed::ObservedController;
 use slidercrank_control::model::SliderCrank;
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::srwnn::Weights;

@@ -45,10 +45,26 @@ fn drive<C: Controller<f32>>(ctrl: C, data: &[u8]) {
 
 fuzz_target!(|data: &[u8]| {
     let lim = ForceLimit::new(LIMIT).expect("positive");
-    let Some((&which, data)) = data.split_first() else { return };
+    let Some((&which, data)) = data.split_first() else {
+        return;
+    };
     match which % 6 {
-        0 => drive(Smc::new(SmcConfig { force_limit: lim, ..SmcConfig::tuned() }).unwrap(), data),
-        1 => drive(Pid::new(PidConfig { force_limit: lim, ..PidConfig::tuned() }).unwrap(), data),
+        0 => drive(
+            Smc::new(SmcConfig {
+                force_limit: lim,
+                ..SmcConfig::tuned()
+            })
+            .unwrap(),
+            data,
+        ),
+        1 => drive(
+            Pid::new(PidConfig {
+                force_limit: lim,
+                ..PidConfig::tuned()
+            })
+            .unwrap(),
+            data,
+        ),
         2 => drive(
             SlaveRowComputedTorque::new(SlaveRowComputedTorqueConfig {
                 force_limit: lim,
@@ -66,7 +82,11 @@ fuzz_target!(|data: &[u8]| {
             data,
         ),
         4 => drive(
-            WaiWnn::new(WaiWnnConfig::<f32, 4> { force_limit: lim, ..WaiWnnConfig::tuned() }).unwrap(),
+            WaiWnn::new(WaiWnnConfig::<f32, 4> {
+                force_limit: lim,
+                ..WaiWnnConfig::tuned()
+            })
+            .unwrap(),
             data,
         ),
         _ => {

@@ -13,9 +13,9 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 // [guide:use]
 use slidercrank_control::hybrid::{Hybrid, HybridConfig, TUNED_NI, TUNED_NW};
+use slidercrank_control::model::SliderCrank;
 use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::ObserverConfig;
-use slidercrank_control::model::SliderCrank;
 use slidercrank_control::reference::SineReference;
 use slidercrank_control::Vector4;
 

@@ -12,12 +12,16 @@ use slidercrank_control::observer::ObserverConfig;
 use slidercrank_firmware::firmware_config;
 
 fn main() {
-    let same32 =
-        firmware_config::<f32>()
-            == (HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned(), ObserverConfig::tuned());
-    let same64 =
-        firmware_config::<f64>()
-            == (HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned(), ObserverConfig::tuned());
+    let same32 = firmware_config::<f32>()
+        == (
+            HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned(),
+            ObserverConfig::tuned(),
+        );
+    let same64 = firmware_config::<f64>()
+        == (
+            HybridConfig::<f64, TUNED_NI, TUNED_NW>::tuned(),
+            ObserverConfig::tuned(),
+        );
     if !(same32 && same64) {
         eprintln!(
             "host: firmware_config() differs from (HybridConfig::tuned(), ObserverConfig::tuned()) \

@@ -30,8 +30,8 @@ use slidercrank_control::computed_torque::{
 };
 use slidercrank_control::control::Controller;
 use slidercrank_control::hybrid::HybridConfig;
-use slidercrank_control::observed::ObservedController;
 use slidercrank_control::model::{Params, SliderCrank};
+use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::pid::{Pid, PidConfig};
 use slidercrank_control::reference::SineReference;
