@@ -37,7 +37,10 @@ def test_faults_run_in_a_batch_and_random_bursts_are_seeded() -> None:
     )
     assert all(1.0 <= f.start <= 2.99 for f in a)
     out = sc.simulate_many(
-        [{"controller": "pid", "t_final": 3.0, "sensor_faults": a}, {"controller": "pid", "t_final": 3.0}]
+        [
+            {"controller": "pid", "t_final": 3.0, "sensor_faults": a},
+            {"controller": "pid", "t_final": 3.0},
+        ]
     )
     assert out[0].sensor_fault.sum() >= 10 and out[1].sensor_fault.sum() == 0
 
@@ -70,7 +73,7 @@ def test_delay_shifts_the_force_by_whole_samples() -> None:
     b = sc.simulate("pid", t_final=0.5, true_velocity=True, delay=1)
     assert b.force[0] == 0.0
     assert not np.array_equal(a.force, b.force)
-    with pytest.raises(ValueError, match="delay"):
+    with pytest.raises(TypeError, match=r"delay must be an integer in \[0, 2\*\*64\)"):
         sc.simulate("pid", t_final=0.5, delay=-1)
     with pytest.raises(TypeError, match="delay must be an integer"):
         sc.simulate("pid", t_final=0.5, delay=1.5)  # type: ignore[arg-type]

@@ -59,9 +59,7 @@ class SensorFault:
         if not isinstance(self.kind, str) or self.kind not in FAULT_KINDS:
             raise ValueError(f"kind must be one of {', '.join(FAULT_KINDS)}, got {self.kind!r}")
         if not isinstance(self.channel, str) or self.channel not in _CHANNELS:
-            raise ValueError(
-                f"channel must be one of {', '.join(_CHANNELS)}, got {self.channel!r}"
-            )
+            raise ValueError(f"channel must be one of {', '.join(_CHANNELS)}, got {self.channel!r}")
         for name in ("start", "duration", "value"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)):

@@ -102,7 +102,9 @@ class Setting:
         """A one-line description: ``name [unit] (type; paper P, tuned T): doc``."""
         unit = f" [{self.unit}]" if self.unit else ""
         presets = "".join(
-            f"; {p} {v:g}" for p, v in (("paper", self.paper), ("tuned", self.tuned)) if v is not None
+            f"; {p} {v:g}"
+            for p, v in (("paper", self.paper), ("tuned", self.tuned))
+            if v is not None
         )
         return f"{self.name}{unit} ({self.type}{presets}): {self.doc}"
 
@@ -647,7 +649,9 @@ def _intervals(flags: NDArray[np.bool_]) -> list[tuple[int, int]]:
     return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
 
-def _shade(ax: Axes, t: FloatArray, dt: float, flags: NDArray[np.bool_], color: str, alpha: float) -> None:
+def _shade(
+    ax: Axes, t: FloatArray, dt: float, flags: NDArray[np.bool_], color: str, alpha: float
+) -> None:
     """Shades the intervals where ``flags`` holds (each sample covers ``[t_k, t_k + dt)``)."""
     for i, j in _intervals(flags):
         ax.axvspan(t[i], t[j - 1] + dt, color=color, alpha=alpha, lw=0)

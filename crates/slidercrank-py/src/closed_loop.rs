@@ -140,8 +140,9 @@ fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
                     format!("must be an integer, got {}", v.repr()?),
                 ));
             }
+            // A negative or too large integer is of the wrong type for a u64 setting.
             RunValue::Count(v.extract::<u64>().map_err(|_| {
-                Error::value(
+                Error::type_(
                     name,
                     format!(
                         "must be an integer in [0, 2**64), got {}",
