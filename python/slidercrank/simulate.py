@@ -459,9 +459,10 @@ class SimulationResult:
     ``reference`` has the columns ``(a_d, da_d, theta1_d)`` (m, m/s, rad); ``e4 = a_d - a`` is
     the true slider error; ``load_torque`` (N m) and ``disturbance_force`` (N) are the
     disturbances held over each sample; ``saturated`` and ``fault`` are per-sample flags (fault
-    codes: 0 none, 1 non-finite input, 2 non-finite output); ``sensor_fault`` flags the
-    samples whose measurement an injected :class:`SensorFault` corrupted. ``metrics`` are taken over the
-    window ``[metrics['window_start'], metrics['window_end']]``. ``status`` is
+    codes: 0 none, 1 non-finite input, 2 non-finite output, 3 measurement rejected by the
+    observer's gates); ``sensor_fault`` flags the samples whose measurement an injected
+    :class:`SensorFault` corrupted. ``metrics`` are taken over the window
+    ``[metrics['window_start'], metrics['window_end']]``. ``status`` is
     ``'completed'``, ``'diverged'``, ``'plant_failed'`` or ``'cancelled'`` (the record then
     stops early;
     ``message`` says when). ``final_network`` is the hybrid's adapted SRWNN at the end of the
