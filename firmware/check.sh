@@ -137,6 +137,9 @@ qemu_run() {
 }
 
 SOFT_DOUBLE='__aeabi_d[a-z0-9]*|__aeabi_[fiul]+2d|__(add|sub|mul|div|neg|eq|ne|lt|le|gt|ge|un|cmp)df[23]|__(extendsf|truncdf)[a-z0-9]*|__float[a-z]*df|__fix[a-z]*df[a-z]*'
+# A symbol that is one of them, plain or as the tail of a mangled name (with target rustflags
+# the installed compiler_builtins' routines can come out v0-mangled: `..._8___adddf3`).
+SOFT_DOUBLE_SYM="(^|[0-9_])($SOFT_DOUBLE)\$"
 
 summary=()
 for t in "${TARGETS[@]}"; do
@@ -189,10 +192,10 @@ $got32"
 
     # --- 6. No software double in the f32-only firmware ---------------------------------------------
     for b in closed-loop panic-never; do
-        found=$(arm-none-eabi-nm "$keep/$b-f32" | awk '{print $NF}' | grep -E -x "$SOFT_DOUBLE" | tr '\n' ' ' || true)
+        found=$(arm-none-eabi-nm "$keep/$b-f32" | awk '{print $NF}' | grep -E "$SOFT_DOUBLE_SYM" | tr '\n' ' ' || true)
         [[ -z "$found" ]] || fail "$t: the f32-only $b links software double routines: $found"
     done
-    if ! arm-none-eabi-nm "$keep/closed-loop" | awk '{print $NF}' | grep -q -E -x "$SOFT_DOUBLE"; then
+    if ! arm-none-eabi-nm "$keep/closed-loop" | awk '{print $NF}' | grep -q -E "$SOFT_DOUBLE_SYM"; then
         fail "$t: the scan finds no software double even in the f64 build: the pattern is broken"
     fi
     say "$t: the f32-only firmware links no software double routine"
