@@ -651,7 +651,7 @@ def _intervals(flags: NDArray[np.bool_]) -> list[tuple[int, int]]:
 
 
 def _shade(
-    ax: Axes, t: FloatArray, dt: float, flags: NDArray[np.bool_], color: str, alpha: float
+    ax: Any, t: FloatArray, dt: float, flags: NDArray[np.bool_], color: str, alpha: float
 ) -> None:
     """Shades the intervals where ``flags`` holds (each sample covers ``[t_k, t_k + dt)``)."""
     for i, j in _intervals(flags):
