@@ -195,7 +195,8 @@ $got32"
         found=$(arm-none-eabi-nm "$keep/$b-f32" | awk '{print $NF}' | grep -E "$SOFT_DOUBLE_SYM" | tr '\n' ' ' || true)
         [[ -z "$found" ]] || fail "$t: the f32-only $b links software double routines: $found"
     done
-    if ! arm-none-eabi-nm "$keep/closed-loop" | awk '{print $NF}' | grep -q -E "$SOFT_DOUBLE_SYM"; then
+    # (No `grep -q`: it would stop reading early and, under pipefail, fail the pipeline.)
+    if ! arm-none-eabi-nm "$keep/closed-loop" | awk '{print $NF}' | grep -E "$SOFT_DOUBLE_SYM" >/dev/null; then
         fail "$t: the scan finds no software double even in the f64 build: the pattern is broken"
     fi
     say "$t: the f32-only firmware links no software double routine"
