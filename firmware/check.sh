@@ -75,7 +75,7 @@ LIB_SRC=""
 build_mode() {
     local target=$1
     if [[ "${SLIDERCRANK_FW_BUILD:-}" != "build-std" ]] && command -v rustup >/dev/null; then
-        if rustup target list --installed 2>/dev/null | grep -qx "$target"; then
+        if rustup target list --installed 2>/dev/null | grep -x "$target" >/dev/null; then
             echo installed
             return
         fi

@@ -62,7 +62,7 @@ skip_arm() {
 command -v arm-none-eabi-gcc >/dev/null || skip_arm "install gcc-arm-none-eabi (make firmware does)"
 T=thumbv7em-none-eabihf
 lib_src=$ROOT/firmware/target/toolchain/library
-if rustup target list --installed 2>/dev/null | grep -qx "$T"; then
+if rustup target list --installed 2>/dev/null | grep -x "$T" >/dev/null; then
     cargo build --release --quiet -p slidercrank-ffi --target "$T"
 elif [[ -d "$lib_src" ]]; then
     RUSTC_BOOTSTRAP=1 __CARGO_TESTS_ONLY_SRC_ROOT="$lib_src" \
@@ -74,6 +74,6 @@ arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ff
     -nostdlib "${CFLAGS[@]}" examples/c/closed_loop.c examples/c/arm_start.c \
     "$ROOT/target/$T/release/libslidercrank_ffi.a" -lgcc -o "$OUT/closed_loop_m4f.elf" ||
     fail "the C example does not link for the M4F"
-arm-none-eabi-nm "$OUT/closed_loop_m4f.elf" | grep -q ' T sc_hybrid_step$' || fail "sc_hybrid_step missing from the M4F link"
+arm-none-eabi-nm "$OUT/closed_loop_m4f.elf" | grep ' T sc_hybrid_step$' >/dev/null || fail "sc_hybrid_step missing from the M4F link"
 size=$(arm-none-eabi-size "$OUT/closed_loop_m4f.elf" | awk 'NR == 2 {print $1 + $2 " B flash, " $2 + $3 " B RAM"}')
 echo "ffi: OK: header up to date, C == Rust on the host, C example linked for the M4F ($size)"
