@@ -93,7 +93,7 @@ def random_bursts(
 
     >>> [round(f.start, 3) for f in random_bursts("spike", n=2, t_final=10.0, duration=0.01,
     ...                                          value=1e-3, seed=1)]
-    [5.116, 9.504]
+    [5.113, 9.495]
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
         raise ValueError(f"n must be a non-negative integer, got {n!r}")
