@@ -24,6 +24,7 @@ The controller settings and the run's defaults are those of the Rust schema
 
 from __future__ import annotations
 
+import inspect
 import math
 import warnings
 from collections.abc import Mapping, Sequence
@@ -710,6 +711,11 @@ def _scenario(args: Mapping[str, Any]) -> dict[str, Any]:
     """The native scenario of :func:`simulate`'s keyword arguments ``args`` (a mapping of
     them, as the caller spelled them; checked by Rust now, so a bad argument raises here,
     before any run). Keys left at ``None`` are dropped, so that Rust's one default applies."""
+    unknown = [k for k in args if k not in _KEYWORDS]
+    if unknown:
+        raise TypeError(
+            f"unexpected keyword argument {unknown[0]!r} (simulate takes {', '.join(_KEYWORDS)})"
+        )
     sc = {k: v for k, v in args.items() if v is not None}
     kind, p, overrides, network = _spec(sc.pop("controller", "hybrid"), sc.pop("preset", None))
     if p not in PRESETS:
@@ -920,3 +926,6 @@ def _with_defaults(doc: str) -> str:
 
 if simulate.__doc__ is not None:
     simulate.__doc__ = _with_defaults(simulate.__doc__)
+
+#: The keywords of :func:`simulate`, in order (a scenario dict takes the same).
+_KEYWORDS: tuple[str, ...] = tuple(inspect.signature(simulate).parameters)
