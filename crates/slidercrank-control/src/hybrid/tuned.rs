@@ -38,7 +38,7 @@ impl<T: Real> HybridConfig<T, TUNED_NI, TUNED_NW> {
     /// The tuned hybrid SRWNN + SMC controller of the reproduction, every value in one place:
     ///
     /// - SMC: `s4 = de4 + 60 e4`, `U = 1 N sat(s4 / 0.02 m/s) + 1000 N s/m s4`, the usual
-    ///   sliding law, 5 ms filter on ds4, force limit [`TUNED_FORCE_LIMIT`](crate::control::TUNED_FORCE_LIMIT) (40 N);
+    ///   sliding law, 5 ms filter on ds4, force limit [`TUNED_FORCE_LIMIT`] (40 N);
     /// - SRWNN on `InputSpec::extended()` (5 inputs, 8 product nodes) with the offline-trained
     ///   [`TUNED_WEIGHTS`], output scale [`TUNED_OUTPUT_SCALE`] (10 N);
     /// - online adaptation [`Adaptation::tuned`] (authority weighting off);

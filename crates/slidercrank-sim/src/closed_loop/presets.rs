@@ -536,8 +536,8 @@ pub struct Scenario {
     pub run: ClosedLoopConfig,
 }
 
-/// Runs one scenario: builds the controller and the observer, then [`run_closed_loop`], with
-/// the crank reference taken from the nominal model (`run.reference_params` is set to
+/// Runs one scenario: builds the controller and the observer, then
+/// [`run_closed_loop`](super::run_closed_loop), with the crank reference taken from the nominal model (`run.reference_params` is set to
 /// `nominal`). The record's [`ClosedLoopRun::final_network`] is the controller's SRWNN at
 /// the end of the run (the hybrid's adapted weights; `None` for the other kinds).
 pub fn run_scenario(s: &Scenario) -> Result<ClosedLoopRun, ClosedLoopError> {
@@ -545,7 +545,7 @@ pub fn run_scenario(s: &Scenario) -> Result<ClosedLoopRun, ClosedLoopError> {
 }
 
 /// [`run_scenario`] that stops when `cancelled` says so (see
-/// [`run_closed_loop_until`](super::run_closed_loop_until)).
+/// [`run_closed_loop_until`]).
 pub fn run_scenario_until(
     s: &Scenario,
     cancelled: &(dyn Fn() -> bool + Sync),
