@@ -25,6 +25,8 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector4;
 use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
 use slidercrank_control::observed::ObservedController;
+
+use crate::closed_loop::controller::{down_reference, up_output};
 use slidercrank_control::pil::{
     decode_frame, encode_frame, fault_from_code, reference_fields, Reply, Request, MAX_FRAME,
     MAX_PAYLOAD, VERSION,
@@ -260,27 +262,10 @@ impl<T: Target> TargetController<T> {
             self.target.reset(&q, &[0.0; 4])?;
             self.primed = true;
         }
-        let r32 = ReferenceSample {
-            t: r.t as f32,
-            a: r.a as f32,
-            da: r.da as f32,
-            dda: r.dda as f32,
-            theta1: r.theta1 as f32,
-            omega1: r.omega1 as f32,
-            alpha1: r.alpha1 as f32,
-        };
+        let r32 = down_reference::<f32>(r);
         let (o, ticks) = self.target.step(&q, &r32, dt as f32)?;
         self.ticks.push(ticks);
-        Ok(ControlOutput {
-            force: f64::from(o.force),
-            u_smc: f64::from(o.u_smc),
-            u_nn: f64::from(o.u_nn),
-            e4: f64::from(o.e4),
-            s4: f64::from(o.s4),
-            weight_norm: f64::from(o.weight_norm),
-            saturated: o.saturated,
-            fault: o.fault,
-        })
+        Ok(up_output(&o))
     }
 }
 

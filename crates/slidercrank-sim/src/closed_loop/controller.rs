@@ -101,7 +101,8 @@ fn up4<T: Real>(v: &Vector4<T>) -> Vector4<f64> {
     v.map(up)
 }
 
-fn down_reference<T: Real>(r: &ReferenceSample<f64>) -> ReferenceSample<T> {
+/// The reference sample rounded to `T` (as a firmware receives it).
+pub(crate) fn down_reference<T: Real>(r: &ReferenceSample<f64>) -> ReferenceSample<T> {
     ReferenceSample {
         t: down(r.t),
         a: down(r.a),
@@ -113,7 +114,8 @@ fn down_reference<T: Real>(r: &ReferenceSample<f64>) -> ReferenceSample<T> {
     }
 }
 
-fn up_output<T: Real>(o: &ControlOutput<T>) -> ControlOutput<f64> {
+/// An output of precision `T` widened to `f64`.
+pub(crate) fn up_output<T: Real>(o: &ControlOutput<T>) -> ControlOutput<f64> {
     ControlOutput {
         force: up(o.force),
         u_smc: up(o.u_smc),
