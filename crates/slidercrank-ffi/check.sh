@@ -4,7 +4,12 @@
 #      pinned cbindgen into target/tools from crates.io if missing);
 #   2. the C example (examples/c) built with the host's gcc against the host static library
 #      prints the same hashes of every force as examples/closed_loop.rs (the Rust API);
-#   3. the same C file links with arm-none-eabi-gcc against the thumbv7em-none-eabihf static
+#   3. tests/c/states.c tries forged, short, misaligned and uninitialised states and absurd
+#      arguments and checks every status, under valgrind (installed with apt-get if missing
+#      and root, as under CI; otherwise AddressSanitizer + UBSan); tests/c/absurd_reading.c
+#      reports what one absurd reading costs each controller (enforced once
+#      ABSURD_READING_ENFORCED=1, when the composition's recovery has landed);
+#   4. the same C file links with arm-none-eabi-gcc against the thumbv7em-none-eabihf static
 #      library (link only). Needs the target (rustup, or the library sources firmware/check.sh
 #      unpacks) and arm-none-eabi-gcc; without them that step prints SKIPPED (a failure under
 #      CI=true, where firmware/check.sh has installed them first).
@@ -15,6 +20,9 @@ ROOT=$(cd ../.. && pwd)
 OUT=$ROOT/target/ffi
 mkdir -p "$OUT"
 CBINDGEN_VERSION=0.29.4
+# Issue 17: one absurd reading locks the hybrid in fault / pins the SMC today. Set to 1 once
+# the observed composition re-acquires (then the check fails if the bound is missed).
+ABSURD_READING_ENFORCED=${ABSURD_READING_ENFORCED:-0}
 say() { echo "ffi: $*"; }
 fail() {
     echo "ffi: FAIL: $*" >&2
@@ -48,7 +56,34 @@ Rust:
 $rust_out"
 say "the C example on the host equals the Rust API bit for bit ($(wc -l <<<"$c_out") controllers x 2000 samples)"
 
-# --- 3. Cortex-M4F link ---------------------------------------------------------------------------
+# --- 3. Malformed states under valgrind -----------------------------------------------------
+lib=$ROOT/target/release/libslidercrank_ffi.a
+if ! command -v valgrind >/dev/null && [[ $(id -u) == 0 ]] && command -v apt-get >/dev/null; then
+    say "installing valgrind (apt-get)"
+    apt-get install -y -qq valgrind >/dev/null || { apt-get update -qq && apt-get install -y -qq valgrind >/dev/null; } || true
+fi
+if command -v valgrind >/dev/null; then
+    cc "${CFLAGS[@]}" -g tests/c/states.c "$lib" -lpthread -ldl -lm -o "$OUT/states"
+    valgrind --quiet --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite \
+        "$OUT/states" || fail "tests/c/states.c failed under valgrind (status $?)"
+    how="under valgrind"
+else
+    cc "${CFLAGS[@]}" -g -fsanitize=address,undefined -fno-sanitize-recover=all tests/c/states.c \
+        "$lib" -lpthread -ldl -lm -o "$OUT/states"
+    "$OUT/states" || fail "tests/c/states.c failed under AddressSanitizer/UBSan"
+    how="under AddressSanitizer + UBSan (no valgrind)"
+fi
+say "forged, short, misaligned and uninitialised states each return their status ($how)"
+cc "${CFLAGS[@]}" tests/c/absurd_reading.c "$lib" -lpthread -ldl -lm -o "$OUT/absurd_reading"
+if "$OUT/absurd_reading"; then
+    say "one absurd reading costs at most its sample plus 0.5 s of re-acquisition"
+elif [[ "$ABSURD_READING_ENFORCED" == 1 ]]; then
+    fail "one absurd reading costs more than its sample plus 0.5 s (tests/c/absurd_reading.c)"
+else
+    say "KNOWN FAILURE (issue 17, not enforced until the observer's recovery lands): see above"
+fi
+
+# --- 4. Cortex-M4F link ---------------------------------------------------------------------------
 skip_arm() {
     if [[ "${CI:-}" == "true" ]]; then fail "cannot link the C example for the M4F under CI: $*"; fi
     say "SKIPPED the M4F link of the C example: $*"
@@ -71,4 +106,4 @@ arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ff
     fail "the C example does not link for the M4F"
 arm-none-eabi-nm "$OUT/closed_loop_m4f.elf" | grep -q ' T sc_hybrid_step$' || fail "sc_hybrid_step missing from the M4F link"
 size=$(arm-none-eabi-size "$OUT/closed_loop_m4f.elf" | awk 'NR == 2 {print $1 + $2 " B flash, " $2 + $3 " B RAM"}')
-echo "ffi: OK: header up to date, C == Rust on the host, C example linked for the M4F ($size)"
+echo "ffi: OK: header up to date, C == Rust on the host, malformed states refused, C example linked for the M4F ($size)"

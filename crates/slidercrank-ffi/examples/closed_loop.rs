@@ -3,7 +3,7 @@
 //! Run: `cargo run --release -p slidercrank-ffi --example closed_loop`.
 use nalgebra::Vector4;
 use slidercrank_control::control::Controller;
-use slidercrank_control::hybrid::{Hybrid, HybridConfig, ObservedController};
+use slidercrank_control::hybrid::{Hybrid, HybridConfig, ObservedController, TUNED_NI, TUNED_NW};
 use slidercrank_control::model::SliderCrank;
 use slidercrank_control::observer::ObserverConfig;
 use slidercrank_control::reference::SineReference;
@@ -29,7 +29,9 @@ fn run<C: Controller<f32>>(mut ctrl: ObservedController<f32, C>) -> (u64, u32) {
         .expect("finite initial state");
     let (mut h, mut last) = (0xcbf2_9ce4_8422_2325u64, 0u32);
     for k in 0..STEPS {
-        let t = k as f32 * dt;
+        // The C side passes the time in f64 as k * 1 ms; the ABI evaluates it in f32 (within
+        // the first period, where no reduction happens).
+        let t = (k as f64 * 0.001) as f32;
         let disturbance = 0.02f32 * ((k % 200) as f32 / 200.0 - 0.5);
         let r = reference.sample(&mech, t);
         let q = mech.kinematics(r.theta1 + disturbance).q;
@@ -50,8 +52,12 @@ fn main() {
         Smc::new(SmcConfig::<f32>::paper()).expect("paper preset"),
     )
     .expect("paper observer");
-    let (hh, lh) = run(hybrid);
-    let (hs, ls) = run(smc);
-    println!("hybrid hash={hh:#018x} last={lh:#010x}");
-    println!("smc hash={hs:#018x} last={ls:#010x}");
+    let tuned = ObservedController::new(
+        ObserverConfig::tuned(),
+        Hybrid::new(HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned_project()).expect("tuned preset"),
+    )
+    .expect("tuned observer");
+    for (name, (h, last)) in [("hybrid", run(hybrid)), ("smc", run(smc)), ("tuned", run(tuned))] {
+        println!("{name} hash={h:#018x} last={last:#010x}");
+    }
 }

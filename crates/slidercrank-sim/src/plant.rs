@@ -64,17 +64,16 @@ fn c<T: Real>(x: f64) -> T {
 pub const MAX_SAMPLES: usize = 50_000_000;
 
 /// Memory this process may still take, bytes: the smaller of the kernel's `MemAvailable` and
-/// the room left under a cgroup limit (v2 or v1), or `None` where neither can be read (then
-/// only the fallible reservation guards an allocation).
+/// the room left under the memory limits of the process's own cgroup (v2 or v1, read from
+/// `/proc/self/cgroup`, see [`cgroup_room`]), or `None` where neither can be read (then only
+/// the fallible reservation guards an allocation).
 ///
 /// With overcommit a reservation beyond the machine's memory succeeds and the process is
 /// killed later, while the record fills in; runs therefore compare their size with this first.
 pub fn available_memory() -> Option<u64> {
-    let read = |p: &str| std::fs::read_to_string(p).ok();
-    let num = |s: Option<String>| s.and_then(|s| s.trim().parse::<u64>().ok());
     let mut best: Option<u64> = None;
     let mut take = |v: u64| best = Some(best.map_or(v, |b| b.min(v)));
-    if let Some(info) = read("/proc/meminfo") {
+    if let Ok(info) = std::fs::read_to_string("/proc/meminfo") {
         if let Some(kb) = info
             .lines()
             .find(|l| l.starts_with("MemAvailable:"))
@@ -84,15 +83,54 @@ pub fn available_memory() -> Option<u64> {
             take(kb.saturating_mul(1024));
         }
     }
-    for (limit, used) in [
-        ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
-        (
-            "/sys/fs/cgroup/memory/memory.limit_in_bytes",
-            "/sys/fs/cgroup/memory/memory.usage_in_bytes",
-        ),
-    ] {
-        if let (Some(l), Some(u)) = (num(read(limit)), num(read(used))) {
-            take(l.saturating_sub(u));
+    if let Ok(own) = std::fs::read_to_string("/proc/self/cgroup") {
+        if let Some(room) = cgroup_room(&own, std::path::Path::new("/sys/fs/cgroup")) {
+            take(room);
+        }
+    }
+    best
+}
+
+/// The room, bytes, under the memory limits of the cgroup that `proc_self_cgroup` (the text
+/// of `/proc/self/cgroup`) names and of each of its ancestors, with the hierarchy mounted at
+/// `mount`: the smallest `limit - usage` over them (a limit applies to the whole subtree, so
+/// an ancestor's may be the tighter one). cgroup v2 (`0::/path`: `memory.max`,
+/// `memory.current`; `max` is no limit) and v1 (`N:...memory...:/path` under
+/// `mount/memory`: `memory.limit_in_bytes`, `memory.usage_in_bytes`). `None` if no limit can
+/// be read. (Reading only the root of the hierarchy gives the machine's, not the process's.)
+pub fn cgroup_room(proc_self_cgroup: &str, mount: &std::path::Path) -> Option<u64> {
+    let num = |p: std::path::PathBuf| -> Option<u64> {
+        std::fs::read_to_string(p).ok()?.trim().parse::<u64>().ok()
+    };
+    let mut best: Option<u64> = None;
+    for line in proc_self_cgroup.lines() {
+        let mut parts = line.splitn(3, ':');
+        let (Some(id), Some(controllers), Some(path)) = (parts.next(), parts.next(), parts.next())
+        else {
+            continue;
+        };
+        let (base, limit_file, usage_file) = if id == "0" && controllers.is_empty() {
+            (mount.to_path_buf(), "memory.max", "memory.current")
+        } else if controllers.split(',').any(|c| c == "memory") {
+            (
+                mount.join("memory"),
+                "memory.limit_in_bytes",
+                "memory.usage_in_bytes",
+            )
+        } else {
+            continue;
+        };
+        // The cgroup and its ancestors, up to the root of the hierarchy.
+        let mut dir = std::path::PathBuf::from(path.trim().trim_start_matches('/'));
+        loop {
+            let d = base.join(&dir);
+            if let (Some(l), Some(u)) = (num(d.join(limit_file)), num(d.join(usage_file))) {
+                let room = l.saturating_sub(u);
+                best = Some(best.map_or(room, |b| b.min(room)));
+            }
+            if !dir.pop() {
+                break;
+            }
         }
     }
     best

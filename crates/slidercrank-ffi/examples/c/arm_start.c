@@ -2,17 +2,17 @@
  * (link only: no vector table or start-up code, which a real board's SDK provides). */
 #include <stdint.h>
 
-int sc_demo_run(uint64_t *hash_hybrid, uint64_t *hash_smc, uint32_t *last_hybrid,
-                uint32_t *last_smc);
+int sc_demo_run(uint64_t hash[3], uint32_t last[3]);
 
-volatile uint64_t sc_demo_hashes[2];
+volatile uint64_t sc_demo_hashes[3];
 
 void _start(void) {
-    uint64_t hh, hs;
-    uint32_t lh, ls;
-    (void)sc_demo_run(&hh, &hs, &lh, &ls);
-    sc_demo_hashes[0] = hh;
-    sc_demo_hashes[1] = hs;
+    uint64_t hash[3];
+    uint32_t last[3];
+    (void)sc_demo_run(hash, last);
+    for (int i = 0; i < 3; i++) {
+        sc_demo_hashes[i] = hash[i];
+    }
     for (;;) {
     }
 }

@@ -3,14 +3,15 @@
 #include <inttypes.h>
 #include <stdio.h>
 
-int sc_demo_run(uint64_t *hash_hybrid, uint64_t *hash_smc, uint32_t *last_hybrid,
-                uint32_t *last_smc);
+int sc_demo_run(uint64_t hash[3], uint32_t last[3]);
 
 int main(void) {
-    uint64_t hh = 0, hs = 0;
-    uint32_t lh = 0, ls = 0;
-    int bad = sc_demo_run(&hh, &hs, &lh, &ls);
-    printf("hybrid hash=%#018" PRIx64 " last=%#010" PRIx32 "\n", hh, lh);
-    printf("smc hash=%#018" PRIx64 " last=%#010" PRIx32 "\n", hs, ls);
+    static const char *const names[3] = { "hybrid", "smc", "tuned" };
+    uint64_t hash[3] = { 0 };
+    uint32_t last[3] = { 0 };
+    int bad = sc_demo_run(hash, last);
+    for (int i = 0; i < 3; i++) {
+        printf("%s hash=%#018" PRIx64 " last=%#010" PRIx32 "\n", names[i], hash[i], last[i]);
+    }
     return bad ? 1 : 0;
 }
