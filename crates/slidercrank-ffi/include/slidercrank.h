@@ -9,9 +9,15 @@
 #include <stddef.h>
 
 /*
- Bytes of state a hybrid controller needs (at least; the same on every target).
+ Layout version of the state blocks, in every tag: a state written by a build with another
+ version (or another size) is refused with `SC_STATUS_LAYOUT_MISMATCH`.
  */
-#define SC_HYBRID_STATE_SIZE 1408
+#define SC_ABI_VERSION 2
+
+/*
+ Bytes of state the paper's hybrid controller needs (at least; the same on every target).
+ */
+#define SC_HYBRID_STATE_SIZE 2048
 
 /*
  Alignment, bytes, of a hybrid controller's state.
@@ -19,14 +25,44 @@
 #define SC_HYBRID_STATE_ALIGN 8
 
 /*
+ Bytes of state the tuned hybrid controller needs (at least; the same on every target).
+ */
+#define SC_TUNED_STATE_SIZE 8192
+
+/*
+ Alignment, bytes, of the tuned hybrid controller's state.
+ */
+#define SC_TUNED_STATE_ALIGN 8
+
+/*
  Bytes of state a sliding-mode controller needs (at least; the same on every target).
  */
-#define SC_SMC_STATE_SIZE 704
+#define SC_SMC_STATE_SIZE 1024
 
 /*
  Alignment, bytes, of a sliding-mode controller's state.
  */
 #define SC_SMC_STATE_ALIGN 8
+
+/*
+ Smallest sample time a step accepts, s.
+ */
+#define SC_DT_MIN_S 1e-6
+
+/*
+ Largest sample time a step accepts, s (the observers are designed for about 1 ms).
+ */
+#define SC_DT_MAX_S 0.1
+
+/*
+ The tuned controller's actuator limit, N (what to pass to [`sc_tuned_init`]).
+ */
+#define SC_TUNED_FORCE_LIMIT_N 40.0
+
+/*
+ Largest `|t_s|` [`sc_sine_reference`] accepts, s (about 31,700 years).
+ */
+#define SC_T_MAX_S 1e12
 
 /*
  Status of every call. Non-zero values other than the two faults mean nothing was done.
@@ -45,20 +81,21 @@ typedef enum {
    */
   SC_STATUS_MISALIGNED = 2,
   /*
-   The state buffer is smaller than the state's size constant.
+   The state buffer (`state_size`) is smaller than the state's size constant.
    */
   SC_STATUS_BUFFER_TOO_SMALL = 3,
   /*
-   An argument is out of range (NaN, infinite or non-positive where that is not allowed).
+   An argument is out of range (NaN, infinite or non-positive where that is not allowed,
+   a sample time outside [`SC_DT_MIN_S`, `SC_DT_MAX_S`]).
    */
   SC_STATUS_INVALID_ARGUMENT = 4,
   /*
-   The state was not initialised by the matching `*_init`.
+   The state was not initialised by the matching `*_init` (its tag is not this kind's).
    */
   SC_STATUS_NOT_INITIALIZED = 5,
   /*
-   Step done, with a fault: an input (measurement, reference or dt) was not finite or dt
-   <= 0. The output holds the last good force.
+   Step done, with a fault: a measurement or the reference was not finite. The output
+   holds the last good force.
    */
   SC_STATUS_FAULT_NON_FINITE_INPUT = 6,
   /*
@@ -66,6 +103,20 @@ typedef enum {
    last good force.
    */
   SC_STATUS_FAULT_NON_FINITE_OUTPUT = 7,
+  /*
+   The state's tag is this kind's but of another layout version or size (a state written
+   by another build of this library): initialise it again.
+   */
+  SC_STATUS_LAYOUT_MISMATCH = 8,
+  /*
+   The state's header checksum, flags or a validated field is wrong: the state was
+   overwritten. Initialise it again.
+   */
+  SC_STATUS_CORRUPTED = 9,
+  /*
+   `*_step` before the first `*_reset` after `*_init`.
+   */
+  SC_STATUS_NOT_RESET = 10,
 } ScStatus;
 
 /*
@@ -73,9 +124,9 @@ typedef enum {
  */
 typedef struct {
   /*
-   Time, s.
+   Time, s (`f64`: a 1 ms step stays exact for centuries).
    */
-  float t_s;
+  double t_s;
   /*
    Slider position a_d, m.
    */
@@ -106,6 +157,11 @@ typedef struct {
  One controller output.
  */
 typedef struct {
+  /*
+   Samples stepped since the last reset, this one included (faults count; calls refused
+   with an argument or state status do not).
+   */
+  uint64_t samples;
   /*
    The slider force to hold until the next sample (after the force limit), N.
    */
@@ -143,8 +199,8 @@ extern "C" {
 /*
  Builds the paper's observer + hybrid controller (f32, 2 x 2 SRWNN) in `state`
  (`state_size` bytes, at least [`SC_HYBRID_STATE_SIZE`], aligned to
- [`SC_HYBRID_STATE_ALIGN`]). `force_limit_n`: the force limit, N (positive), or `INFINITY`
- for none (the paper's preset). Call [`sc_hybrid_reset`] before the first step.
+ [`SC_HYBRID_STATE_ALIGN`]). `force_limit_n`: the force limit, N (positive, finite), or
+ `INFINITY` for none (the paper's preset). Call [`sc_hybrid_reset`] before the first step.
 
  # Safety
  `state` is null or points to `state_size` bytes the caller owns and does not use
@@ -153,29 +209,64 @@ extern "C" {
 ScStatus sc_hybrid_init(void *state, uintptr_t state_size, float force_limit_n);
 
 /*
- Restarts the hybrid controller in `state`; the observer starts from positions `q0[4]` and
- velocities `qd0[4]` at the next step.
+ Restarts the hybrid controller in `state` (rebuilt from what `init` recorded); the
+ observer starts from positions `q0[4]` and velocities `qd0[4]` at the next step.
 
  # Safety
- `state` as for [`sc_hybrid_init`] (and initialised by it, or zeroed); `q0` and `qd0` null
- or four readable floats each.
+ `state` as for [`sc_hybrid_init`] (initialised memory: by `init`, or anything else, which
+ is refused); `q0` and `qd0` null or four readable floats each.
  */
-ScStatus sc_hybrid_reset(void *state, const float *q0, const float *qd0);
+ScStatus sc_hybrid_reset(void *state, uintptr_t state_size, const float *q0, const float *qd0);
 
 /*
  One sample of the hybrid controller: measured positions `q[4]` (rad, rad, rad, m), the
- reference, the sample time `dt_s`; writes the output to `out`. Returns `SC_STATUS_OK`, or
- a fault status with the last good force held in `out`.
+ reference, the sample time `dt_s` (in [`SC_DT_MIN_S`, `SC_DT_MAX_S`]); writes the output to
+ `out`. Returns `SC_STATUS_OK`, a fault status with the last good force held in `out`, or a
+ status for which nothing was done (see [`ScStatus`]).
 
  # Safety
  `state` as for [`sc_hybrid_reset`]; `q` null or four readable floats; `reference` null or
  readable; `out` null or writable.
  */
 ScStatus sc_hybrid_step(void *state,
+                        uintptr_t state_size,
                         const float *q,
                         const ScReference *reference,
                         float dt_s,
                         ScOutput *out);
+
+/*
+ Builds the project's tuned observer + hybrid controller (f32, the 5 x 8 SRWNN on the
+ extended inputs with its offline-trained weights, `HybridConfig::tuned_project` with
+ `ObserverConfig::tuned`: the controller the README reports) in `state` (at least
+ [`SC_TUNED_STATE_SIZE`] bytes aligned to [`SC_TUNED_STATE_ALIGN`]). `force_limit_n`: the
+ tuned limit is [`SC_TUNED_FORCE_LIMIT_N`]; as for [`sc_hybrid_init`] otherwise.
+
+ # Safety
+ As [`sc_hybrid_init`].
+ */
+ScStatus sc_tuned_init(void *state, uintptr_t state_size, float force_limit_n);
+
+/*
+ Restarts the tuned controller in `state` (as [`sc_hybrid_reset`]).
+
+ # Safety
+ As [`sc_hybrid_reset`], for a state built by [`sc_tuned_init`].
+ */
+ScStatus sc_tuned_reset(void *state, uintptr_t state_size, const float *q0, const float *qd0);
+
+/*
+ One sample of the tuned controller (as [`sc_hybrid_step`]).
+
+ # Safety
+ As [`sc_hybrid_step`], for a state built by [`sc_tuned_init`].
+ */
+ScStatus sc_tuned_step(void *state,
+                       uintptr_t state_size,
+                       const float *q,
+                       const ScReference *reference,
+                       float dt_s,
+                       ScOutput *out);
 
 /*
  Builds the paper's observer + sliding-mode baseline (f32) in `state` (at least
@@ -193,7 +284,7 @@ ScStatus sc_smc_init(void *state, uintptr_t state_size, float force_limit_n);
  # Safety
  As [`sc_hybrid_reset`], for a state built by [`sc_smc_init`].
  */
-ScStatus sc_smc_reset(void *state, const float *q0, const float *qd0);
+ScStatus sc_smc_reset(void *state, uintptr_t state_size, const float *q0, const float *qd0);
 
 /*
  One sample of the sliding-mode controller (as [`sc_hybrid_step`]).
@@ -202,19 +293,23 @@ ScStatus sc_smc_reset(void *state, const float *q0, const float *qd0);
  As [`sc_hybrid_step`], for a state built by [`sc_smc_init`].
  */
 ScStatus sc_smc_step(void *state,
+                     uintptr_t state_size,
                      const float *q,
                      const ScReference *reference,
                      float dt_s,
                      ScOutput *out);
 
 /*
- The paper's reference `a_d(t) = 0.3 sin(2.5133 t) + 0.3` m at `t_s`, on the paper's
- mechanism, into `out`. `InvalidArgument` if `t_s` is not finite.
+ The paper's reference `a_d(t) = 0.3 sin(2.5133 t) + 0.3` m at `t_s` (`f64`), on the paper's
+ mechanism, into `out`. The time is reduced to one period in `f64` before the `f32`
+ evaluation, so the reference is as accurate after days as at the start (the crank angle
+ keeps counting turns, -2 pi per period). `InvalidArgument` if `t_s` is not finite or
+ `|t_s| > SC_T_MAX_S`.
 
  # Safety
  `out` null or a writable [`ScReference`].
  */
-ScStatus sc_sine_reference(float t_s, ScReference *out);
+ScStatus sc_sine_reference(double t_s, ScReference *out);
 
 /*
  The positions `q[4]` = (theta1, theta2, theta3, a) of the paper's mechanism at crank angle
