@@ -104,6 +104,14 @@ python-check: setup
 	# The examples in the docstrings (__main__ would run the command line on import).
 	$(VPY) -m pytest --doctest-modules python/slidercrank --ignore=python/slidercrank/__main__.py
 
+# The fuzz targets (fuzz/: a controller step, re-acquisition after a burst of bad readings,
+# the SRWNN blob loader) built with libFuzzer and run 10 s each where a nightly toolchain is
+# present (skipped otherwise; their proptest versions run in cargo test every time). Not yet
+# a prerequisite of `test`: see fuzz/smoke.sh.
+.PHONY: fuzz-smoke
+fuzz-smoke:
+	bash fuzz/smoke.sh
+
 clean:
 	rm -rf $(VENV) results $(EXT) tests/embedded/target firmware/target docs/api
 	cargo clean

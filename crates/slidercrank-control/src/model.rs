@@ -42,15 +42,19 @@ pub enum ModelError {
     /// The coordinates `q` violate the loop-closure constraints `phi(q) = 0` by more than
     /// [`SliderCrank::constraint_tolerance`].
     OffConstraint,
+    /// The named parameter is finite but so large that the dynamics overflow (a mass times
+    /// a length squared, or a length squared, is not finite).
+    TooLarge(&'static str),
 }
 
 impl ModelError {
     /// The name of the offending argument or parameter, where there is one.
     pub fn argument(&self) -> Option<&'static str> {
         match *self {
-            ModelError::NonFinite(n) | ModelError::NotPositive(n) | ModelError::Negative(n) => {
-                Some(n)
-            }
+            ModelError::NonFinite(n)
+            | ModelError::NotPositive(n)
+            | ModelError::Negative(n)
+            | ModelError::TooLarge(n) => Some(n),
             ModelError::RodNotLongerThanCrank => Some("l2"),
             ModelError::OutOfStroke => Some("a"),
             ModelError::OffConstraint => Some("q"),
@@ -75,6 +79,11 @@ impl fmt::Display for ModelError {
                 write!(f, "a is outside the stroke [0, 2 l1] of the slider")
             }
             ModelError::Singular => write!(f, "singular system in the dynamics"),
+            ModelError::TooLarge(n) => write!(
+                f,
+                "{n} is too large: the dynamics overflow (masses times lengths squared must \
+                 stay finite)"
+            ),
             ModelError::OffConstraint => write!(
                 f,
                 "q violates the loop-closure constraints phi(q) = 0 (build q from a crank \
@@ -189,6 +198,24 @@ impl<T: Real> Params<T> {
         }
         if self.l2 <= self.l1 {
             return Err(ModelError::RodNotLongerThanCrank);
+        }
+        // The mass matrix holds products m l^2 (and the gravity terms m g l): finite inputs
+        // whose products overflow would give infinite dynamics.
+        let mass = self.m1 + self.m2 + self.m3;
+        for (l, name) in [
+            (self.l1, "l1"),
+            (self.l2, "l2"),
+            (self.lc1, "lc1"),
+            (self.lc2, "lc2"),
+        ] {
+            if !(mass * l * l).is_finite() || !(mass * self.gravity * l).is_finite() {
+                return Err(ModelError::TooLarge(name));
+            }
+        }
+        for (v, name) in [(mass, "m1"), (self.izz1 + self.izz2 + self.izz3, "izz1")] {
+            if !(v * self.l2 * self.l2).is_finite() || !v.is_finite() {
+                return Err(ModelError::TooLarge(name));
+            }
         }
         Ok(())
     }
