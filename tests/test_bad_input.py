@@ -229,3 +229,155 @@ def test_slider_crank_property(params: dict[str, Any]) -> None:
     except ERRORS:
         return
     assert mech.stroke > 0
+
+
+# --- The bad inputs of issue 17: each a clear error naming the argument as spelled ---------
+
+
+def test_open_loop_too_many_steps_names_dt_or_omega0_and_the_limit() -> None:
+    with pytest.raises(ValueError, match=r"dt = 1000000 s is too long.*max_steps = 100000"):
+        sc.open_loop([2.0] * 10, 1e6)
+    with pytest.raises(ValueError, match=r"omega0 = 100000000 rad/s is too fast.*max_steps"):
+        sc.open_loop([0.0] * 10, 1e-3, omega0=1e8)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "exc", "message"),
+    [
+        ({"t_final": "10"}, TypeError, "t_final must be a number, got the string '10'"),
+        ({"dt": "1e-3"}, TypeError, "dt must be a number, got the string '1e-3'"),
+        (
+            {"disturbance_force": "2"},
+            TypeError,
+            "disturbance_force must be a number, got the string '2'",
+        ),
+        ({"seed": 2**70}, TypeError, r"seed must be an integer in \[0, 2\*\*64 - 1\]"),
+        ({"seed": -1}, TypeError, r"seed must be an integer in \[0, 2\*\*64 - 1\]"),
+    ],
+)
+def test_simulate_strings_and_seed(
+    kwargs: dict[str, Any], exc: type[Exception], message: str
+) -> None:
+    kw = {"t_final": 0.1, **kwargs}
+    with pytest.raises(exc, match=message):
+        sc.simulate("smc", **kw)
+    # The same through a batch, with the scenario's index.
+    with pytest.raises(exc, match=r"scenarios\[0\]: " + message):
+        sc.simulate_many([{"controller": "smc", **kw}])
+
+
+def test_sampled_reference_outside_the_run_is_an_error() -> None:
+    # Logger time stamps: the table starts at 1000 s, the run covers 0-1 s.
+    t = 1000.0 + np.arange(0.0, 2.0, 1e-3)
+    ref = sc.SampledReference(t, 0.3 + 0.1 * np.sin(t))
+    with pytest.raises(ValueError, match=r"reference: .* from 1000 s .* pass t - t\[0\]"):
+        sc.simulate("smc", t_final=1.0, reference=ref)
+
+
+def test_sampled_reference_held_at_the_ends_warns() -> None:
+    t = np.arange(0.2, 0.8, 1e-3)
+    ref = sc.SampledReference(t, 0.3 + 0.1 * np.sin(t))
+    with pytest.warns(UserWarning, match="reference: the SampledReference") as got:
+        sc.simulate("smc", t_final=1.0, reference=ref)
+    messages = [str(w.message) for w in got]
+    assert any("starts at t = 0.2 s; before it" in m for m in messages), messages
+    assert any("ends at t = 0.8 s, before t_final = 1 s" in m for m in messages), messages
+    # A table covering the run does not warn.
+    full = sc.SampledReference(
+        np.arange(0.0, 1.5, 1e-3), 0.3 + 0.1 * np.sin(np.arange(0.0, 1.5, 1e-3))
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sc.simulate("smc", t_final=1.0, reference=full)
+
+
+def test_sampled_reference_jitter_is_accepted_and_a_non_uniform_grid_says_how_to_resample() -> None:
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 1.0, 1e-3)
+    a = 0.3 + 0.1 * np.sin(t)
+    jittered = sc.SampledReference(t + rng.uniform(-1e-9, 1e-9, t.size), a)
+    # Within the stated tolerance the table is the uniform grid (the same reference).
+    exact = sc.SampledReference(t, a)
+    np.testing.assert_allclose(jittered.sample(0.5)["a"], exact.sample(0.5)["a"], atol=1e-9)
+    bent = t + 0.3 * t**2  # truly non-uniform
+    with pytest.raises(ValueError, match=r"t must be a uniform grid.*numpy.interp"):
+        sc.SampledReference(bent, a)
+
+
+def test_sweep_names_the_grid_key_and_the_scenario() -> None:
+    with pytest.raises(
+        ValueError, match=r"^scenarios\[1\]: friction.*\(the sweep's grid\['friction'\]=-1.0\)"
+    ):
+        sc.sweep({"controller": "smc", "t_final": 0.1}, grid={"friction": [0.0, -1.0]})
+
+
+def test_srwnn_from_dict_says_what_is_expected() -> None:
+    with pytest.raises(ValueError, match=r"expected the dict SRWNN.to_dict\(\) writes.*\['a'\]"):
+        sc.SRWNN.from_dict({"a": 1})
+
+
+def test_teacher_data_too_many_runs_blames_runs() -> None:
+    with pytest.raises(ValueError, match=r"^runs = 1000000 with t_final = 5 s"):
+        sc.teacher_data(runs=10**6)
+
+
+def test_fit_with_2d_x_is_a_value_error() -> None:
+    from slidercrank import training
+
+    net = training.initial_network()
+    with pytest.raises(ValueError, match=r"x must have shape \(runs, N, n_inputs = 5\)"):
+        training.fit(net, np.zeros((100, 5)), np.zeros(100), epochs=1, progress=False)
+
+
+def test_to_bytes_f32_names_the_weight_index_and_value() -> None:
+    net = sc.SRWNN.paper()
+    w = net.weights
+    w[3] = 1e300
+    net.weights = w
+    with pytest.raises(
+        ValueError, match=r"weight at index 3 of the flat weight vector \(value 1e300"
+    ):
+        net.to_bytes("f32")
+
+
+def test_mechanism_whose_dynamics_overflow_is_refused() -> None:
+    with pytest.raises(ValueError, match="l1 is too large"):
+        sc.SliderCrank(l1=1e200, l2=2e200)
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--bogus"], "--bogus"),
+        (["demo", "--bogus"], "--bogus"),
+        (["demo", "--dt", "1e-12", "-q"], "dt"),
+        (["train-hybrid", "--out", "x.rs", "--t-final", "0"], "--t-final"),
+    ],
+)
+def test_cli_bad_arguments_exit_2_with_one_line(
+    argv: list[str], needle: str, capsys: pytest.CaptureFixture[str], tmp_path: Any
+) -> None:
+    from slidercrank.cli import main
+
+    argv = [a if a != "x.rs" else str(tmp_path / "x.rs") for a in argv]
+    if argv[0] == "demo":
+        argv += ["--out", str(tmp_path)]
+    try:
+        status = main(argv)
+    except SystemExit as e:
+        status = int(e.code or 0)
+    err = capsys.readouterr().err.strip()
+    assert status == 2
+    assert needle in err and "\n" not in err, err
+
+
+def test_cli_reproduce_into_a_file_exits_2_with_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Any
+) -> None:
+    from slidercrank.cli import main
+
+    path = tmp_path / "results.txt"
+    path.write_text("not a folder")
+    assert main(["reproduce", "--out", str(path), "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--out" in err and "\n" not in err, err

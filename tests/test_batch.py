@@ -303,3 +303,31 @@ def test_sweep_bad_arguments() -> None:
         sweep(BASE, samples={"kb": "wide"}, n_samples=2)
     with pytest.raises(ValueError, match=r"^scenarios\[1\]: dt"):
         sweep(BASE, grid={"dt": [1e-3, -1.0]})
+
+
+def test_references_pickle_and_run_on_a_process_pool() -> None:
+    # Every reference type survives pickle exactly (equal, and the same run), so a process
+    # pool (or a Dask cluster, tests/test_cluster.py) runs scenarios that carry one.
+    import pickle
+
+    t = np.linspace(0.0, 1.0, 201)
+    refs = [
+        sc.Sine(amplitude=0.2, omega=2.0),
+        sc.PointToPoint(start=0.2, end=0.4, t_start=0.1, duration=0.6),
+        sc.MultiSine(offset=0.3, amplitudes=[0.1, 0.05], omegas=[2.0, 5.0], phases=[0.0, 0.3]),
+        # A grid whose spacing is not exactly representable: the round trip must keep it.
+        sc.SampledReference(t * 0.7, 0.3 + 0.1 * np.sin(3.0 * t)),
+    ]
+    for r in refs:
+        back = pickle.loads(pickle.dumps(r))
+        assert type(back) is type(r) and back == r, r
+    scen = [
+        {"controller": "smc", "t_final": 0.5, "reference": r, "label": type(r).__name__}
+        for r in refs
+    ]
+    local = simulate_many(scen)
+    with cf.ProcessPoolExecutor(max_workers=2) as ex:
+        remote = simulate_many(scen, executor=ex, chunk_size=1)
+    for a, b in zip(local, remote, strict=True):
+        assert_same_run(a, b)
+    assert not np.array_equal(local[0].a_d, local[1].a_d)

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import cloudpickle
+import numpy as np
 import pytest
 from distributed import Client, LocalCluster, get_task_stream
 
@@ -104,3 +105,28 @@ def test_dask_failure_keeps_the_others(client: Client) -> None:
         r = err.results[i]
         assert r is not None
         assert_same_run(r, sc.simulate(**scen[i]))
+
+
+def reference_scenarios() -> list[dict[str, Any]]:
+    """One scenario per reference type (the references travel to the workers by pickle)."""
+    t = np.linspace(0.0, 1.0, 201)
+    refs = [
+        sc.Sine(amplitude=0.2, omega=2.0),
+        sc.PointToPoint(start=0.2, end=0.4, t_start=0.1, duration=0.6),
+        sc.MultiSine(offset=0.3, amplitudes=[0.1, 0.05], omegas=[2.0, 5.0], phases=[0.0, 0.3]),
+        sc.SampledReference(t, 0.3 + 0.1 * np.sin(3.0 * t)),
+    ]
+    return [
+        {"controller": "smc", "t_final": 0.5, "reference": r, "label": type(r).__name__}
+        for r in refs
+    ]
+
+
+def test_dask_cluster_runs_every_reference_type(client: Client) -> None:
+    scen = reference_scenarios()
+    local = sc.simulate_many(scen)
+    remote = sc.simulate_many(scen, executor=client.get_executor(), chunk_size=1)
+    for a, b in zip(local, remote, strict=True):
+        assert_same_run(a, b)
+    # The references differ, so the runs do (the comparison can fail).
+    assert not np.array_equal(local[0].a_d, local[3].a_d)

@@ -403,3 +403,33 @@ def test_teacher_data_errors_name_the_argument() -> None:
     ]:
         with pytest.raises(exc, match=pattern):
             sc.teacher_data(**({"runs": 1, "t_final": 0.1} | kwargs))  # type: ignore[arg-type]
+
+
+def test_one_network_shared_by_threads_takes_turns() -> None:
+    # Four threads run one network at once (run releases the GIL for long inputs): no
+    # "Already borrowed"; the calls take turns, so the four outputs are those of four runs
+    # one after the other (each carries the memory on), in some order.
+    import concurrent.futures as cf
+
+    net = sc.SRWNN(2, 3, seed=4)
+    x = np.random.default_rng(0).normal(size=(20_000, 2))
+    serial_net = net.copy()
+    serial = [serial_net.run(x) for _ in range(4)]
+    with cf.ThreadPoolExecutor(4) as ex:
+        got = [f.result() for f in [ex.submit(net.run, x) for _ in range(4)]]
+    # The first run starts from a zero memory, the later ones from the previous run's.
+    assert not np.array_equal(serial[0], serial[1])
+    remaining = list(range(4))
+    for y in got:
+        k = next(i for i in remaining if np.array_equal(y, serial[i]))
+        remaining.remove(k)
+    # Training in one thread while others read and run: no error either.
+    xs, ys = x[None, :2000], np.sin(x[None, :2000, 0])
+    with cf.ThreadPoolExecutor(3) as ex:
+        fut = [
+            ex.submit(sc.train, net, xs, ys, epochs=3),
+            ex.submit(net.run, x),
+            ex.submit(lambda: net.weights),
+        ]
+        for f in fut:
+            f.result()

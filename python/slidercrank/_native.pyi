@@ -265,7 +265,7 @@ def closed_loop_defaults() -> dict[str, Any]: ...
 # batch.rs: batches of closed loops (threads, progress, Ctrl-C, per-scenario failures)
 # ---------------------------------------------------------------------------------------------
 
-__all__ += ["closed_loop_batch_check", "closed_loop_batch_run"]
+__all__ += ["closed_loop_batch_check", "closed_loop_batch_memory", "closed_loop_batch_run"]
 
 def closed_loop_batch_run(
     scenarios: list[dict[str, Any]],
@@ -274,19 +274,30 @@ def closed_loop_batch_run(
     progress: Callable[[int], object] | None = None,
     first_index: int = 0,
 ) -> list[dict[str, Any] | BaseException]: ...
+def closed_loop_batch_memory(
+    scenarios: list[dict[str, Any]], *, group: int | None = None, remote: bool = False
+) -> int: ...
 def closed_loop_batch_check(scenarios: list[dict[str, Any]], first_index: int = 0) -> None: ...
 
 # ---------------------------------------------------------------------------------------------
 # reference.rs: slider references
 # ---------------------------------------------------------------------------------------------
 
-__all__ += ["MultiSine", "PointToPoint", "SampledReference", "Sine"]
+__all__ += [
+    "MultiSine",
+    "PointToPoint",
+    "SampledReference",
+    "Sine",
+    "_sampled_reference_from_grid",
+]
 
 @final
 class Sine:
     """a_d(t) = offset + amplitude sin(omega t) (m; the default is the paper's)."""
 
-    def __new__(cls, offset: float = 0.3, amplitude: float = 0.3, omega: float = 2.5133) -> Sine: ...
+    def __new__(
+        cls, offset: float = 0.3, amplitude: float = 0.3, omega: float = 2.5133
+    ) -> Sine: ...
     @property
     def offset(self) -> float: ...
     @property
@@ -301,6 +312,7 @@ class Sine:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __getnewargs__(self) -> tuple[float, float, float]: ...
 
 @final
 class PointToPoint:
@@ -325,6 +337,7 @@ class PointToPoint:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float]]: ...
 
 @final
 class MultiSine:
@@ -354,6 +367,7 @@ class MultiSine:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]: ...
 
 @final
 class SampledReference:
@@ -372,3 +386,6 @@ class SampledReference:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __reduce__(self) -> tuple[Any, tuple[float, float, list[float]]]: ...
+
+def _sampled_reference_from_grid(t0: float, dt: float, a: list[float]) -> SampledReference: ...

@@ -289,6 +289,26 @@ def simulate_many(
     return [r for r in done if r is not None]
 
 
+def _check_memory(
+    specs: list[dict[str, Any]],
+    executor: cf.Executor | None,
+    chunk_size: int | None,
+    metrics_only: bool,
+) -> None:
+    """``MemoryError`` before any run if the batch's kept records and arrays cannot be held at
+    once (every run checks only its own): locally all runs' (metrics only: one chunk's), on an
+    executor the arrays that come back (nothing to check for metrics only)."""
+    if executor is not None and metrics_only:
+        return
+    # The scenarios' own errors first, with their index.
+    _native.closed_loop_batch_check(specs)
+    if executor is None:
+        group = (chunk_size or METRICS_ONLY_CHUNK) if metrics_only else None
+        _native.closed_loop_batch_memory(specs, group=group)
+    else:
+        _native.closed_loop_batch_memory(specs, remote=True)
+
+
 def _run_specs(
     specs: list[dict[str, Any]],
     *,
@@ -305,6 +325,7 @@ def _run_specs(
         )
     if not isinstance(progress, bool):
         raise TypeError(f"progress must be a bool, got {type(progress).__name__}")
+    _check_memory(specs, executor, chunk_size, metrics_only)
     bar = _Progress(len(specs), progress)
     try:
         if executor is None:
@@ -417,6 +438,29 @@ def _draw(samples: Mapping[str, Any], n: int, seed: int) -> tuple[list[str], lis
     return names, columns
 
 
+def _sweep_specs(
+    base: Mapping[str, Any],
+    names: list[str],
+    rows: list[tuple[Any, ...]],
+    grid: Mapping[str, Any],
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The scenario and native spec of each row; a bad value names the scenario's index and
+    the row's settings (as ``grid[key]=value`` or ``samples[key]=value``)."""
+    scenarios, specs = [], []
+    for i, row in enumerate(rows):
+        settings = dict(zip(names, row, strict=True))
+        try:
+            s = _with_settings(base, settings)
+            specs.append(_scenario(**s))
+        except (TypeError, ValueError) as e:
+            where = ", ".join(
+                f"{'grid' if k in grid else 'samples'}[{k!r}]={v!r}" for k, v in settings.items()
+            )
+            raise type(e)(f"scenarios[{i}]: {e} (the sweep's {where})") from e
+        scenarios.append(s)
+    return scenarios, specs
+
+
 def sweep(
     base: Mapping[str, Any] | None = None,
     *,
@@ -521,8 +565,7 @@ def sweep(
     elif n_samples is not None:
         raise ValueError("n_samples= is the number of draws of samples=, which is missing")
     rows = [p + d for p in points for d in draws]
-    scenarios = [_with_settings(base, dict(zip(names, row, strict=True))) for row in rows]
-    specs = _specs(scenarios)
+    scenarios, specs = _sweep_specs(base, names, rows, grid or {})
     raw = _run_specs(
         specs,
         executor=executor,

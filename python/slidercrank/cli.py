@@ -25,6 +25,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -149,6 +150,16 @@ def _plot_demo(res: OpenLoopResult, path: Path) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from slidercrank import _native
+
+    cap = _native.closed_loop_defaults()["max_samples"]
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        raise ValueError(f"--dt must be a sample time > 0 s, got {args.dt:g}")
+    if args.t_final / args.dt > cap:
+        raise ValueError(
+            f"--dt {args.dt:g} s over --t-final {args.t_final:g} s is "
+            f"{args.t_final / args.dt:.3g} samples, more than the {cap:.3g} of one run"
+        )
     run_demo(
         Path(args.out),
         t_final=args.t_final,
@@ -211,6 +222,8 @@ def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
 def _cmd_train_hybrid(args: argparse.Namespace) -> int:
     from slidercrank import training
 
+    if not args.t_final > 0:
+        raise ValueError(f"--t-final must be a duration > 0 s, got {args.t_final:g}")
     say = (lambda _s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
     result = training.train_hybrid(
         seed=args.seed,
@@ -300,9 +313,7 @@ def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
         default=d["t_final"],
         help=f"length of each run, s ({d['t_final']:g})",
     )
-    p.add_argument(
-        "--lr", type=float, default=lr, help=f"Adam learning rate, first epoch ({lr:g})"
-    )
+    p.add_argument("--lr", type=float, default=lr, help=f"Adam learning rate, first epoch ({lr:g})")
     p.add_argument(
         "--lr-final",
         type=float,
@@ -311,6 +322,14 @@ def _add_train_hybrid(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
     p.set_defaults(func=_cmd_train_hybrid)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit status 2 (argparse's
+    own print the usage first)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -328,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     >>> build_parser().parse_args(["demo", "--t-final", "2"]).t_final
     2.0
     """
-    parser = argparse.ArgumentParser(
+    parser: argparse.ArgumentParser = _Parser(
         prog="slidercrank",
         description="Slider-crank mechanism: plant simulation and control.",
     )
@@ -370,11 +389,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     0
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # An unknown option before the command is reported as such (argparse would only say that
+    # the command is missing).
+    for a in argv:
+        if not a.startswith("-"):
+            break
+        if a not in ("-h", "--help", "--version"):
+            parser.error(f"unrecognized arguments: {a}")
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         status: int = args.func(args)
-    except (ValueError, RuntimeError) as e:
+    except (ValueError, RuntimeError, MemoryError, OverflowError) as e:
         print(f"slidercrank {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        # An output folder that cannot be written (a file in the way, no permission, ...).
+        where = f" (--out {args.out})" if getattr(args, "out", None) is not None else ""
+        print(f"slidercrank {args.command}: error{where}: {e}", file=sys.stderr)
         return 2
     return status
 

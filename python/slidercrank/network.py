@@ -30,9 +30,7 @@ from slidercrank import _native
 __all__ = ["GROUPS", "INPUT_SPECS", "SRWNN", "teacher_data", "train"]
 
 #: A slider reference of the closed loop (any of the four reference classes).
-ReferenceLike = (
-    _native.Sine | _native.PointToPoint | _native.MultiSine | _native.SampledReference
-)
+ReferenceLike = _native.Sine | _native.PointToPoint | _native.MultiSine | _native.SampledReference
 _REFERENCE_TYPES = (
     _native.Sine,
     _native.PointToPoint,
@@ -541,7 +539,12 @@ class SRWNN:
         if not isinstance(data, Mapping):
             raise TypeError(f"data must be a mapping, got {type(data).__name__}")
         if data.get("format") != _FORMAT:
-            raise ValueError(f"data is not an SRWNN description (format {data.get('format')!r})")
+            raise ValueError(
+                f"data is not an SRWNN description: expected the dict SRWNN.to_dict() writes "
+                f"(format {_FORMAT!r}, version {_VERSION}, n_inputs, n_wavelons, weights, "
+                f"d_min, sensitivity_limit, optionally memory and sensitivities), got "
+                f"format {data.get('format')!r} and the keys {sorted(map(str, data))}"
+            )
         if data.get("version") != _VERSION:
             raise ValueError(f"data has unsupported version {data.get('version')!r}")
         try:

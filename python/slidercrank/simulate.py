@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slidercrank import _native
+from slidercrank import _checks, _native
 from slidercrank._native import MultiSine, PointToPoint, SampledReference, Sine, SliderCrank
 from slidercrank.network import SRWNN
 
@@ -720,6 +720,7 @@ def _scenario(
     }
     # None: Rust's default (the keys are dropped so the one default applies).
     sc = {k: v for k, v in sc.items() if v is not None}
+    _checks.check_scenario(sc, _DEFAULTS["t_final"])
     _native.closed_loop_parse(sc)
     return sc
 
@@ -906,4 +907,3 @@ def _with_defaults(doc: str) -> str:
 
 if simulate.__doc__ is not None:
     simulate.__doc__ = _with_defaults(simulate.__doc__)
-

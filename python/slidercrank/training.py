@@ -699,8 +699,16 @@ def fit(
         raise ValueError(f"stride must be an integer >= 1, got {stride!r}")
     if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or epochs < 1:
         raise ValueError(f"epochs must be an integer >= 1, got {epochs!r}")
-    xs = np.ascontiguousarray(np.asarray(x, dtype=np.float64)[:, ::stride])
-    ys = np.ascontiguousarray(np.asarray(y, dtype=np.float64)[:, ::stride])
+    xa, ya = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if xa.ndim != 3 or xa.shape[2] != net.n_inputs:
+        raise ValueError(
+            f"x must have shape (runs, N, n_inputs = {net.n_inputs}) (what teacher_data "
+            f"returns; one run of shape (N, n_inputs) is x[None]), got shape {xa.shape}"
+        )
+    if ya.shape != xa.shape[:2]:
+        raise ValueError(f"y must have shape (runs, N) = {xa.shape[:2]}, got shape {ya.shape}")
+    xs = np.ascontiguousarray(xa[:, ::stride])
+    ys = np.ascontiguousarray(ya[:, ::stride])
     bar: Any = None
     if progress:
         from tqdm.auto import tqdm

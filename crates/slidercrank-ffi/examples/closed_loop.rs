@@ -54,10 +54,15 @@ fn main() {
     .expect("paper observer");
     let tuned = ObservedController::new(
         ObserverConfig::tuned(),
-        Hybrid::new(HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned_project()).expect("tuned preset"),
+        Hybrid::new(HybridConfig::<f32, TUNED_NI, TUNED_NW>::tuned_project())
+            .expect("tuned preset"),
     )
     .expect("tuned observer");
-    for (name, (h, last)) in [("hybrid", run(hybrid)), ("smc", run(smc)), ("tuned", run(tuned))] {
+    for (name, (h, last)) in [
+        ("hybrid", run(hybrid)),
+        ("smc", run(smc)),
+        ("tuned", run(tuned)),
+    ] {
         println!("{name} hash={h:#018x} last={last:#010x}");
     }
 }

@@ -10,6 +10,7 @@ mod batch;
 mod closed_loop;
 mod errors;
 mod mechanism;
+mod memory;
 mod network;
 mod reference;
 mod simulation;
@@ -24,5 +25,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     closed_loop::register(m)?;
     batch::register(m)?;
     reference::register(m)?;
+    memory::register(m)?;
     Ok(())
 }

@@ -482,8 +482,102 @@ pub(crate) fn weights_of_blob(name: &str, bytes: &[u8]) -> Result<SrwnnWeights> 
 /// The `SRWNN` object of a network's plain data (memory reset), e.g. a run's final network.
 pub(crate) fn srwnn_of_weights(w: &SrwnnWeights) -> Result<PySrwnn> {
     Ok(PySrwnn {
-        inner: build_dyn(w.n_inputs, w.n_wavelons, Init::Given(&w.weights), w.config)?,
+        inner: NetCell::new(build_dyn(
+            w.n_inputs,
+            w.n_wavelons,
+            Init::Given(&w.weights),
+            w.config,
+        )?),
     })
+}
+
+/// A network behind a lock, so that one `SRWNN` shared by threads is safe: a call waits (with
+/// the GIL released) for another thread's call on the same network to finish (`run` and
+/// `train` release the GIL while they work). A call from inside one's own training callback
+/// on the network being trained is an error that says so (it would wait for itself).
+pub(crate) struct NetCell {
+    net: std::sync::Mutex<Box<dyn DynNet>>,
+    /// The thread holding the lock (`thread_key`), 0 when free.
+    owner: std::sync::atomic::AtomicUsize,
+}
+
+/// A key of the current thread (the address of a thread-local), never 0.
+fn thread_key() -> usize {
+    thread_local!(static KEY: u8 = const { 0 });
+    KEY.with(|k| core::ptr::from_ref(k) as usize)
+}
+
+/// The locked network of a [`NetCell`] (frees it on drop).
+pub(crate) struct NetGuard<'a> {
+    guard: std::sync::MutexGuard<'a, Box<dyn DynNet>>,
+    owner: &'a std::sync::atomic::AtomicUsize,
+}
+
+impl Drop for NetGuard<'_> {
+    fn drop(&mut self) {
+        self.owner.store(0, std::sync::atomic::Ordering::Release);
+    }
+}
+
+impl core::ops::Deref for NetGuard<'_> {
+    type Target = dyn DynNet;
+    fn deref(&self) -> &Self::Target {
+        &**self.guard
+    }
+}
+
+impl core::ops::DerefMut for NetGuard<'_> {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut **self.guard
+    }
+}
+
+impl NetCell {
+    fn new(net: Box<dyn DynNet>) -> Self {
+        NetCell {
+            net: std::sync::Mutex::new(net),
+            owner: std::sync::atomic::AtomicUsize::new(0),
+        }
+    }
+
+    /// Locks the network, waiting with the GIL released while another thread holds it.
+    fn lock(&self) -> Result<NetGuard<'_>> {
+        use std::sync::atomic::Ordering;
+        use std::sync::TryLockError;
+        let me = thread_key();
+        loop {
+            match self.net.try_lock() {
+                Ok(guard) => {
+                    self.owner.store(me, Ordering::Release);
+                    return Ok(NetGuard {
+                        guard,
+                        owner: &self.owner,
+                    });
+                }
+                // A panic cannot reach here (no Rust panic crosses this module), but a
+                // poisoned lock still holds a consistent network: every change is committed
+                // only on success.
+                Err(TryLockError::Poisoned(p)) => {
+                    self.owner.store(me, Ordering::Release);
+                    return Ok(NetGuard {
+                        guard: p.into_inner(),
+                        owner: &self.owner,
+                    });
+                }
+                Err(TryLockError::WouldBlock) => {
+                    if self.owner.load(Ordering::Acquire) == me {
+                        return Err(Error::Runtime(
+                            "this SRWNN is in use by a call of this same thread (e.g. a training \
+                             callback using the network being trained): use a copy, \
+                             net.copy(), inside the callback"
+                                .to_owned(),
+                        ));
+                    }
+                    Python::attach(|py| py.detach(|| drop(self.net.lock())));
+                }
+            }
+        }
+    }
 }
 
 /// The self-recurrent wavelet neural network of the paper (eqs. 18-23), in f64.
@@ -492,18 +586,25 @@ pub(crate) fn srwnn_of_weights(w: &SrwnnWeights) -> Result<PySrwnn> {
 /// `n_wavelons` product nodes, each with `n_inputs` self-recurrent wavelets. Without
 /// `weights`, they are drawn from a seeded uniform distribution suited to inputs of order one.
 /// The flat weight vector is `[a_k, m_jk, d_jk, theta_jk, w_j]` (j major).
-#[pyclass(name = "SRWNN", module = "slidercrank._native")]
+///
+/// One network may be shared by threads: calls on it take turns (see [`NetCell`]).
+#[pyclass(name = "SRWNN", module = "slidercrank._native", frozen)]
 pub(crate) struct PySrwnn {
-    inner: Box<dyn DynNet>,
+    inner: NetCell,
 }
 
 impl PySrwnn {
     /// The blob in `dt`, with the error of `to_bytes` (for the checks `to_rust` shares).
     fn to_bytes_checked(&self, dt: Dtype, dtype: &str) -> Result<Vec<u8>> {
-        self.inner.to_blob(dt).map_err(|e| match e {
+        let net = self.inner.lock()?;
+        net.to_blob(dt).map_err(|e| match e {
             BlobError::NonFiniteWeight { index } => Error::value(
                 "dtype",
-                format!("{dtype:?} cannot hold weight {index} (outside the {dtype} range)"),
+                format!(
+                    "{dtype:?} cannot hold the weight at index {index} of the flat weight \
+                     vector (value {:e}, outside the {dtype} range)",
+                    net.weights().get(index).copied().unwrap_or(f64::NAN)
+                ),
             ),
             other => Error::value("dtype", format!("{dtype:?}: the blob {other}")),
         })
@@ -511,7 +612,7 @@ impl PySrwnn {
 
     fn read_weights(&self, name: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<f64>> {
         let (shape, data) = read_array(name, obj)?;
-        let n = self.inner.n_weights();
+        let n = self.inner.lock()?.n_weights();
         if shape != [n] {
             return Err(Error::value(
                 name,
@@ -553,7 +654,7 @@ impl PySrwnn {
             None => Init::Random(seed),
         };
         Ok(Self {
-            inner: build_dyn(n_inputs, n_wavelons, init, cfg)?,
+            inner: NetCell::new(build_dyn(n_inputs, n_wavelons, init, cfg)?),
         })
     }
 
@@ -561,7 +662,7 @@ impl PySrwnn {
     #[staticmethod]
     fn paper() -> Self {
         Self {
-            inner: Box::new(Srwnn::<f64, 2, 2>::paper()),
+            inner: NetCell::new(Box::new(Srwnn::<f64, 2, 2>::paper())),
         }
     }
 
@@ -574,7 +675,7 @@ impl PySrwnn {
         let net = Srwnn::new(cfg.weights, cfg.net)
             .map_err(|e| Error::Runtime(format!("the tuned preset's network is invalid: {e}")))?;
         Ok(Self {
-            inner: Box::new(net),
+            inner: NetCell::new(Box::new(net)),
         })
     }
 
@@ -615,16 +716,17 @@ impl PySrwnn {
         };
         let h = BlobHeader::parse(&bytes).map_err(blob_err)?;
         let init = Init::Blob(&bytes, h.dtype);
+        let net = build_dyn(h.n_inputs, h.n_wavelons, init, SrwnnConfig::default()).map_err(
+            |e| match e {
+                Error::Value(m) if m.starts_with("n_") => Error::value(
+                    "data",
+                    format!("holds a network of a size this build does not support: {m}"),
+                ),
+                other => other,
+            },
+        )?;
         Ok(Self {
-            inner: build_dyn(h.n_inputs, h.n_wavelons, init, SrwnnConfig::default()).map_err(
-                |e| match e {
-                    Error::Value(m) if m.starts_with("n_") => Error::value(
-                        "data",
-                        format!("holds a network of a size this build does not support: {m}"),
-                    ),
-                    other => other,
-                },
-            )?,
+            inner: NetCell::new(net),
         })
     }
 
@@ -637,9 +739,10 @@ impl PySrwnn {
         let dt = parse_dtype(dtype)?;
         // The same checks as the blob (finite, in range of the dtype).
         self.to_bytes_checked(dt, dtype)?;
-        let (ni, nw) = (self.inner.n_inputs(), self.inner.n_wavelons());
+        let net = self.inner.lock()?;
+        let (ni, nw) = (net.n_inputs(), net.n_wavelons());
         let ty = dt.name();
-        let cfg = self.inner.config();
+        let cfg = net.config();
         let num = |v: f64| match dt {
             Dtype::F64 => format!("{v:?}"),
             Dtype::F32 => format!("{:?}", v as f32),
@@ -653,7 +756,7 @@ impl PySrwnn {
              \n\
              /// Network configuration of the exported SRWNN.\n\
              pub const {name}_CONFIG: slidercrank_control::srwnn::SrwnnConfig<{ty}> =\n    slidercrank_control::srwnn::SrwnnConfig {{\n        d_min: {dmin},\n        sensitivity_limit: {lim},\n    }};\n",
-            body = self.inner.rust_literal(dt).replace('\n', "\n    "),
+            body = net.rust_literal(dt).replace('\n', "\n    "),
             dmin = num(cfg.d_min),
             lim = num(cfg.sensitivity_limit),
         ))
@@ -661,46 +764,47 @@ impl PySrwnn {
 
     /// Number of inputs N_i.
     #[getter]
-    fn n_inputs(&self) -> usize {
-        self.inner.n_inputs()
+    fn n_inputs(&self) -> Result<usize> {
+        Ok(self.inner.lock()?.n_inputs())
     }
 
     /// Number of product nodes N_w (there are N_i * N_w wavelons).
     #[getter]
-    fn n_wavelons(&self) -> usize {
-        self.inner.n_wavelons()
+    fn n_wavelons(&self) -> Result<usize> {
+        Ok(self.inner.lock()?.n_wavelons())
     }
 
     /// Length of the flat weight vector, N_i + 3 N_i N_w + N_w.
     #[getter]
-    fn n_weights(&self) -> usize {
-        self.inner.n_weights()
+    fn n_weights(&self) -> Result<usize> {
+        Ok(self.inner.lock()?.n_weights())
     }
 
     /// Smallest allowed |d_jk| (dilation guard).
     #[getter]
-    fn d_min(&self) -> f64 {
-        self.inner.config().d_min
+    fn d_min(&self) -> Result<f64> {
+        Ok(self.inner.lock()?.config().d_min)
     }
 
     /// Clip bound of the recurrent sensitivities of exact mode.
     #[getter]
-    fn sensitivity_limit(&self) -> f64 {
-        self.inner.config().sensitivity_limit
+    fn sensitivity_limit(&self) -> Result<f64> {
+        Ok(self.inner.lock()?.config().sensitivity_limit)
     }
 
     /// A copy of the flat weight vector `[a_k, m_jk, d_jk, theta_jk, w_j]`.
     #[getter]
-    fn get_weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_to_py1(py, self.inner.weights())
+    fn get_weights<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray1<f64>>> {
+        Ok(vec_to_py1(py, self.inner.lock()?.weights()))
     }
 
     /// Sets the weights (dilations below d_min in magnitude are raised to it, sign kept).
     /// The memory is kept: call reset() for a clean start.
     #[setter]
-    fn set_weights(&mut self, value: &Bound<'_, PyAny>) -> Result<()> {
+    fn set_weights(&self, value: &Bound<'_, PyAny>) -> Result<()> {
         let w = self.read_weights("weights", value)?;
         self.inner
+            .lock()?
             .set_weights(&w)
             .map_err(|e| net_err("weights", e))
     }
@@ -708,38 +812,34 @@ impl PySrwnn {
     /// The memory phi_jk(n-1), shape (n_wavelons, n_inputs).
     #[getter]
     fn memory<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
-        let (m, _) = self.inner.state();
-        crate::arrays::rows_to_py(py, self.inner.n_wavelons(), self.inner.n_inputs(), m)
+        let net = self.inner.lock()?;
+        let (m, _) = net.state();
+        crate::arrays::rows_to_py(py, net.n_wavelons(), net.n_inputs(), m)
     }
 
     /// The recurrent sensitivities d phi_jk(n-1) / d(m_jk, d_jk, theta_jk), shape
     /// (n_wavelons, n_inputs, 3).
     #[getter]
     fn sensitivities<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray3<f64>>> {
-        let (_, s) = self.inner.state();
-        let a = numpy::ndarray::Array3::from_shape_vec(
-            (self.inner.n_wavelons(), self.inner.n_inputs(), 3),
-            s,
-        )
-        .map_err(|e| Error::Runtime(format!("internal shape error: {e}")))?;
+        let net = self.inner.lock()?;
+        let (_, s) = net.state();
+        let a = numpy::ndarray::Array3::from_shape_vec((net.n_wavelons(), net.n_inputs(), 3), s)
+            .map_err(|e| Error::Runtime(format!("internal shape error: {e}")))?;
         Ok(numpy::IntoPyArray::into_pyarray(a, py))
     }
 
     /// How many sensitivity entries were clipped since the last reset (non-zero: the exact
     /// gradient is no longer exact).
     #[getter]
-    fn sensitivity_clips(&self) -> u32 {
-        self.inner.sensitivity_clips()
+    fn sensitivity_clips(&self) -> Result<u32> {
+        Ok(self.inner.lock()?.sensitivity_clips())
     }
 
     /// Restores the recurrent state (memory (n_wavelons, n_inputs) and sensitivities
     /// (n_wavelons, n_inputs, 3)).
-    fn set_state(
-        &mut self,
-        memory: &Bound<'_, PyAny>,
-        sensitivities: &Bound<'_, PyAny>,
-    ) -> Result<()> {
-        let (nw, ni) = (self.inner.n_wavelons(), self.inner.n_inputs());
+    fn set_state(&self, memory: &Bound<'_, PyAny>, sensitivities: &Bound<'_, PyAny>) -> Result<()> {
+        let mut net = self.inner.lock()?;
+        let (nw, ni) = (net.n_wavelons(), net.n_inputs());
         let (ms, m) = read_array("memory", memory)?;
         if ms != [nw, ni] {
             return Err(Error::value(
@@ -754,22 +854,24 @@ impl PySrwnn {
                 format!("must have shape ({nw}, {ni}, 3), got {}", shape_str(&ss)),
             ));
         }
-        self.inner.set_state(&m, &s)
+        net.set_state(&m, &s)
     }
 
     /// Zeroes the memory and the recurrent sensitivities.
-    fn reset(&mut self) {
-        self.inner.reset()
+    fn reset(&self) -> Result<()> {
+        self.inner.lock()?.reset();
+        Ok(())
     }
 
     /// Runs the network over `x` of shape (N, n_inputs), carrying the memory; returns y (N,).
     /// On an error the state is left as it was before the call.
     fn run<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyArray1<f64>>> {
-        let ni = self.inner.n_inputs();
+        let mut net = self.inner.lock()?;
+        let ni = net.n_inputs();
         let (shape, data) = read_array("x", x)?;
         if shape.len() != 2 || shape[1] != ni {
             return Err(Error::value(
@@ -778,10 +880,10 @@ impl PySrwnn {
             ));
         }
         let y = if data.len() > 4096 {
-            let inner = &mut self.inner;
+            let inner: &mut dyn DynNet = &mut *net;
             py.detach(|| inner.run(&data))
         } else {
-            self.inner.run(&data)
+            net.run(&data)
         }
         .map_err(|e| net_err("x", e))?;
         Ok(vec_to_py1(py, y))
@@ -792,13 +894,14 @@ impl PySrwnn {
     /// "truncated": phi(n-1) held fixed (the paper's eqs. 29-33 with the product rule).
     #[pyo3(signature = (x_n, mode="exact"))]
     fn gradient<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         x_n: &Bound<'py, PyAny>,
         mode: &str,
     ) -> Result<(f64, Bound<'py, PyArray1<f64>>)> {
         let mode = parse_mode(mode)?;
-        let ni = self.inner.n_inputs();
+        let mut net = self.inner.lock()?;
+        let ni = net.n_inputs();
         let (shape, data) = read_array("x_n", x_n)?;
         if shape != [ni] {
             return Err(Error::value(
@@ -806,42 +909,41 @@ impl PySrwnn {
                 format!("must have shape ({ni},), got {}", shape_str(&shape)),
             ));
         }
-        let (y, g) = self
-            .inner
-            .gradient(&data, mode)
-            .map_err(|e| net_err("x_n", e))?;
+        let (y, g) = net.gradient(&data, mode).map_err(|e| net_err("x_n", e))?;
         Ok((y, vec_to_py1(py, g)))
     }
 
     /// Mean e^2/2 over sequences (each from a reset memory); the network is not changed.
     #[pyo3(signature = (x, y_target))]
     fn evaluate(&self, x: &Bound<'_, PyAny>, y_target: &Bound<'_, PyAny>) -> Result<f64> {
-        let seqs = read_sequences(x, y_target, self.inner.n_inputs())?;
-        self.inner.evaluate(&seqs).map_err(train_err)
+        let net = self.inner.lock()?;
+        let seqs = read_sequences(x, y_target, net.n_inputs())?;
+        net.evaluate(&seqs).map_err(train_err)
     }
 
     /// An independent copy (weights, configuration and state).
-    fn copy(&self) -> Self {
-        Self {
-            inner: self.inner.boxed_clone(),
-        }
+    fn copy(&self) -> Result<Self> {
+        Ok(Self {
+            inner: NetCell::new(self.inner.lock()?.boxed_clone()),
+        })
     }
 
-    fn __copy__(&self) -> Self {
+    fn __copy__(&self) -> Result<Self> {
         self.copy()
     }
 
-    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Result<Self> {
         self.copy()
     }
 
-    fn __repr__(&self) -> String {
-        format!(
+    fn __repr__(&self) -> Result<String> {
+        let net = self.inner.lock()?;
+        Ok(format!(
             "SRWNN(n_inputs={}, n_wavelons={}, n_weights={})",
-            self.inner.n_inputs(),
-            self.inner.n_wavelons(),
-            self.inner.n_weights()
-        )
+            net.n_inputs(),
+            net.n_wavelons(),
+            net.n_weights()
+        ))
     }
 }
 
@@ -1045,11 +1147,10 @@ fn train_srwnn<'py>(
         shuffle,
         seed,
     };
-    let mut guard = net
-        .try_borrow_mut()
-        .map_err(|_| Error::Runtime("net is in use by another call".to_owned()))?;
-    let seqs = read_sequences(x, y_target, guard.inner.n_inputs())?;
-    let inner = &mut guard.inner;
+    let cell = net.get();
+    let mut guard = cell.inner.lock()?;
+    let seqs = read_sequences(x, y_target, guard.n_inputs())?;
+    let inner: &mut dyn DynNet = &mut *guard;
     let mut py_err: Option<PyErr> = None;
     let result = py.detach(|| {
         let mut on_epoch = |epoch: usize, loss: f64| -> bool {
@@ -1178,6 +1279,28 @@ type TeacherArrays<'py> = (
     Option<Bound<'py, PyDict>>,
 );
 
+/// A data set too large because of `runs` (one run of `t_final` fits) is an error naming
+/// `runs` (the generator names `t_final` for both).
+fn teacher_size_check(runs: usize, t_final: f64, dt: f64) -> Result<()> {
+    if !(t_final.is_finite() && dt.is_finite() && dt > 0.0 && t_final >= dt) {
+        return Ok(());
+    }
+    let per_run = (t_final / dt).round();
+    let total = per_run * runs as f64;
+    if per_run <= train::MAX_TEACHER_SAMPLES && total > train::MAX_TEACHER_SAMPLES {
+        return Err(Error::value(
+            "runs",
+            format!(
+                "= {runs} with t_final = {t_final} s at dt = {dt} s gives {total:.3e} samples, \
+                 more than the {:.0e} over all runs teacher data may hold (about 250 bytes \
+                 each): use fewer runs or a shorter t_final",
+                train::MAX_TEACHER_SAMPLES
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The recorded samples of teacher runs as arrays of shape (runs, N) (and (runs, N, 4) for the
 /// measured positions and estimated velocities), SI units.
 fn teacher_record<'py>(py: Python<'py>, runs: &[train::TeacherRun]) -> Result<Bound<'py, PyDict>> {
@@ -1288,6 +1411,7 @@ fn hybrid_teacher_data<'py>(
         }
     };
     obs_cfg.model = nominal;
+    teacher_size_check(runs, t_final, dt)?;
     let (references, listed) = teacher_references(reference, runs, &nominal)?;
     let mut cfg = TeacherDataConfig {
         nominal,

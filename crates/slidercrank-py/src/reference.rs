@@ -5,7 +5,7 @@
 //! [`Reference::validate`] when the reference is sampled or used in a run.
 
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 use slidercrank_control::model::SliderCrank;
 use slidercrank_control::reference::{PointToPoint, Reference, ReferenceError, SineReference};
 use slidercrank_sim::closed_loop::{ReferenceSpec, MULTISINE_MAX};
@@ -145,6 +145,10 @@ reference_methods!(PySine, {
     fn omega(&self) -> f64 {
         self.inner.omega
     }
+    /// Pickling (process pools, Dask): the constructor's arguments.
+    fn __getnewargs__(&self) -> (f64, f64, f64) {
+        (self.inner.offset, self.inner.amplitude, self.inner.omega)
+    }
 });
 
 impl PySine {
@@ -196,6 +200,18 @@ reference_methods!(PyPointToPoint, {
     #[getter]
     fn duration(&self) -> f64 {
         self.inner.duration
+    }
+    /// Pickling (process pools, Dask): the constructor's keyword arguments.
+    fn __getnewargs_ex__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        let kw = PyDict::new(py);
+        kw.set_item("start", self.inner.start)?;
+        kw.set_item("end", self.inner.end)?;
+        kw.set_item("t_start", self.inner.t_start)?;
+        kw.set_item("duration", self.inner.duration)?;
+        Ok((PyTuple::empty(py), kw))
     }
 });
 
@@ -287,6 +303,18 @@ reference_methods!(PyMultiSine, {
     fn phases(&self) -> Vec<f64> {
         self.phases.clone()
     }
+    /// Pickling (process pools, Dask): the constructor's keyword arguments.
+    fn __getnewargs_ex__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        let kw = PyDict::new(py);
+        kw.set_item("offset", self.offset)?;
+        kw.set_item("amplitudes", self.amplitudes.clone())?;
+        kw.set_item("omegas", self.omegas.clone())?;
+        kw.set_item("phases", self.phases.clone())?;
+        Ok((PyTuple::empty(py), kw))
+    }
 });
 
 impl PyMultiSine {
@@ -298,6 +326,11 @@ impl PyMultiSine {
     }
 }
 
+/// How far, as a fraction of the spacing, a time of a [`PySampled`] table may lie from the
+/// uniform grid `t[0] + k dt` (logger time stamps jitter); the table is then taken as that
+/// grid. The spline's error from treating a jitter `j` as zero is about `|da| j`.
+pub(crate) const SAMPLED_GRID_TOLERANCE: f64 = 1e-3;
+
 /// Slider positions `a` (m) at the times `t` (s, a uniform grid), interpolated by a quintic
 /// Hermite spline (C2; derivative estimates from central differences).
 #[pyclass(name = "SampledReference", module = "slidercrank._native", frozen)]
@@ -307,8 +340,8 @@ pub(crate) struct PySampled {
 }
 
 reference_methods!(PySampled, {
-    /// `t` (s, at least 2, uniform to 1e-9 of the spacing, increasing) and `a` (m) of the same
-    /// length.
+    /// `t` (s, at least 2, increasing, uniform to 1e-3 of the spacing: a time stamp may jitter
+    /// by that much, the table is taken on the uniform grid) and `a` (m) of the same length.
     #[new]
     fn new(t: &Bound<'_, PyAny>, a: &Bound<'_, PyAny>) -> Result<Self> {
         let ts = vector_dyn("t", t, 2)?;
@@ -330,14 +363,16 @@ reference_methods!(PySampled, {
         }
         for (k, &tk) in ts.iter().enumerate() {
             let ideal = ts[0] + dt * k as f64;
-            // A grid written as t0 + k dt in floating point is uniform to a few ulps of t.
-            let tol = 1e-9 * dt + 8.0 * f64::EPSILON * tk.abs().max(ts[0].abs());
-            if (tk - ideal).abs() > tol {
+            if (tk - ideal).abs() > SAMPLED_GRID_TOLERANCE * dt {
                 return Err(Error::value(
                     "t",
                     format!(
-                        "must be a uniform grid (spacing {dt}), but t[{k}] = {tk} differs from \
-                         {ideal}"
+                        "must be a uniform grid (spacing {dt} s, each time within \
+                         {SAMPLED_GRID_TOLERANCE} of the spacing of t[0] + k dt), but t[{k}] = \
+                         {tk} differs from {ideal} by {:.3e} s; resample the table onto a \
+                         uniform grid first, e.g. tu = numpy.linspace(t[0], t[-1], len(t)); \
+                         au = numpy.interp(tu, t, a); SampledReference(tu, au)",
+                        tk - ideal
                     ),
                 ));
             }
@@ -364,7 +399,31 @@ reference_methods!(PySampled, {
             _ => Vec::new(),
         }
     }
+    /// Pickling (process pools, Dask): the grid exactly (start, spacing, values), through
+    /// `_sampled_reference_from_grid`.
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (f64, f64, Vec<f64>))> {
+        let f = py
+            .import("slidercrank._native")?
+            .getattr("_sampled_reference_from_grid")?;
+        match &self.spec {
+            ReferenceSpec::Sampled { t0, dt, values } => Ok((f, (*t0, *dt, values.clone()))),
+            _ => Err(pyo3::exceptions::PyTypeError::new_err(
+                "not a sampled reference",
+            )),
+        }
+    }
 });
+
+/// Rebuilds a [`PySampled`] from its exact grid (what its `__reduce__` gives pickle).
+#[pyfunction]
+fn _sampled_reference_from_grid(t0: f64, dt: f64, a: Vec<f64>) -> Result<PySampled> {
+    Ok(PySampled {
+        spec: ReferenceSpec::sampled(t0, dt, a)?,
+    })
+}
 
 impl PySampled {
     fn repr(&self) -> String {
@@ -410,5 +469,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPointToPoint>()?;
     m.add_class::<PyMultiSine>()?;
     m.add_class::<PySampled>()?;
+    m.add_function(wrap_pyfunction!(_sampled_reference_from_grid, m)?)?;
     Ok(())
 }

@@ -20,6 +20,26 @@ use crate::mechanism::PySliderCrank;
 // Open loop
 // ---------------------------------------------------------------------------------------------
 
+/// A plant error of `open_loop`; one sample that needs more than `max_steps` integrator steps
+/// names what makes it long (a long `dt`, or a fast `omega0`) and the limit.
+fn too_many_steps(e: PlantError, dt: f64, omega0: Option<f64>) -> Error {
+    use slidercrank_sim::integrate::IntegrateError;
+    match e {
+        PlantError::Integrate(IntegrateError::TooManySteps { t, max_steps }) => {
+            let what = match omega0 {
+                Some(w) if dt <= 1.0 => format!("omega0 = {w} rad/s is too fast"),
+                _ => format!("dt = {dt} s is too long"),
+            };
+            Error::Value(format!(
+                "{what} for one call: one sample needed more than max_steps = {max_steps} \
+                 integrator steps (stopped at t = {t} s); use a shorter dt (more force \
+                 samples), a smaller omega0, or a larger max_steps"
+            ))
+        }
+        other => other.into(),
+    }
+}
+
 /// Open-loop run of the plant: `force[k]` (N) held for `dt` (s) each, from
 /// `(theta0, omega0)` (default: the reference-consistent initial state of the spec).
 ///
@@ -109,19 +129,21 @@ fn open_loop<'py>(
     }
     config.max_steps = max_steps;
 
-    let run = py.detach(|| -> core::result::Result<_, PlantError> {
-        let mut plant = Plant::new(model, config)?;
-        let (th, om) = plant::default_initial_state(&model);
-        plant.set_state(theta0.unwrap_or(th), omega0.unwrap_or(om))?;
-        plant.set_held_disturbance(dist_const)?;
-        let inputs = HeldInputs {
-            load_torque: load_table.as_deref(),
-            disturbance_force: dist_table.as_deref(),
-        };
-        let mut out = OpenLoopRun::default();
-        plant::run_open_loop_disturbed_into(&mut plant, &force, &inputs, dt, &mut out)?;
-        Ok(out)
-    })?;
+    let run = py
+        .detach(|| -> core::result::Result<_, PlantError> {
+            let mut plant = Plant::new(model, config)?;
+            let (th, om) = plant::default_initial_state(&model);
+            plant.set_state(theta0.unwrap_or(th), omega0.unwrap_or(om))?;
+            plant.set_held_disturbance(dist_const)?;
+            let inputs = HeldInputs {
+                load_torque: load_table.as_deref(),
+                disturbance_force: dist_table.as_deref(),
+            };
+            let mut out = OpenLoopRun::default();
+            plant::run_open_loop_disturbed_into(&mut plant, &force, &inputs, dt, &mut out)?;
+            Ok(out)
+        })
+        .map_err(|e| too_many_steps(e, dt, omega0))?;
 
     let n1 = run.len();
     let col = |f: fn(&OpenLoopSample<f64>) -> f64| -> Vec<f64> { run.signal(f).collect() };

@@ -63,7 +63,10 @@ fn cgroup_room_reads_the_own_cgroup_and_its_ancestors() {
     write("job.slice/memory.current", "1000000000\n");
     write("job.slice/run-7.scope/memory.max", "8000000000\n");
     write("job.slice/run-7.scope/memory.current", "500000000\n");
-    assert_eq!(cgroup_room("0::/job.slice/run-7.scope\n", &root), Some(2_000_000_000));
+    assert_eq!(
+        cgroup_room("0::/job.slice/run-7.scope\n", &root),
+        Some(2_000_000_000)
+    );
     // Only the root (as before this fix): no limit there, so none found.
     assert_eq!(cgroup_room("0::/\n", &root), None);
     // v1: the memory controller's line names the cgroup.
