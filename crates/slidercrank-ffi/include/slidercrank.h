@@ -86,7 +86,7 @@ typedef enum {
   SC_STATUS_BUFFER_TOO_SMALL = 3,
   /*
    An argument is out of range (NaN, infinite or non-positive where that is not allowed,
-   a sample time outside [`SC_DT_MIN_S`, `SC_DT_MAX_S`]).
+   a sample time not between [`SC_DT_MIN_S`] and [`SC_DT_MAX_S`]).
    */
   SC_STATUS_INVALID_ARGUMENT = 4,
   /*
@@ -220,7 +220,7 @@ ScStatus sc_hybrid_reset(void *state, uintptr_t state_size, const float *q0, con
 
 /*
  One sample of the hybrid controller: measured positions `q[4]` (rad, rad, rad, m), the
- reference, the sample time `dt_s` (in [`SC_DT_MIN_S`, `SC_DT_MAX_S`]); writes the output to
+ reference, the sample time `dt_s` (between [`SC_DT_MIN_S`] and [`SC_DT_MAX_S`]); writes the output to
  `out`. Returns `SC_STATUS_OK`, a fault status with the last good force held in `out`, or a
  status for which nothing was done (see [`ScStatus`]).
 

@@ -35,7 +35,7 @@
 //! discriminant of the configuration (network input features, sliding law, observer model term
 //! and projection, gradient mode, the adaptation's switches) and the fault and saturation
 //! flags of the last outputs (`SC_STATUS_CORRUPTED`). A step before a reset is
-//! `SC_STATUS_NOT_RESET`; a sample time outside [`SC_DT_MIN_S`, `SC_DT_MAX_S`] or a non-finite
+//! `SC_STATUS_NOT_RESET`; a sample time not between [`SC_DT_MIN_S`] and [`SC_DT_MAX_S`] or a non-finite
 //! one is `SC_STATUS_INVALID_ARGUMENT`. Such statuses mean that nothing was done. `reset`
 //! rebuilds the whole controller from the header's record (kind and force limit), so it never
 //! reads the old controller bytes.
@@ -85,7 +85,7 @@ pub enum ScStatus {
     /// The state buffer (`state_size`) is smaller than the state's size constant.
     BufferTooSmall = 3,
     /// An argument is out of range (NaN, infinite or non-positive where that is not allowed,
-    /// a sample time outside [`SC_DT_MIN_S`, `SC_DT_MAX_S`]).
+    /// a sample time not between [`SC_DT_MIN_S`] and [`SC_DT_MAX_S`]).
     InvalidArgument = 4,
     /// The state was not initialised by the matching `*_init` (its tag is not this kind's).
     NotInitialized = 5,
@@ -817,7 +817,7 @@ pub unsafe extern "C" fn sc_hybrid_reset(
 }
 
 /// One sample of the hybrid controller: measured positions `q[4]` (rad, rad, rad, m), the
-/// reference, the sample time `dt_s` (in [`SC_DT_MIN_S`, `SC_DT_MAX_S`]); writes the output to
+/// reference, the sample time `dt_s` (between [`SC_DT_MIN_S`] and [`SC_DT_MAX_S`]); writes the output to
 /// `out`. Returns `SC_STATUS_OK`, a fault status with the last good force held in `out`, or a
 /// status for which nothing was done (see [`ScStatus`]).
 ///

@@ -587,7 +587,7 @@ impl NetCell {
 /// `weights`, they are drawn from a seeded uniform distribution suited to inputs of order one.
 /// The flat weight vector is `[a_k, m_jk, d_jk, theta_jk, w_j]` (j major).
 ///
-/// One network may be shared by threads: calls on it take turns (see [`NetCell`]).
+/// One network may be shared by threads: calls on it take turns.
 #[pyclass(name = "SRWNN", module = "slidercrank._native", frozen)]
 pub(crate) struct PySrwnn {
     inner: NetCell,
