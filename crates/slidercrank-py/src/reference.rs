@@ -401,10 +401,7 @@ reference_methods!(PySampled, {
     }
     /// Pickling (process pools, Dask): the grid exactly (start, spacing, values), through
     /// `_sampled_reference_from_grid`.
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (f64, f64, Vec<f64>))> {
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py>> {
         let f = py
             .import("slidercrank._native")?
             .getattr("_sampled_reference_from_grid")?;
@@ -416,6 +413,10 @@ reference_methods!(PySampled, {
         }
     }
 });
+
+/// What `SampledReference.__reduce__` returns: the rebuilding function and its arguments
+/// (start, spacing, values).
+type Reduced<'py> = (Bound<'py, PyAny>, (f64, f64, Vec<f64>));
 
 /// Rebuilds a [`PySampled`] from its exact grid (what its `__reduce__` gives pickle).
 #[pyfunction]
