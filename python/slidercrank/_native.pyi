@@ -284,7 +284,7 @@ def closed_loop_defaults() -> dict[str, Any]: ...
 # batch.rs: batches of closed loops (threads, progress, Ctrl-C, per-scenario failures)
 # ---------------------------------------------------------------------------------------------
 
-__all__ += ["closed_loop_batch_check", "closed_loop_batch_run"]
+__all__ += ["closed_loop_batch_check", "closed_loop_batch_memory", "closed_loop_batch_run"]
 
 def closed_loop_batch_run(
     scenarios: list[dict[str, Any]],
@@ -293,13 +293,22 @@ def closed_loop_batch_run(
     progress: Callable[[int], object] | None = None,
     first_index: int = 0,
 ) -> list[dict[str, Any] | BaseException]: ...
+def closed_loop_batch_memory(
+    scenarios: list[dict[str, Any]], *, group: int | None = None, remote: bool = False
+) -> int: ...
 def closed_loop_batch_check(scenarios: list[dict[str, Any]], first_index: int = 0) -> None: ...
 
 # ---------------------------------------------------------------------------------------------
 # reference.rs: slider references
 # ---------------------------------------------------------------------------------------------
 
-__all__ += ["MultiSine", "PointToPoint", "SampledReference", "Sine"]
+__all__ += [
+    "MultiSine",
+    "PointToPoint",
+    "SampledReference",
+    "Sine",
+    "_sampled_reference_from_grid",
+]
 
 @final
 class Sine:
@@ -322,6 +331,7 @@ class Sine:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __getnewargs__(self) -> tuple[float, float, float]: ...
 
 @final
 class PointToPoint:
@@ -346,6 +356,7 @@ class PointToPoint:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float]]: ...
 
 @final
 class MultiSine:
@@ -375,6 +386,7 @@ class MultiSine:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]: ...
 
 @final
 class SampledReference:
@@ -393,3 +405,6 @@ class SampledReference:
     @property
     def peak_speed(self) -> float: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __reduce__(self) -> tuple[Any, tuple[float, float, list[float]]]: ...
+
+def _sampled_reference_from_grid(t0: float, dt: float, a: list[float]) -> SampledReference: ...

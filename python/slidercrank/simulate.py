@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slidercrank import _native
+from slidercrank import _checks, _native
 from slidercrank._native import MultiSine, PointToPoint, SampledReference, Sine, SliderCrank
 from slidercrank.faults import SensorFault
 from slidercrank.network import SRWNN
@@ -738,6 +738,7 @@ def _scenario(args: Mapping[str, Any]) -> dict[str, Any]:
         sc["sensor_faults"] = [f._native() for f in faults]
     sc.update(controller=kind, preset=p, overrides=overrides, network=network)
     sc = {k: v for k, v in sc.items() if v is not None}
+    _checks.check_scenario(sc, _DEFAULTS["t_final"])
     _native.closed_loop_parse(sc)
     return sc
 

@@ -85,6 +85,15 @@ impl<T: Real, C: Controller<T>> ObservedController<T, C> {
         &self.last
     }
 
+    /// Byte offsets of the observer, the controller and the last output inside the
+    /// composition: for a caller that validates the bytes of a composition it did not build
+    /// before using it (the C ABI checks the discriminants of a state handed to it).
+    pub const FIELD_OFFSETS: (usize, usize, usize) = (
+        core::mem::offset_of!(Self, observer),
+        core::mem::offset_of!(Self, controller),
+        core::mem::offset_of!(Self, last),
+    );
+
     /// Resets both; the observer's estimate at the next measurement is `(q0, qd0)`.
     /// Non-finite values are rejected and nothing changes.
     pub fn reset(&mut self, q0: &Vector4<T>, qd0: &Vector4<T>) -> Result<(), ConfigError> {
