@@ -79,7 +79,7 @@ demo: $(EXT)
 # Everything CI checks. The Rust checks come first (they need no Python environment). The
 # wheel's check (`make wheel`: a second release build with zig and the Python suite again in a
 # clean venv, 15-20 min more on a 2-core machine) is not part of it yet.
-test: rust-test embedded-check firmware ffi python-check docs site-check publish-check citation-check
+test: rust-test embedded-check fuzz-smoke firmware ffi python-check docs site-check publish-check citation-check
 
 # The API references, built with every warning an error (a broken link or an undocumented
 # item fails `make test`).
@@ -128,12 +128,13 @@ python-check: setup
 	$(VPY) -m pytest --doctest-modules python/slidercrank --ignore=python/slidercrank/__main__.py
 
 # The fuzz targets (fuzz/: a controller step, re-acquisition after a burst of bad readings,
-# the SRWNN blob loader) built with libFuzzer and run 10 s each where a nightly toolchain is
-# present (skipped otherwise; their proptest versions run in cargo test every time). Not yet
-# a prerequisite of `test`: see fuzz/smoke.sh.
+# the SRWNN blob loader) built with libFuzzer and run 5 s each in `make test` where a nightly
+# toolchain is present (skipped otherwise; their proptest versions run in cargo test every
+# time): about 3 min on an idle 2-core machine, most of it the build. FUZZ_SECONDS=600 for a
+# longer campaign.
 .PHONY: fuzz-smoke
 fuzz-smoke:
-	bash fuzz/smoke.sh
+	FUZZ_SECONDS=$${FUZZ_SECONDS:-5} bash fuzz/smoke.sh
 
 clean:
 	rm -rf $(VENV) results $(EXT) tests/embedded/target firmware/target docs/api docs/_build docs/gallery docs/_generated

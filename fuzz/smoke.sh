@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The fuzz targets, built with libFuzzer and run briefly (`make fuzz-smoke`; not yet in
-# `make test`, whose time budget it would use): needs a nightly toolchain (`cargo +nightly`), skipped without one. No
+# The fuzz targets, built with libFuzzer and run briefly (`make fuzz-smoke`, part of
+# `make test`): needs a nightly toolchain (`cargo +nightly`), skipped without one. No
 # cargo-fuzz: the flags below are the instrumentation cargo-fuzz passes (coverage only, no
 # sanitizer: the control crate has no unsafe code). FUZZ_SECONDS per target (default 10).
 # A crash leaves its input in fuzz/artifacts/ and fails the check.

@@ -381,3 +381,13 @@ def test_cli_reproduce_into_a_file_exits_2_with_one_line(
     assert main(["reproduce", "--out", str(path), "-q"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--out" in err and "\n" not in err, err
+
+
+def test_a_diverged_run_says_which_bound_it_crossed() -> None:
+    # A 1e4 rad/s sine: the plant starts at the reference's crank speed, far above the
+    # divergence bound; the message names the bound and the likely cause.
+    with pytest.warns(UserWarning, match="metrics window"):
+        res = sc.simulate("hybrid", reference=sc.Sine(amplitude=0.1, omega=1e4), t_final=1.0)
+    assert res.status == "diverged"
+    assert "crank speed" in res.message and "divergence_speed = 1000 rad/s" in res.message
+    assert "too fast" in res.message

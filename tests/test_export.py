@@ -157,7 +157,7 @@ def test_unsupported_sizes_and_bad_arguments() -> None:
     with pytest.raises(TypeError, match="^dtype"):
         net.to_bytes(4)  # type: ignore[arg-type]
     big = sc.SRWNN(2, 2, weights=np.full(16, 1e300))
-    with pytest.raises(ValueError, match="^dtype .*cannot hold weight 0"):
+    with pytest.raises(ValueError, match="^dtype .*cannot hold the weight at index 0 "):
         big.to_bytes("f32")
     assert sc.SRWNN.from_bytes(big.to_bytes("f64")) == big
     for bad in ("", "1X", "fn", "_", "a-b", "Ä"):

@@ -451,7 +451,7 @@ def _sweep_specs(
         settings = dict(zip(names, row, strict=True))
         try:
             s = _with_settings(base, settings)
-            specs.append(_scenario(**s))
+            specs.append(_scenario(s))
         except (TypeError, ValueError) as e:
             where = ", ".join(
                 f"{'grid' if k in grid else 'samples'}[{k!r}]={v!r}" for k, v in settings.items()

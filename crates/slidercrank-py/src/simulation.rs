@@ -20,12 +20,19 @@ use crate::mechanism::PySliderCrank;
 // Open loop
 // ---------------------------------------------------------------------------------------------
 
-/// A plant error of `open_loop`; one sample that needs more than `max_steps` integrator steps
-/// names what makes it long (a long `dt`, or a fast `omega0`) and the limit.
+/// `open_loop`'s default integrator step budget per sample (its signature's `max_steps`).
+const OPEN_LOOP_MAX_STEPS: usize = 100_000;
+
+/// A plant error of `open_loop`. One sample that needs more than the default `max_steps`
+/// integrator steps is a `ValueError` naming what makes it long (a long `dt`, or a fast
+/// `omega0`) and the limit; with a budget of the caller's, it is the integrator giving up
+/// within that budget (`RuntimeError`), as documented.
 fn too_many_steps(e: PlantError, dt: f64, omega0: Option<f64>) -> Error {
     use slidercrank_sim::integrate::IntegrateError;
     match e {
-        PlantError::Integrate(IntegrateError::TooManySteps { t, max_steps }) => {
+        PlantError::Integrate(IntegrateError::TooManySteps { t, max_steps })
+            if max_steps == OPEN_LOOP_MAX_STEPS =>
+        {
             let what = match omega0 {
                 Some(w) if dt <= 1.0 => format!("omega0 = {w} rad/s is too fast"),
                 _ => format!("dt = {dt} s is too long"),
@@ -34,6 +41,12 @@ fn too_many_steps(e: PlantError, dt: f64, omega0: Option<f64>) -> Error {
                 "{what} for one call: one sample needed more than max_steps = {max_steps} \
                  integrator steps (stopped at t = {t} s); use a shorter dt (more force \
                  samples), a smaller omega0, or a larger max_steps"
+            ))
+        }
+        PlantError::Integrate(IntegrateError::TooManySteps { t, max_steps }) => {
+            Error::Runtime(format!(
+                "the integrator used up max_steps = {max_steps} steps in one sample (stopped at \
+                 t = {t} s): raise max_steps, loosen rtol/atol or shorten dt"
             ))
         }
         other => other.into(),

@@ -412,6 +412,8 @@ pub enum RunStatus {
     Diverged {
         /// Time of the sample that crossed the bound, s.
         t: f64,
+        /// Which bound, and by how much.
+        why: Divergence,
     },
     /// The run was cancelled (by the caller's callback) before the sample at `t`.
     Cancelled {
@@ -428,6 +430,45 @@ pub enum RunStatus {
     },
 }
 
+/// Which divergence bound a run crossed (what [`RunStatus::Diverged`] reports).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Divergence {
+    /// `|e4|` (m) above `bound` = [`ClosedLoopConfig::divergence_bound`], or not finite.
+    TrackingError {
+        /// The slider's tracking error at that sample, m.
+        e4: f64,
+        /// The bound, m.
+        bound: f64,
+    },
+    /// The crank speed `|omega1|` (rad/s) above `bound` = [`ClosedLoopConfig::divergence_speed`],
+    /// or not finite (for example a reference too fast for the mechanism: the plant starts at
+    /// the reference's speed).
+    CrankSpeed {
+        /// The crank speed at that sample, rad/s.
+        omega1: f64,
+        /// The bound, rad/s.
+        bound: f64,
+    },
+}
+
+impl fmt::Display for Divergence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Divergence::TrackingError { e4, bound } => write!(
+                f,
+                "the slider's tracking error |e4| = {:.3e} m exceeds divergence_bound = {bound} m",
+                e4.abs()
+            ),
+            Divergence::CrankSpeed { omega1, bound } => write!(
+                f,
+                "the crank speed |omega1| = {:.3e} rad/s exceeds divergence_speed = {bound} rad/s \
+                 (is the reference too fast for the mechanism?)",
+                omega1.abs()
+            ),
+        }
+    }
+}
+
 impl RunStatus {
     /// Whether all samples were simulated.
     pub fn is_completed(&self) -> bool {
@@ -439,7 +480,7 @@ impl fmt::Display for RunStatus {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             RunStatus::Completed => write!(f, "completed"),
-            RunStatus::Diverged { t } => write!(f, "diverged at t = {t:.3} s"),
+            RunStatus::Diverged { t, why } => write!(f, "diverged at t = {t:.3} s: {why}"),
             RunStatus::Cancelled { t } => write!(f, "cancelled at t = {t:.3} s"),
             RunStatus::PlantFailed { t, error } => {
                 write!(f, "plant integration failed at t = {t:.3} s: {error}")
@@ -744,9 +785,24 @@ pub fn run_closed_loop_until(
             fault: fault_code(fault),
             sensor_fault,
         });
-        let within = e4.abs() <= cfg.divergence_bound && qd[0].abs() <= cfg.divergence_speed;
-        if !within {
-            run.status = RunStatus::Diverged { t };
+        // NaN fails both comparisons: a non-finite state diverges too.
+        let tracking = e4.abs() <= cfg.divergence_bound;
+        let speed = qd[0].abs() <= cfg.divergence_speed;
+        let why = if !tracking {
+            Some(Divergence::TrackingError {
+                e4,
+                bound: cfg.divergence_bound,
+            })
+        } else if !speed {
+            Some(Divergence::CrankSpeed {
+                omega1: qd[0],
+                bound: cfg.divergence_speed,
+            })
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            run.status = RunStatus::Diverged { t, why };
             break;
         }
         // Step to the next sample time itself (not t + dt), so the plant's clock stays k dt.

@@ -9,7 +9,8 @@ use slidercrank_control::observed::ObservedController;
 use slidercrank_control::observer::{Observer, ObserverConfig, VelocityProjection};
 use slidercrank_control::reference::{Reference, ReferenceSample};
 use slidercrank_sim::closed_loop::{
-    run_closed_loop, ClosedLoopConfig, ClosedLoopError, RunStatus, Unobserved, VelocitySource,
+    run_closed_loop, ClosedLoopConfig, ClosedLoopError, Divergence, RunStatus, Unobserved,
+    VelocitySource,
 };
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
@@ -288,10 +289,13 @@ fn divergence_stops_the_run_and_says_so() {
     cfg.divergence_bound = 0.05;
     let run = run_closed_loop(&mut Unobserved(&mut bad), &cfg).unwrap();
     match run.status {
-        RunStatus::Diverged { t } => {
+        RunStatus::Diverged { t, why } => {
             assert!(t < 10.0);
             assert_eq!(run.len(), (t / 1e-3).round() as usize + 1);
-            assert!(run.samples.last().unwrap().e4.abs() > 0.05);
+            let e4 = run.samples.last().unwrap().e4;
+            assert!(e4.abs() > 0.05);
+            assert_eq!(why, Divergence::TrackingError { e4, bound: 0.05 });
+            assert!(run.status.to_string().contains("divergence_bound = 0.05 m"));
         }
         other => panic!("expected divergence, got {other}"),
     }
