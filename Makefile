@@ -142,6 +142,13 @@ clean:
 
 # ---- Publishing: the documentation site, the wheel and the sdist, the crates, the citation ----
 
+# The README's two pictures (docs/img/): the tuned reproduction's one-page summary and the last
+# frame of its animation, at screen resolution. Committed because a README is read where
+# nothing is built (GitHub, crates.io, PyPI); regenerate them when the results change.
+.PHONY: readme-images
+readme-images: $(EXT)
+	$(VPY) -c 'import shutil, slidercrank as sc; r = sc.reproduce("target/readme", "tuned", dpi=90, quiet=True); shutil.copy(r.out_dir / "summary_tuned.png", "docs/img/summary.png"); shutil.copy(r.out_dir / "hybrid_tuned_nominal_frame.png", "docs/img/frame.png")'
+
 SITE := docs/_build/html
 DIST := target/dist
 

@@ -100,6 +100,9 @@ pub enum ReferenceError {
     /// The named reference reaches a dead centre (`a = 0` or `2 l1`), which only a
     /// [`SineReference`] may do (see the branch rule of [`crate::reference`]).
     ReachesDeadCentre(&'static str),
+    /// The named parameter makes the reference's acceleration amplitude (`amplitude *
+    /// omega^2`) overflow the float type.
+    AccelerationOverflows(&'static str),
 }
 
 impl ReferenceError {
@@ -110,7 +113,8 @@ impl ReferenceError {
             | ReferenceError::NotPositive(n)
             | ReferenceError::Negative(n)
             | ReferenceError::TooShort(n)
-            | ReferenceError::ReachesDeadCentre(n) => n,
+            | ReferenceError::ReachesDeadCentre(n)
+            | ReferenceError::AccelerationOverflows(n) => n,
             ReferenceError::LeavesStroke { reference, .. } => reference,
         }
     }
@@ -137,6 +141,11 @@ impl fmt::Display for ReferenceError {
                 f,
                 "{n} reference reaches a dead centre (a = 0 or 2 l1); it must stay strictly \
                  inside the stroke (only a sine reference may pass through a dead centre)"
+            ),
+            ReferenceError::AccelerationOverflows(n) => write!(
+                f,
+                "{n} is too large: the reference's acceleration amplitude (amplitude * omega^2) \
+                 overflows"
             ),
         }
     }

@@ -58,6 +58,9 @@ impl<T: Real, const N: usize> MultiSine<T, N> {
             if self.omegas[i] <= T::zero() {
                 return Err(ReferenceError::NotPositive("omegas"));
             }
+            if !(self.amplitudes[i] * self.omegas[i] * self.omegas[i]).is_finite() {
+                return Err(ReferenceError::AccelerationOverflows("omegas"));
+            }
         }
         Ok(())
     }

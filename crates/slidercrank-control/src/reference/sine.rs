@@ -75,6 +75,9 @@ impl<T: Real> SineReference<T> {
         if self.omega <= T::zero() {
             return Err(ReferenceError::NotPositive("omega"));
         }
+        if !(self.amplitude * self.omega * self.omega).is_finite() {
+            return Err(ReferenceError::AccelerationOverflows("omega"));
+        }
         Ok(())
     }
 

@@ -366,3 +366,20 @@ fn references_f32() {
         }
     }
 }
+
+#[test]
+fn an_overflowing_acceleration_amplitude_is_refused() {
+    // 1e-100 m at 1e205 rad/s: amplitude * omega^2 = 1e310 overflows f64, so the sample at
+    // t = 0 would be -inf * sin(0) = NaN.
+    assert_eq!(
+        SineReference::new(0.0_f64, 1e-100, 1e205).map(|_| ()),
+        Err(ReferenceError::AccelerationOverflows("omega"))
+    );
+    assert!(SineReference::new(0.0_f64, 1e-100, 1e200).is_ok());
+    assert_eq!(
+        MultiSine::<f64, 1>::new(0.0, [1.0], [1e160], [0.0]).map(|_| ()),
+        Err(ReferenceError::AccelerationOverflows("omegas"))
+    );
+    let e = ReferenceError::AccelerationOverflows("omega");
+    assert_eq!(e.argument(), "omega");
+}
