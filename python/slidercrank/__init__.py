@@ -28,6 +28,7 @@ from slidercrank._native import (
     __version__,
 )
 from slidercrank.batch import BatchError, SweepResult, simulate_many, sweep
+from slidercrank.controller import Controller, ControllerStep, Plant, sampled_plant
 from slidercrank.design import DesignResult, design
 from slidercrank.faults import SensorFault, random_bursts
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
@@ -56,13 +57,16 @@ __all__ = [
     "BatchError",
     "ComputedTorqueConfig",
     "ComputedTorqueFullConfig",
+    "Controller",
     "ControllerConfig",
+    "ControllerStep",
     "Criterion",
     "DesignResult",
     "HybridConfig",
     "MultiSine",
     "OpenLoopResult",
     "PidConfig",
+    "Plant",
     "PointToPoint",
     "Reproduction",
     "SampledReference",
@@ -84,6 +88,7 @@ __all__ = [
     "random_bursts",
     "reproduce",
     "run_settings",
+    "sampled_plant",
     "settings",
     "simulate",
     "simulate_many",

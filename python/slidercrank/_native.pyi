@@ -3,10 +3,11 @@
 # One section per binding file (mechanism.rs, simulation.rs, network.rs): keep them apart.
 
 from collections.abc import Callable
-from typing import Any, final
+from typing import Any, NoReturn, Self, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import disjoint_base
 
 __version__: str
 # PyO3 fills __all__ with everything the module registers; each section below adds its names
@@ -408,3 +409,113 @@ class SampledReference:
     def __reduce__(self) -> tuple[Any, tuple[float, float, list[float]]]: ...
 
 def _sampled_reference_from_grid(t0: float, dt: float, a: list[float]) -> SampledReference: ...
+
+# ---------------------------------------------------------------------------------------------
+# controller.rs: a controller and the plant, stepped one sample at a time
+# ---------------------------------------------------------------------------------------------
+
+__all__ += ["Controller", "ControllerStep", "Plant"]
+
+@final
+class ControllerStep:
+    """One sample of a Controller: the force, its parts, the fault, the observer's estimate."""
+
+    @property
+    def t(self) -> float: ...
+    @property
+    def force(self) -> float: ...
+    @property
+    def u_smc(self) -> float: ...
+    @property
+    def u_nn(self) -> float: ...
+    @property
+    def e4(self) -> float: ...
+    @property
+    def s4(self) -> float: ...
+    @property
+    def weight_norm(self) -> float: ...
+    @property
+    def saturated(self) -> bool: ...
+    @property
+    def fault(self) -> int: ...
+    @property
+    def fault_name(self) -> str: ...
+    @property
+    def q_hat(self) -> NDArray[np.float64]: ...
+    @property
+    def qd_hat(self) -> NDArray[np.float64]: ...
+
+@disjoint_base
+class Controller:
+    """The native controller behind slidercrank.Controller (the spec already parsed)."""
+
+    def __new__(
+        cls,
+        kind: str,
+        preset: str,
+        overrides: dict[str, float | bool | str],
+        network: bytes | None = None,
+        dt: float | None = None,
+        nominal: SliderCrank | None = None,
+        force_limit: float | None = None,
+    ) -> Self: ...
+    def step(
+        self,
+        measurement: ArrayLike,
+        reference_sample: Sine | PointToPoint | MultiSine | SampledReference | ArrayLike,
+        t: float | None = None,
+        *,
+        qd: ArrayLike | None = None,
+        commit: bool = True,
+    ) -> ControllerStep: ...
+    def reset(self, q0: ArrayLike | None = None, qd0: ArrayLike | None = None) -> None: ...
+    def network(self) -> SRWNN | None: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def preset(self) -> str: ...
+    @property
+    def overrides(self) -> dict[str, float]: ...
+    @property
+    def force_limit(self) -> float | None: ...
+    @property
+    def nominal(self) -> SliderCrank: ...
+    @property
+    def samples(self) -> int: ...
+    def __reduce__(self) -> NoReturn: ...
+
+@final
+class Plant:
+    """The true plant of a closed loop stepped one controller sample at a time."""
+
+    def __new__(
+        cls,
+        plant: SliderCrank | None = None,
+        dt: float | None = None,
+        *,
+        reference: Sine | PointToPoint | MultiSine | SampledReference | None = None,
+        theta0: float | None = None,
+        omega0: float | None = None,
+        friction: float = 0.0,
+        coulomb: float = 0.0,
+        coulomb_band: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+    ) -> Plant: ...
+    def step(
+        self, force: float, load_torque: float = 0.0, disturbance_force: float = 0.0
+    ) -> None: ...
+    @property
+    def q(self) -> NDArray[np.float64]: ...
+    @property
+    def qd(self) -> NDArray[np.float64]: ...
+    @property
+    def t(self) -> float: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def samples(self) -> int: ...
+    @property
+    def plant(self) -> SliderCrank: ...

@@ -111,7 +111,7 @@ fn number(name: &str, v: &Bound<'_, PyAny>) -> Result<f64> {
 }
 
 /// Reads the value of the run setting `s` from a Python object (its kind: [`RunType`]).
-fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
+pub(crate) fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
     let name = s.info.name;
     let no_text = |v: &Bound<'_, PyAny>| -> Result<()> {
         if v.is_instance_of::<PyString>() || v.is_instance_of::<PyBytes>() {
@@ -194,7 +194,7 @@ fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
 }
 
 /// What a bad run value is called in a message: the number, or the array's shape.
-fn shown(v: &RunValue) -> String {
+pub(crate) fn shown(v: &RunValue) -> String {
     match v {
         RunValue::Float(x) => format!("{x}"),
         RunValue::Four(x) => format!("{x:?}"),
@@ -327,7 +327,10 @@ fn setting_value(key: &str, s: &Info, v: &Bound<'_, PyAny>) -> Result<f64> {
 /// Reads a dict of settings of `kind` (observer ones prefixed `observer.`) against the schema:
 /// an unknown name is a ValueError listing the valid ones, a wrong type a TypeError and a value
 /// out of range a ValueError, each naming the setting as spelled.
-fn parse_overrides(kind: ControllerKind, o: &Bound<'_, PyAny>) -> Result<Vec<(String, f64)>> {
+pub(crate) fn parse_overrides(
+    kind: ControllerKind,
+    o: &Bound<'_, PyAny>,
+) -> Result<Vec<(String, f64)>> {
     let o = o
         .cast::<PyDict>()
         .map_err(|_| Error::type_("overrides", "must be a dict of name: value"))?;
@@ -361,7 +364,7 @@ fn parse_overrides(kind: ControllerKind, o: &Bound<'_, PyAny>) -> Result<Vec<(St
 
 /// Reads the hybrid's network (the bytes of `SRWNN.to_bytes`) and checks it against the
 /// controller: only the hybrid has one, and its sizes must fit the preset's input spec.
-fn parse_network(
+pub(crate) fn parse_network(
     kind: ControllerKind,
     preset: Preset,
     v: &Bound<'_, PyAny>,

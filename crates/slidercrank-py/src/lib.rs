@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod batch;
 mod closed_loop;
+mod controller;
 mod errors;
 mod mechanism;
 mod memory;
@@ -23,6 +24,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     network::register(m)?;
     simulation::register(m)?;
     closed_loop::register(m)?;
+    controller::register(m)?;
     batch::register(m)?;
     reference::register(m)?;
     memory::register(m)?;

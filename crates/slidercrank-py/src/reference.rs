@@ -464,6 +464,27 @@ pub(crate) fn extract_reference(name: &str, obj: &Bound<'_, PyAny>) -> Result<Re
     ))
 }
 
+/// `f` applied to the reference of a Python object (one of the four classes) without copying
+/// it, or `None` if the object is not a reference.
+pub(crate) fn with_reference<R>(
+    obj: &Bound<'_, PyAny>,
+    f: impl FnOnce(&ReferenceSpec) -> R,
+) -> Option<R> {
+    if let Ok(r) = obj.cast::<PySine>() {
+        return Some(f(&r.get().spec));
+    }
+    if let Ok(r) = obj.cast::<PyPointToPoint>() {
+        return Some(f(&r.get().spec));
+    }
+    if let Ok(r) = obj.cast::<PyMultiSine>() {
+        return Some(f(&r.get().spec));
+    }
+    if let Ok(r) = obj.cast::<PySampled>() {
+        return Some(f(&r.get().spec));
+    }
+    None
+}
+
 /// Adds the reference classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySine>()?;

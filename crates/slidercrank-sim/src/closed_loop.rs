@@ -50,7 +50,6 @@
 use std::fmt;
 
 use nalgebra::Vector4;
-use slidercrank_control::control::Fault;
 use slidercrank_control::model::{Params, SliderCrank};
 use slidercrank_control::reference::{Reference, ReferenceError, ReferenceSample};
 use slidercrank_control::srwnn::SplitMix64;
@@ -65,7 +64,7 @@ pub mod reference;
 pub mod schema;
 pub mod sensor_faults;
 
-pub use controller::{LoopController, LoopStep, NetworkOf, Unobserved};
+pub use controller::{actuate, Copyable, LoopController, LoopStep, NetworkOf, Unobserved};
 pub use reference::{Held, ReferenceSpec, MULTISINE_MAX};
 pub use sensor_faults::{Channel, FaultKind, SensorFault};
 
@@ -600,6 +599,37 @@ fn arr(v: &Vector4<f64>) -> [f64; 4] {
     [v[0], v[1], v[2], v[3]]
 }
 
+/// The plant of a run at `t = 0`: the true mechanism `model` (of `cfg.plant_params`) with
+/// `cfg.plant_config`, started at `cfg.theta0` / `cfg.omega0`, by default on the reference at
+/// `t = 0` (what [`run_closed_loop`] starts from; a loop stepped from outside the runner, such
+/// as the Python `Plant`, starts here too).
+pub fn initial_plant(
+    model: SliderCrank<f64>,
+    cfg: &ClosedLoopConfig,
+) -> Result<Plant<f64>, PlantError> {
+    let mut plant = Plant::new(model, cfg.plant_config)?;
+    let (th_ref, om_ref) = cfg.reference.initial_state(plant.model());
+    plant.set_state(cfg.theta0.unwrap_or(th_ref), cfg.omega0.unwrap_or(om_ref))?;
+    Ok(plant)
+}
+
+/// One sample of a run's plant, as [`run_closed_loop`] takes it: the load torque `load` and
+/// the disturbance force `dist` held, the plant integrated with `force` held from its time to
+/// the next sample time `(k + 1) dt` itself (not `t + dt`, so that its clock stays `k dt`).
+/// On error the plant keeps its state and time.
+pub fn step_plant(
+    plant: &mut Plant<f64>,
+    k: usize,
+    dt: f64,
+    force: f64,
+    load: f64,
+    dist: f64,
+) -> Result<(), PlantError> {
+    plant.set_load_torque(load)?;
+    plant.set_held_disturbance(dist)?;
+    plant.step_to(force, (k + 1) as f64 * dt)
+}
+
 /// Runs one closed loop from `t = 0`: `ctl` (the observer + controller composition, or a bare
 /// controller) is started at the first measurement with the velocity estimate
 /// `cfg.observer_qd0`.
@@ -641,9 +671,7 @@ pub fn run_closed_loop_until(
         ),
         _ => None,
     };
-    let mut plant = Plant::new(model, cfg.plant_config)?;
-    let (th_ref, om_ref) = cfg.reference.initial_state(plant.model());
-    plant.set_state(cfg.theta0.unwrap_or(th_ref), cfg.omega0.unwrap_or(om_ref))?;
+    let mut plant = initial_plant(model, cfg)?;
     let n = cfg.steps();
     let dt = cfg.dt;
     let mut run = ClosedLoopRun::with_capacity(n, dt)?;
@@ -700,18 +728,7 @@ pub fn run_closed_loop_until(
         };
         let step = ctl.step(&q_meas, qd_true, &r, dt);
         let out = step.out;
-        let mut fault = out.fault;
-        let mut force = out.force;
-        if !force.is_finite() {
-            // The controllers promise a finite output; the runner does not rely on it.
-            force = last_force;
-            fault = Fault::NonFiniteOutput;
-        }
-        let mut saturated = out.saturated;
-        if force.abs() > limit {
-            force = force.clamp(-limit, limit);
-            saturated = true;
-        }
+        let (mut force, saturated, fault) = controller::actuate(&out, last_force, limit);
         if cfg.delay > 0 {
             pending.push_back(force);
             force = if pending.len() > cfg.delay as usize {
@@ -751,11 +768,7 @@ pub fn run_closed_loop_until(
         }
         // Step to the next sample time itself (not t + dt), so the plant's clock stays k dt.
         // The disturbances were validated finite, so setting them cannot fail.
-        let stepped = plant
-            .set_load_torque(load)
-            .and_then(|()| plant.set_held_disturbance(dist))
-            .and_then(|()| plant.step_to(force, (k + 1) as f64 * dt));
-        if let Err(error) = stepped {
+        if let Err(error) = step_plant(&mut plant, k, dt, force, load, dist) {
             run.status = RunStatus::PlantFailed { t, error };
             break;
         }

@@ -9,7 +9,7 @@
 
 use nalgebra::Vector4;
 use slidercrank_control::computed_torque::{FullComputedTorque, SlaveRowComputedTorque};
-use slidercrank_control::control::{ControlOutput, Controller, Measurement};
+use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement};
 use slidercrank_control::hybrid::Hybrid;
 use slidercrank_control::observed::ObservedController;
 use slidercrank_control::pid::Pid;
@@ -51,6 +51,47 @@ pub trait LoopController: Send {
 
     /// The controller's SRWNN now (weights and configuration), if it has one.
     fn network(&self) -> Option<SrwnnWeights>;
+
+    /// A copy of the composition in its present state, for a caller that tries a sample
+    /// without committing it (python-control asks a system for its output several times per
+    /// sample); `None` (the default) if it cannot be copied. The presets' compositions can
+    /// ([`Copyable`]).
+    fn boxed_clone(&self) -> Option<Box<dyn LoopController>> {
+        None
+    }
+}
+
+/// A composition that can be copied ([`LoopController::boxed_clone`]); everything else is
+/// the wrapped composition's own.
+#[derive(Clone, Debug)]
+pub struct Copyable<L>(pub L);
+
+impl<L: LoopController + Clone + 'static> LoopController for Copyable<L> {
+    fn has_observer(&self) -> bool {
+        self.0.has_observer()
+    }
+
+    fn start(&mut self, q0: &Vector4<f64>, qd0: &Vector4<f64>) {
+        self.0.start(q0, qd0);
+    }
+
+    fn step(
+        &mut self,
+        q_measured: &Vector4<f64>,
+        qd_true: Option<&Vector4<f64>>,
+        reference: &ReferenceSample<f64>,
+        dt: f64,
+    ) -> LoopStep {
+        self.0.step(q_measured, qd_true, reference, dt)
+    }
+
+    fn network(&self) -> Option<SrwnnWeights> {
+        self.0.network()
+    }
+
+    fn boxed_clone(&self) -> Option<Box<dyn LoopController>> {
+        Some(Box::new(self.clone()))
+    }
 }
 
 /// A controller's SRWNN, for the record of a run (only the hybrid has one: the WNN
@@ -112,6 +153,26 @@ pub(crate) fn down_reference<T: Real>(r: &ReferenceSample<f64>) -> ReferenceSamp
         omega1: down(r.omega1),
         alpha1: down(r.alpha1),
     }
+}
+
+/// The force the runner's actuator applies for an output `out`, whether a limit clipped it
+/// and the sample's fault: a non-finite force (which the controllers promise never to give;
+/// the runner does not rely on it) is replaced by `last_force`, the force applied before, and
+/// flagged [`Fault::NonFiniteOutput`]; the result is then clipped to `|F1| <= limit` (N;
+/// `f64::INFINITY`: no limit). One place for the rule, shared by the runner and by a
+/// controller stepped from outside it (the Python `Controller`).
+pub fn actuate(out: &ControlOutput<f64>, last_force: f64, limit: f64) -> (f64, bool, Fault) {
+    let (mut force, mut fault) = (out.force, out.fault);
+    if !force.is_finite() {
+        force = last_force;
+        fault = Fault::NonFiniteOutput;
+    }
+    let mut saturated = out.saturated;
+    if force.abs() > limit {
+        force = force.clamp(-limit, limit);
+        saturated = true;
+    }
+    (force, saturated, fault)
 }
 
 /// An output of precision `T` widened to `f64`.

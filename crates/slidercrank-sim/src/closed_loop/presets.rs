@@ -25,7 +25,7 @@ use slidercrank_control::smc::{Smc, SmcConfig};
 use slidercrank_control::srwnn::{SrwnnConfig, Weights};
 use slidercrank_control::wnn::{WaiWnn, WaiWnnConfig};
 
-use super::controller::{LoopController, NetworkOf};
+use super::controller::{Copyable, LoopController, NetworkOf};
 use super::network::{check_hybrid_network, SrwnnWeights};
 use super::schema::{self, HybridSettings, Info, SettingError, Table, WNN_NW};
 use super::{run_closed_loop_until, ClosedLoopConfig, ClosedLoopError, ClosedLoopRun};
@@ -181,7 +181,7 @@ fn getter<C>(table: Table<C>, cfg: &C, name: &str) -> Option<f64> {
     schema::find(table, name).map(|s| (s.get)(cfg))
 }
 
-fn observed<C: Controller<f64> + NetworkOf + Send + 'static>(
+fn observed<C: Controller<f64> + NetworkOf + Send + Clone + 'static>(
     observer: ObserverConfig<f64>,
     ctrl: Result<C, slidercrank_control::control::ConfigError>,
     name: &'static str,
@@ -189,7 +189,7 @@ fn observed<C: Controller<f64> + NetworkOf + Send + 'static>(
     let ctrl = ctrl.map_err(|e| ClosedLoopError::Config(name, e))?;
     let oc = ObservedController::new(observer, ctrl)
         .map_err(|e| ClosedLoopError::Config("observer", e))?;
-    Ok(Box::new(oc))
+    Ok(Box::new(Copyable(oc)))
 }
 
 /// A preset of a config type with `paper()`/`tuned()` constructors and a single table.
