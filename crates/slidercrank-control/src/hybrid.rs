@@ -753,7 +753,7 @@ impl<T: Real, const NI: usize, const NW: usize> Controller<T> for Hybrid<T, NI, 
                 None => self.rejected = self.rejected.saturating_add(1),
             }
         }
-        self.smc = smc_next;
+        self.smc = smc_next.with_anti_windup(&self.smc, saturated, e4, u);
         self.last = ControlOutput {
             force,
             u_smc: parts.u,

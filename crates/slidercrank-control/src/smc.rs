@@ -3,9 +3,23 @@
 //! Errors and sliding variable (eqs. 39–41, with the paper's `Phi` written `lambda`):
 //!
 //! ```text
-//! e4  = a_d - a,   de4 = da_d - qd4,   s4 = de4 + lambda e4
+//! e4  = a_d - a,   de4 = da_d - qd4,   s4 = de4 + lambda e4 + z
 //! U_smc = ka sw(sigma) + kb s4,   sigma = s4 (usual law) or ds4 (paper-literal eq. 36)
 //! ```
+//!
+//! `z` is the integral term of the surface (a departure from the paper, off by default:
+//! `lambda_i = 0` gives the paper's `s4 = de4 + lambda e4` exactly). With `lambda_i > 0`
+//! (1/s^2) it is the clamped running sum
+//!
+//! ```text
+//! z_k = clip(z_{k-1} + lambda_i e4_k dt, -z_max, z_max),   z_max = integral_limit
+//! ```
+//!
+//! with conditional integration as anti-windup: while the force is clipped by the limit and
+//! the error pushes it further the same way (`e4 u > 0`), `z` keeps its previous value.
+//! On the surface `s4 = 0` the error obeys `dde4 + lambda de4 + lambda_i e4 = 0`, so a
+//! constant disturbance force leaves no steady-state error (without `z` it leaves
+//! `e4 = d / (kb lambda)`).
 //!
 //! Sign: a positive slider force accelerates the slider (`d a''/d F1 = a'(theta)^2 / J >= 0`
 //! in the reduced dynamics), so it makes `ds4 = dde4 + lambda de4` more negative: positive
@@ -73,9 +87,17 @@ pub struct SmcConfig<T> {
     /// Time constant of the low-pass filter on the backward difference of `s4`, s; `>= 0`
     /// (0: unfiltered). Only used by [`SlidingLaw::PaperLiteral`].
     pub ds4_filter: T,
+    /// Integral gain of the surface `s4 = de4 + lambda e4 + z`, `z = clip(lambda_i int e4)`,
+    /// 1/s^2; `>= 0` (0: no integral term, the paper's surface).
+    pub lambda_i: T,
+    /// Bound of the integral term `|z| <= integral_limit`, m/s; `> 0` (`inf`: unbounded).
+    pub integral_limit: T,
     /// Actuator force limit.
     pub force_limit: ForceLimit<T>,
 }
+
+/// Default bound of the surface's integral term, m/s (40 N at `kb = 400 N s/m`).
+pub const DEFAULT_INTEGRAL_LIMIT: f64 = 0.1;
 
 impl<T: Real> SmcConfig<T> {
     /// Eq. (36) as printed: `ka = kb = 0.01`, sign of `ds4`, no force limit.
@@ -96,6 +118,8 @@ impl<T: Real> SmcConfig<T> {
             law: SlidingLaw::PaperLiteral,
             switching: Switching::Sign,
             ds4_filter: c(5e-3),
+            lambda_i: T::zero(),
+            integral_limit: c(DEFAULT_INTEGRAL_LIMIT),
             force_limit: ForceLimit::none(),
         }
     }
@@ -117,6 +141,8 @@ impl<T: Real> SmcConfig<T> {
                 boundary_layer: c(0.02),
             },
             ds4_filter: c(5e-3),
+            lambda_i: T::zero(),
+            integral_limit: c(DEFAULT_INTEGRAL_LIMIT),
             force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
         }
     }
@@ -127,6 +153,11 @@ impl<T: Real> SmcConfig<T> {
         check_non_negative(self.ka, "ka")?;
         check_non_negative(self.kb, "kb")?;
         check_non_negative(self.ds4_filter, "ds4_filter")?;
+        check_non_negative(self.lambda_i, "lambda_i")?;
+        // `inf` is allowed (no bound); NaN and values <= 0 are not.
+        if !gt(self.integral_limit, T::zero()) {
+            return Err(ConfigError::NotPositive("integral_limit"));
+        }
         self.switching.validate("boundary_layer")?;
         if !gt(self.force_limit.max(), T::zero()) {
             return Err(ConfigError::NotPositive("force_limit"));
@@ -143,7 +174,23 @@ impl<T: Real> SmcConfig<T> {
         de4: T,
         dt: T,
     ) -> (SmcParts<T>, SmcState<T>) {
-        let s4 = de4 + self.lambda * e4;
+        // The integral term only exists with lambda_i > 0, so that lambda_i = 0 computes the
+        // paper's surface exactly (no `+ 0`).
+        let (s4, z) = if gt(self.lambda_i, T::zero()) {
+            let lim = self.integral_limit;
+            let z = state.z + self.lambda_i * e4 * dt;
+            // The clip by comparisons (`max`/`min` are calls on a Cortex-M).
+            let z = if z > lim {
+                lim
+            } else if z < -lim {
+                -lim
+            } else {
+                z
+            };
+            (de4 + self.lambda * e4 + z, z)
+        } else {
+            (de4 + self.lambda * e4, T::zero())
+        };
         // Backward difference, low-pass filtered; zero on the first sample after reset.
         let ds4 = if state.primed {
             let raw = (s4 - state.s4_prev) / dt;
@@ -168,6 +215,7 @@ impl<T: Real> SmcConfig<T> {
             SmcState {
                 s4_prev: s4,
                 ds4,
+                z,
                 primed: true,
             },
         )
@@ -187,6 +235,8 @@ pub struct SmcState<T> {
     pub s4_prev: T,
     /// Filtered estimate of `ds4`.
     pub ds4: T,
+    /// Integral term of the surface, m/s (0 without one).
+    pub z: T,
     /// Whether `s4_prev` is valid (false after reset).
     pub primed: bool,
 }
@@ -197,7 +247,19 @@ impl<T: Real> SmcState<T> {
         SmcState {
             s4_prev: T::zero(),
             ds4: T::zero(),
+            z: T::zero(),
             primed: false,
+        }
+    }
+
+    /// Anti-windup by conditional integration: `self` (the state after a sample) with the
+    /// integral term of `prev` (the state before it) when the force was clipped and the
+    /// error `e4` pushed the law's output `u` further out (`e4 u > 0`).
+    pub fn with_anti_windup(self, prev: &SmcState<T>, saturated: bool, e4: T, u: T) -> Self {
+        if saturated && e4 * u > T::zero() {
+            SmcState { z: prev.z, ..self }
+        } else {
+            self
         }
     }
 }
@@ -291,7 +353,7 @@ impl<T: Real> Controller<T> for Smc<T> {
             return out;
         }
         let (force, saturated) = self.cfg.force_limit.apply(parts.u);
-        self.state = next;
+        self.state = next.with_anti_windup(&self.state, saturated, e4, parts.u);
         self.last = ControlOutput {
             force,
             u_smc: parts.u,

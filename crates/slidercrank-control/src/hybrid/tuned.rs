@@ -8,7 +8,7 @@ use crate::control::ForceLimit;
 use crate::control::TUNED_FORCE_LIMIT;
 use crate::model::SliderCrank;
 use crate::observer::Switching;
-use crate::smc::{SlidingLaw, SmcConfig};
+use crate::smc::{SlidingLaw, SmcConfig, DEFAULT_INTEGRAL_LIMIT};
 use crate::srwnn::{SrwnnConfig, Weights};
 use crate::{c, Real};
 
@@ -62,6 +62,8 @@ impl<T: Real> HybridConfig<T, TUNED_NI, TUNED_NW> {
                     boundary_layer: c(0.02),
                 },
                 ds4_filter: c(5e-3),
+                lambda_i: T::zero(),
+                integral_limit: c(DEFAULT_INTEGRAL_LIMIT),
                 force_limit: ForceLimit::new(c(TUNED_FORCE_LIMIT)).unwrap_or_default(),
             },
             model: SliderCrank::paper(),

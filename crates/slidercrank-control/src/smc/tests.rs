@@ -42,6 +42,8 @@ fn usual_law_values() {
         law: SlidingLaw::Usual,
         switching: Switching::Sign,
         ds4_filter: 0.0,
+        lambda_i: 0.0,
+        integral_limit: f64::INFINITY,
         force_limit: ForceLimit::none(),
     };
     let mut smc = Smc::new(cfg).unwrap();
@@ -135,4 +137,107 @@ fn config_errors_name_the_argument() {
     let mut cfg = SmcConfig::<f64>::tuned();
     cfg.ka = -1.0;
     assert_eq!(Smc::new(cfg).unwrap_err().argument(), Some("ka"));
+}
+
+/// A 1 kg slider `a'' = F + d` under the SMC for 10 s at 1 kHz (semi-implicit Euler), held
+/// at `a_d = 0.3 m` against a constant disturbance force `d`; returns the final error and
+/// the largest |force|.
+fn hold_against<T: Real + Default>(cfg: SmcConfig<T>, d: T) -> (T, T) {
+    let mut smc = Smc::new(cfg).unwrap();
+    let dt = c::<T>(1e-3);
+    let (mut a, mut v) = (c::<T>(0.3), T::zero());
+    let mut peak = T::zero();
+    let mut e4 = T::zero();
+    for _ in 0..10_000 {
+        let m = Measurement {
+            q: Vector4::new(T::zero(), T::zero(), T::zero(), a),
+            qd: Vector4::new(T::zero(), T::zero(), T::zero(), v),
+        };
+        let r = ReferenceSample {
+            a: c(0.3),
+            ..Default::default()
+        };
+        let out = smc.update(&m, &r, dt);
+        assert_eq!(out.fault, Fault::None);
+        assert!(out.force.is_finite() && out.force.abs() <= cfg.force_limit.max());
+        if out.force.abs() > peak {
+            peak = out.force.abs();
+        }
+        e4 = out.e4;
+        v += (out.force + d) * dt;
+        a += v * dt;
+    }
+    (e4, peak)
+}
+
+#[test]
+fn integral_surface_removes_a_constant_disturbance_error() {
+    // Plain surface: s4 -> -d / (kb + ka / phi) = 5 / 400 m/s, so e4 -> s4 / lambda = 0.625 mm.
+    let plain = SmcConfig::<f64>::tuned();
+    let (e_plain, _) = hold_against(plain, -5.0);
+    assert!(
+        (e_plain - 0.625e-3).abs() < 1e-5,
+        "plain surface: e4 = {e_plain}"
+    );
+    // With the integral term the error goes to zero (the force settles at 5 N).
+    let integral = SmcConfig {
+        lambda_i: 100.0,
+        ..plain
+    };
+    let (e_int, peak) = hold_against(integral, -5.0);
+    assert!(e_int.abs() < 1e-7, "integral surface: e4 = {e_int}");
+    assert!(peak < 10.0, "peak force {peak}");
+    // The same in f32.
+    let (e32, _) = hold_against(
+        SmcConfig {
+            lambda_i: 100.0,
+            ..SmcConfig::<f32>::tuned()
+        },
+        -5.0,
+    );
+    assert!(e32.abs() < 1e-5, "f32: e4 = {e32}");
+}
+
+#[test]
+fn integral_term_is_bounded_and_does_not_wind_up() {
+    // A disturbance the 40 N actuator cannot hold: the force saturates, and the integral term
+    // stays within its bound (the clip) and does not grow while saturated (conditional
+    // integration), so it is at most what the unsaturated samples put into it.
+    let cfg = SmcConfig {
+        lambda_i: 100.0,
+        integral_limit: 0.05,
+        ..SmcConfig::<f64>::tuned()
+    };
+    let mut smc = Smc::new(cfg).unwrap();
+    let mut grew_while_saturated = false;
+    for k in 0..2000 {
+        let a = 0.3 - 1e-4 * f64::from(k);
+        let before = smc.state().z;
+        let out = smc.update(&meas(a, -0.1), &refs(0.3, 0.0), 1e-3);
+        let z = smc.state().z;
+        assert!(z.abs() <= 0.05 && out.force.abs() <= 40.0);
+        if out.saturated && z > before {
+            grew_while_saturated = true;
+        }
+    }
+    assert!(!grew_while_saturated);
+    // lambda_i = 0: no integral state at all.
+    let mut smc = Smc::new(SmcConfig::<f64>::tuned()).unwrap();
+    smc.update(&meas(0.2, 0.0), &refs(0.3, 0.0), 1e-3);
+    assert_eq!(smc.state().z, 0.0);
+    // A bad bound is named.
+    let mut bad = cfg;
+    bad.integral_limit = 0.0;
+    assert_eq!(
+        Smc::new(bad).unwrap_err().argument(),
+        Some("integral_limit")
+    );
+    bad.integral_limit = f64::NAN;
+    assert_eq!(
+        Smc::new(bad).unwrap_err().argument(),
+        Some("integral_limit")
+    );
+    bad.integral_limit = f64::INFINITY;
+    bad.lambda_i = -1.0;
+    assert_eq!(Smc::new(bad).unwrap_err().argument(), Some("lambda_i"));
 }

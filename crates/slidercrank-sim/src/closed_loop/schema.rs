@@ -299,6 +299,28 @@ pub const SMC: Table<SmcConfig<f64>> = &[
         "time constant of the filter on the derivative of s4 (0: none)",
         |c| c.ds4_filter
     ),
+    float!(
+        "lambda_i",
+        "1/s^2",
+        NonNegative,
+        None,
+        "integral gain of the sliding surface s4 = de4 + lambda e4 + z, z = lambda_i int e4 \
+         clipped to +-integral_limit and held while the force is clipped (0: the paper's \
+         surface, no integral)",
+        |c| c.lambda_i
+    ),
+    Setting {
+        info: info(
+            "integral_limit",
+            "m/s",
+            SettingType::Float,
+            Range::NonNegative,
+            None,
+            "bound of the surface's integral term |z| (0: unbounded)",
+        ),
+        get: |c| zero_for_inf(c.integral_limit),
+        set: |c, v| c.integral_limit = inf_for_zero(v),
+    },
 ];
 
 /// The hybrid's settings besides its network: the SMC part, the adaptation law and the
