@@ -177,3 +177,17 @@ citation-check:
 	test -x $(CFF_VENV)/bin/cffconvert || { $(PYTHON) -m venv $(CFF_VENV) && \
 		$(CFF_VENV)/bin/pip install --quiet --disable-pip-version-check 'cffconvert==2.0.0'; }
 	$(CFF_VENV)/bin/cffconvert --validate -i CITATION.cff
+
+# The equal-effort study (issue 21; not in `make test`: about 20 min on the 2-core machine):
+# every controller and every ablation variant tuned with the same budget (200 trials, seed 1),
+# evaluated on the same cases; writes results/equal_effort/ (table.md, history_*.csv,
+# history.png, tuned/*.json). `make tuned-gains` then regenerates
+# crates/slidercrank-control/src/tuned_gains.rs from those tunings.
+.PHONY: equal-effort tuned-gains
+EQUAL_EFFORT_OUT ?= results/equal_effort
+equal-effort: $(EXT)
+	$(VPY) -m slidercrank.equal_effort --out $(EQUAL_EFFORT_OUT)
+
+tuned-gains:
+	$(VPY) -m slidercrank.equal_effort --out $(EQUAL_EFFORT_OUT) \
+		--write-rust crates/slidercrank-control/src/tuned_gains.rs

@@ -338,6 +338,7 @@ def tune(
     storage: str | None = None,
     study_name: str | None = None,
     scenario: Mapping[str, Any] | None = None,
+    extra_cases: Sequence[Mapping[str, Any]] | None = None,
 ) -> TuneResult:
     """Tunes a controller's settings for a set of cases with a declared criterion.
 
@@ -385,6 +386,11 @@ def tune(
         The study's name in ``storage``.
     scenario : dict, optional
         Further :func:`slidercrank.simulate` arguments of every case (e.g. ``friction``).
+    extra_cases : list of dict, optional
+        Further cases besides ``plants`` x ``references``: each a dict of
+        :func:`slidercrank.simulate` arguments (e.g. a plant with friction) over the common
+        ones (``mech``, ``noise_std``, ``force_limit``, ``t_final``, ``scenario``; the plant
+        ``mech`` and the default reference unless given).
 
     Returns
     -------
@@ -440,6 +446,17 @@ def tune(
     cases = _cases(
         mech, references, plants, noise, float(force_limit), float(t_final), scenario or {}
     )
+    if extra_cases is not None:
+        if isinstance(extra_cases, Mapping) or not isinstance(extra_cases, Sequence):
+            raise TypeError("extra_cases must be a list of dicts")
+        common = cases[0]
+        for i, extra in enumerate(extra_cases):
+            if not isinstance(extra, Mapping):
+                raise TypeError(f"extra_cases[{i}] must be a dict, got {type(extra).__name__}")
+            case = {k: v for k, v in common.items() if k != "reference"}
+            case["plant"] = common["nominal"]
+            case.update(extra)
+            cases.append(case)
     # Every case checked once before the study starts (errors name the argument).
     _specs([{"controller": base, "seed": int(seed), **c} for c in cases])
 
