@@ -34,6 +34,9 @@ pub mod pil;
 pub mod reference;
 pub mod smc;
 pub mod srwnn;
+pub mod tuned_gains;
+#[cfg(test)]
+mod tuned_gains_tests;
 pub mod wnn;
 
 /// The nalgebra types of this crate's public API, re-exported so that a user needs no
