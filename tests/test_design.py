@@ -7,6 +7,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import slidercrank as sc
@@ -14,6 +15,9 @@ from slidercrank.cli import main
 from slidercrank.design import load_mechanism_file
 
 pytest.importorskip("optuna")
+
+#: The C ABI's crate (its header, and the design fixture of its checks).
+FFI = Path(__file__).resolve().parents[1] / "crates" / "slidercrank-ffi"
 
 TINY = """\
 [mechanism]
@@ -66,19 +70,35 @@ def test_a_tiny_design_writes_every_file_and_is_reproducible(tmp_path: Path) -> 
     assert all(len(r.study.trials) == 2 for r in a.tuning.values())
     rs = (tmp_path / "a" / "design.rs").read_text()
     assert "pub const DESIGN_WEIGHTS_INPUTS" in rs and "pub const HYBRID_KB: f32" in rs
-    # The header's feature codes are the blob's (the control crate's Feature::code).
+    assert "pub fn design_config() -> Result<(slidercrank_control::hybrid::HybridConfig" in rs
+    # The header initializes the C ABI's ScDesign; its feature codes are the blob's (the
+    # control crate's Feature::code), its gain the tuned one.
     h_text = (tmp_path / "a" / "design.h").read_text()
-    line = next(ln for ln in h_text.splitlines() if "SC_DESIGN_INPUT_FEATURES" in ln)
+    assert "static const ScDesign SC_DESIGN = {" in h_text
+    line = next(ln for ln in h_text.splitlines() if ".input_features = " in ln)
     codes = [int(v) for v in line.split("{")[1].split("}")[0].split(",")]
     assert codes == list((tmp_path / "a" / "network_f64.srwnn").read_bytes()[-9:-4])
+    kb = next(ln for ln in h_text.splitlines() if ".kb_n_s_m = " in ln)
+    assert np.float32(kb.split("= ")[1].rstrip("f,")) == np.float32(a.tuning["hybrid"].config.kb)
     cc = shutil.which("cc")
     if cc is not None:
         h = tmp_path / "a" / "design.h"
         c = tmp_path / "use.c"
-        c.write_text('#include "design.h"\nfloat f(void) { return SC_DESIGN_WEIGHTS[0] + '
-                     "SC_DESIGN_INPUT_SCALE[4] + SC_DESIGN_HYBRID_KB; }\n")  # fmt: skip
-        subprocess.run([cc, "-std=c99", "-Wall", "-Werror", "-Wno-unused-const-variable",
-                        "-fsyntax-only", f"-I{h.parent}", str(c)], check=True)  # fmt: skip
+        c.write_text('#include "design.h"\nfloat f(void) { return SC_DESIGN.weights[0] + '
+                     "SC_DESIGN.input_scale[4] + SC_DESIGN.kb_n_s_m; }\n")  # fmt: skip
+        subprocess.run([cc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-fsyntax-only",
+                        f"-I{h.parent}", f"-I{FFI / 'include'}", str(c)], check=True)  # fmt: skip
+
+
+def test_the_c_abi_design_fixture_is_what_the_command_writes(tmp_path: Path) -> None:
+    # `make ffi` and `make firmware` run the committed fixture; it must stay what the command
+    # writes for its mechanism file (regenerate it as mech.toml says when the generator changes).
+    fixture = FFI / "tests" / "design"
+    sc.design(fixture / "mech.toml", tmp_path, progress=False, log=None)
+    for n in ("design.h", "design.rs"):
+        assert (tmp_path / n).read_text() == (fixture / n).read_text(), (
+            f"{n} differs from {fixture / n}: regenerate it (see mech.toml there)"
+        )
 
 
 @pytest.mark.parametrize(

@@ -3,7 +3,9 @@
 #   1. include/slidercrank.h is what cbindgen generates from src/lib.rs now (installs the
 #      pinned cbindgen into target/tools from crates.io if missing);
 #   2. the C example (examples/c) built with the host's gcc against the host static library
-#      prints the same hashes of every force as examples/closed_loop.rs (the Rust API);
+#      prints the same hashes of every force as examples/closed_loop.rs (the Rust API); so does
+#      examples/c/design_loop.c (a design's design.h through sc_design_init, the fixture
+#      tests/design) against examples/design_loop.rs (the same design's design.rs);
 #   3. tests/c/states.c tries forged, short, misaligned and uninitialised states and absurd
 #      arguments and checks every status, under valgrind (installed with apt-get if missing
 #      and root, as under CI; otherwise AddressSanitizer + UBSan); tests/c/absurd_reading.c
@@ -57,6 +59,17 @@ cc "${CFLAGS[@]}" -DSC_GUIDE_HOST examples/c/guide.c "$ROOT/target/release/libsl
     -lpthread -ldl -lm -o "$OUT/guide_c"
 "$OUT/guide_c" || fail "the firmware guide's C program (examples/c/guide.c) failed"
 say "the firmware guide's C program runs on the host with the expected status codes"
+# A design from C: the fixture's design.h (written by `slidercrank design`, tests/design/mech.toml
+# says how) through sc_design_init, against the same design's design.rs through the Rust API.
+cc "${CFLAGS[@]}" -DSC_DESIGN_HOST -I tests/design examples/c/design_loop.c \
+    "$ROOT/target/release/libslidercrank_ffi.a" -lpthread -ldl -lm -o "$OUT/design_loop_c"
+c_design=$("$OUT/design_loop_c" 2>"$OUT/design_loop_c.err") ||
+    fail "the C design example exited non-zero: $c_design $(cat "$OUT/design_loop_c.err")"
+rust_design=$(cargo run --release --quiet -p slidercrank-ffi --example design_loop)
+[[ "$c_design" == "$rust_design" ]] || fail "the designed controller from design.h (C ABI) differs from design.rs (Rust API):
+C:    $c_design
+Rust: $rust_design"
+say "a design's controller from design.h (sc_design_init) equals design.rs's with the Rust API bit for bit (2000 samples, forces and statuses, ${c_design##* }; $(sed 's/^design: //' "$OUT/design_loop_c.err"))"
 
 # --- 3. Malformed states under valgrind -----------------------------------------------------
 lib=$ROOT/target/release/libslidercrank_ffi.a

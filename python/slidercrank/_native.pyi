@@ -279,6 +279,13 @@ def closed_loop_check(
 ) -> None: ...
 def closed_loop_parse(scenario_dict: dict[str, Any]) -> None: ...
 def closed_loop_defaults() -> dict[str, Any]: ...
+def design_config(
+    settings: Any,
+    *,
+    network: bytes,
+    nominal: SliderCrank,
+    force_limit: float,
+) -> dict[str, Any]: ...
 
 # ---------------------------------------------------------------------------------------------
 # batch.rs: batches of closed loops (threads, progress, Ctrl-C, per-scenario failures)

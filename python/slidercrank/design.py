@@ -9,8 +9,9 @@ references of the family and on a Monte Carlo of plant mismatch, and writes to `
 * ``network_f64.srwnn``, ``network_f32.srwnn``: the trained network's weight blobs (version 2,
   with the normalization);
 * ``design.rs``: the network (``to_rust``) and the tuned hybrid's and observer's settings as
-  Rust ``const``s;
-* ``design.h``: the same as C initializers (``static const`` arrays and scalars);
+  Rust ``const``s, and ``design_config()``: the complete f32 hybrid and observer configuration;
+* ``design.h``: the same complete configuration as ``SC_DESIGN``, an initializer of the C ABI's
+  ``ScDesign`` (``slidercrank.h``), for ``sc_design_init``;
 * ``report.md`` with figures (``*.png``): the comparison table, tracking error and force on a
   held-out reference, the Monte Carlo distribution per controller, the tuning histories;
 * ``mech.toml``: the mechanism file it was made from; ``tuned.json``: every tuned config.
@@ -233,57 +234,176 @@ def _metrics(specs: list[dict[str, Any]]) -> list[dict[str, float]]:
     return res
 
 
-def _rust_source(name: str, net: SRWNN, cfg: ControllerConfig, header: str) -> str:
+def _f32(v: float) -> str:
+    """The f32 value of ``v`` as the shortest decimal that reads back to it exactly (as an
+    ``f32`` in Rust and a ``float`` in C: both parse it with correct rounding)."""
+    x = np.float32(v)
+    if x != 0 and (abs(x) < 1e-4 or abs(x) >= 1e16):
+        return np.format_float_scientific(x, unique=True, trim="-")
+    return np.format_float_positional(x, unique=True, trim="0")
+
+
+def _resolved(net: SRWNN, cfg: ControllerConfig, mech: Any, force_limit: float) -> dict[str, Any]:
+    """Every field of the tuned hybrid and its observer, as a run configures them (Rust)."""
+    full: dict[str, Any] = _native.design_config(
+        cfg.overrides(), network=net.to_bytes("f64"), nominal=mech, force_limit=force_limit
+    )
+    return full
+
+
+def _rust_source(name: str, net: SRWNN, cfg: ControllerConfig, header: str,
+                 full: dict[str, Any]) -> str:  # fmt: skip
     lines = [header, "", net.to_rust("DESIGN_WEIGHTS", "f32"), ""]
     lines.append("/// The designed hybrid's tuned settings (schema names, SI units).")
     for k, v in sorted(cfg.settings().items()):
-        lines.append(f"pub const HYBRID_{k.upper()}: f32 = {float(v)!r}_f32;")
+        lines.append(f"pub const HYBRID_{k.upper()}: f32 = {_f32(float(v))}_f32;")
     for k, v in sorted(cfg.observer.items()):
-        lines.append(f"pub const OBSERVER_{k.upper()}: f32 = {float(v)!r}_f32;")
+        lines.append(f"pub const OBSERVER_{k.upper()}: f32 = {_f32(float(v))}_f32;")
+
+    def r(key: str) -> str:
+        v = float(full[key])
+        return "f32::INFINITY" if math.isinf(v) else f"{_f32(v)}_f32"
+
+    def r4(key: str) -> str:
+        return "[" + ", ".join(f"{_f32(v)}_f32" for v in full[key]) + "]"
+
+    def sw(key: str) -> str:
+        v = float(full[key])
+        if v == 0:
+            return "sc::observer::Switching::Sign"
+        return f"sc::observer::Switching::Saturation {{ boundary_layer: {_f32(v)}_f32 }}"
+
+    def b(key: str) -> str:
+        return "true" if full[key] else "false"
+
+    mp = ", ".join(f"{k}: {_f32(v)}_f32" for k, v in full["mechanism"].items())
+    limit = ("sc::control::ForceLimit::none()" if math.isinf(full["force_limit"]) else
+             f"sc::control::ForceLimit::new({r('force_limit')})"
+             '.ok_or(sc::control::ConfigError::NotPositive("force_limit"))?')  # fmt: skip
+    law = "PaperLiteral" if full["paper_literal"] else "Usual"
+    grad = "Exact" if full["exact_gradient"] else "Truncated"
+    term = ("Constrained", "Unconstrained", "None")[int(full["observer_model_term"])]
+    proj = "Tangent" if full["observer_project"] else "None"
+    lines += [
+        "",
+        "/// The complete designed configuration, in `f32`: the hybrid (its network, gains,",
+        "/// adaptation law and force limit) and its observer, both on the design's nominal",
+        "/// mechanism; the same values as `design.h`'s `SC_DESIGN`. Build the controller with",
+        "/// `ObservedController::new(observer, Hybrid::new(hybrid)?)`.",
+        "pub fn design_config() -> Result<(slidercrank_control::hybrid::HybridConfig<f32, "
+        f"{net.n_inputs}, {net.n_wavelons}>, slidercrank_control::observer::ObserverConfig<f32>), "
+        "slidercrank_control::control::ConfigError> {",
+        "    use slidercrank_control as sc;",
+        f"    let model = sc::model::SliderCrank::new(sc::model::Params {{ {mp} }})",
+        "        .map_err(sc::control::ConfigError::Model)?;",
+        "    let hybrid = sc::hybrid::HybridConfig {",
+        f"        smc: sc::smc::SmcConfig {{ lambda: {r('lambda')}, ka: {r('ka')}, kb: {r('kb')}, "
+        f"law: sc::smc::SlidingLaw::{law}, switching: {sw('boundary_layer')}, "
+        f"ds4_filter: {r('ds4_filter')}, force_limit: {limit} }},",
+        "        model,",
+        "        weights: DESIGN_WEIGHTS,",
+        "        net: DESIGN_WEIGHTS_CONFIG,",
+        "        inputs: DESIGN_WEIGHTS_INPUTS,",
+        f"        output_scale: {r('output_scale')},",
+        f"        adaptation: sc::hybrid::Adaptation {{ enabled: {b('adapt')}, "
+        f"rates: sc::srwnn::PerGroup {{ a: {r('rate_a')}, m: {r('rate_m')}, d: {r('rate_d')}, "
+        f"theta: {r('rate_theta')}, w: {r('rate_w')} }}, "
+        f"gradient: sc::srwnn::GradientMode::{grad}, sigma: {r('sigma')}, radius: {r('radius')}, "
+        f"s4_dead_zone: {r('dead_zone')}, s4_limit: {r('s4_limit')}, normalize: {b('normalize')}, "
+        f"freeze_when_saturated: {b('freeze_when_saturated')}, "
+        f"freeze_delay: {r('freeze_delay')}, s4_filter: {r('s4_filter')}, "
+        f"e_modification: {r('e_modification')}, "
+        f"authority_weighting: {b('authority_weighting')} }},",
+        "    };",
+        "    let observer = sc::observer::ObserverConfig {",
+        "        model,",
+        f"        k0: {r4('observer_k0')},",
+        f"        k1: {r4('observer_k1')},",
+        f"        lp: {r4('observer_lp')},",
+        f"        switching: {sw('observer_boundary_layer')},",
+        f"        model_term: sc::observer::ModelTerm::{term},",
+        f"        projection: sc::observer::VelocityProjection::{proj},",
+        f"        ki: {r4('observer_ki')},",
+        f"        gate: sc::observer::Gate {{ enabled: {b('gate')}, closure: {r('gate_closure')}, "
+        f"innovation_theta: {r('gate_theta')}, innovation_a: {r('gate_a')}, "
+        f"reacquire_after: {r('gate_reacquire')}, arm_after: {r('gate_arm')} }},",
+        "    };",
+        "    Ok((hybrid, observer))",
+        "}",
+    ]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
-def _c_header(net: SRWNN, cfg: ControllerConfig, force_limit: float, header: str) -> str:
-    w = np.asarray(net.weights, dtype=np.float32)
-    spec = net.input_spec or {}
+def _c_header(net: SRWNN, header: str, full: dict[str, Any]) -> str:
+    """``design.h``: ``SC_DESIGN``, an ``ScDesign`` of the C ABI (``slidercrank.h``)."""
+
+    def c(v: float) -> str:
+        return "INFINITY" if math.isinf(v) else f"{_f32(v)}f"
 
     def arr(v: Any) -> str:
-        return ", ".join(f"{float(np.float32(x))!r}f" for x in v)
+        return "{" + ", ".join(c(x) for x in v) + "}"
 
+    ints = {"paper_literal", "adapt", "exact_gradient", "normalize", "freeze_when_saturated",
+            "authority_weighting", "observer_model_term", "observer_project", "gate"}  # fmt: skip
+    # (C field, resolved key), in the order of the struct.
+    fields = [
+        ("m1_kg", "m1"), ("m2_kg", "m2"), ("m3_kg", "m3"), ("l1_m", "l1"), ("l2_m", "l2"),
+        ("lc1_m", "lc1"), ("lc2_m", "lc2"), ("izz1_kg_m2", "izz1"), ("izz2_kg_m2", "izz2"),
+        ("izz3_kg_m2", "izz3"), ("gravity_m_s2", "gravity"),
+        ("lambda_1_s", "lambda"), ("ka_n", "ka"), ("kb_n_s_m", "kb"),
+        ("boundary_layer_m_s", "boundary_layer"), ("paper_literal", "paper_literal"),
+        ("ds4_filter_s", "ds4_filter"), ("force_limit_n", "force_limit"), ("weights", "weights"),
+        ("d_min", "d_min"), ("sensitivity_limit", "sensitivity_limit"),
+        ("input_features", "input_features"), ("input_offset", "input_offset"),
+        ("input_scale", "input_scale"), ("output_scale_n", "output_scale"), ("adapt", "adapt"),
+        ("rate_a", "rate_a"), ("rate_m", "rate_m"), ("rate_d", "rate_d"),
+        ("rate_theta", "rate_theta"), ("rate_w", "rate_w"), ("exact_gradient", "exact_gradient"),
+        ("sigma_1_s", "sigma"), ("radius", "radius"), ("dead_zone_m_s", "dead_zone"),
+        ("s4_limit_m_s", "s4_limit"), ("normalize", "normalize"),
+        ("freeze_when_saturated", "freeze_when_saturated"), ("freeze_delay_s", "freeze_delay"),
+        ("s4_filter_s", "s4_filter"), ("e_modification_1_m", "e_modification"),
+        ("authority_weighting", "authority_weighting"), ("observer_k0", "observer_k0"),
+        ("observer_k1", "observer_k1"), ("observer_lp", "observer_lp"),
+        ("observer_ki", "observer_ki"), ("observer_boundary_layer", "observer_boundary_layer"),
+        ("observer_model_term", "observer_model_term"), ("observer_project", "observer_project"),
+        ("gate", "gate"), ("gate_closure_m", "gate_closure"), ("gate_theta_rad", "gate_theta"),
+        ("gate_a_m", "gate_a"), ("gate_reacquire_s", "gate_reacquire"), ("gate_arm_s", "gate_arm"),
+    ]  # fmt: skip
+    values = {**full, **full["mechanism"]}
+    body = [
+        "    .version = SC_DESIGN_VERSION,",
+        f"    .n_inputs = {net.n_inputs},",
+        f"    .n_wavelons = {net.n_wavelons},",
+    ]
+    for field, key in fields:
+        v = values[key]
+        if key == "input_features":
+            text = "{" + ", ".join(str(int(x)) for x in v) + "}"
+        elif key in ints:
+            text = str(int(v))
+        elif isinstance(v, list):
+            text = arr(v)
+        else:
+            text = c(float(v))
+        body.append(f"    .{field} = {text},")
     lines = [
-        "/* " + header.replace("//! ", "").replace("\n", "\n * ") + " */",
+        "/* " + header.replace("// ", "").replace("\n", "\n * ") + " */",
         "#ifndef SLIDERCRANK_DESIGN_H",
         "#define SLIDERCRANK_DESIGN_H",
         "",
-        f"#define SC_DESIGN_N_INPUTS {net.n_inputs}",
-        f"#define SC_DESIGN_N_WAVELONS {net.n_wavelons}",
-        f"#define SC_DESIGN_N_WEIGHTS {net.n_weights}",
+        "#include <math.h>",
+        '#include "slidercrank.h"',
         "",
-        "/* Flat weights [a_k, m_jk, d_jk, theta_jk, w_j], j major (f32). */",
-        f"static const float SC_DESIGN_WEIGHTS[SC_DESIGN_N_WEIGHTS] = {{{arr(w)}}};",
-        f"static const float SC_DESIGN_D_MIN = {float(np.float32(net.d_min))!r}f;",
-        "/* Input x_i = (feature_i - offset_i) * scale_i; feature codes as Feature::code. */",
-        "static const unsigned char SC_DESIGN_INPUT_FEATURES[SC_DESIGN_N_INPUTS] = {"
-        + ", ".join(str(_FEATURES.index(f))
-                    for f in spec.get("features", []))
-        + "};",
-        "static const float SC_DESIGN_INPUT_OFFSET[SC_DESIGN_N_INPUTS] = "
-        f"{{{arr(spec.get('offset', []))}}};",
-        "static const float SC_DESIGN_INPUT_SCALE[SC_DESIGN_N_INPUTS] = "
-        f"{{{arr(spec.get('scale', []))}}};",
-        "static const float SC_DESIGN_OUTPUT_SCALE = "
-        f"{float(np.float32(spec.get('output_scale', 1.0)))!r}f;",
-        f"static const float SC_DESIGN_FORCE_LIMIT = {float(np.float32(force_limit))!r}f;",
-    ]  # fmt: skip
-    for k, v in sorted(cfg.settings().items()):
-        lines.append(
-            f"static const float SC_DESIGN_HYBRID_{k.upper()} = {float(np.float32(v))!r}f;"
-        )
-    for k, v in sorted(cfg.observer.items()):
-        lines.append(
-            f"static const float SC_DESIGN_OBSERVER_{k.upper()} = {float(np.float32(v))!r}f;"
-        )
-    lines += ["", "#endif /* SLIDERCRANK_DESIGN_H */", ""]
+        "/* The designed observer + hybrid controller (f32): sc_design_init(state, size,",
+        " * &SC_DESIGN). Flat weights [a_k, m_jk, d_jk, theta_jk, w_j], j major; input",
+        " * x_i = (feature_i - offset_i) * scale_i, feature codes as the weight blob's. */",
+        "static const ScDesign SC_DESIGN = {",
+        *body,
+        "};",
+        "",
+        "#endif /* SLIDERCRANK_DESIGN_H */",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -409,16 +529,16 @@ def design(
     (out / "network_f32.srwnn").write_bytes(net.to_bytes("f32"))
     shutil.copyfile(mech_file, out / "mech.toml")
     header = (
-        f"//! Designed by `slidercrank design` (seed {seed}, {n_trials} trials per controller)\n"
-        f"//! for the mechanism of mech.toml; generated, do not edit."
+        f"// Designed by `slidercrank design` (seed {seed}, {n_trials} trials per controller)\n"
+        f"// for the mechanism of mech.toml; generated, do not edit."
     )
     if "hybrid" in tuning:
+        hc = tuning["hybrid"].config
+        full = _resolved(net, hc, mech, flim)
         (out / "design.rs").write_text(
-            _rust_source("design", net, tuning["hybrid"].config, header), encoding="utf-8"
+            _rust_source("design", net, hc, header, full), encoding="utf-8"
         )
-        (out / "design.h").write_text(
-            _c_header(net, tuning["hybrid"].config, flim, header), encoding="utf-8"
-        )
+        (out / "design.h").write_text(_c_header(net, header, full), encoding="utf-8")
     tuned = {
         n: {"settings": r.config.settings(), "observer": r.config.observer, "value": r.value,
             "feasible": r.feasible}

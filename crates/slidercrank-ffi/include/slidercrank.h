@@ -65,6 +65,37 @@
 #define SC_T_MAX_S 1e12
 
 /*
+ Layout version of [`ScDesign`]: a design whose `version` differs is refused with
+ `SC_STATUS_DESIGN_UNSUPPORTED`.
+ */
+#define SC_DESIGN_VERSION 1
+
+/*
+ Network inputs of a design (the tuned hybrid's size, the one `slidercrank design` trains).
+ */
+#define SC_DESIGN_N_INPUTS 5
+
+/*
+ Product nodes of a design's network.
+ */
+#define SC_DESIGN_N_WAVELONS 8
+
+/*
+ Weights of a design's network: `NI + 3 NI NW + NW`.
+ */
+#define SC_DESIGN_N_WEIGHTS 133
+
+/*
+ Bytes of state a designed controller needs (at least; the same on every target).
+ */
+#define SC_DESIGN_STATE_SIZE 8192
+
+/*
+ Alignment, bytes, of a designed controller's state.
+ */
+#define SC_DESIGN_STATE_ALIGN 8
+
+/*
  Status of every call. Non-zero values other than the two faults mean nothing was done.
  */
 typedef enum {
@@ -122,6 +153,22 @@ typedef enum {
    computed from the observer's prediction.
    */
   SC_STATUS_FAULT_MEASUREMENT_REJECTED = 11,
+  /*
+   An [`ScDesign`] of another `version` ([`SC_DESIGN_VERSION`]) or network size than
+   [`SC_DESIGN_N_INPUTS`] x [`SC_DESIGN_N_WAVELONS`].
+   */
+  SC_STATUS_DESIGN_UNSUPPORTED = 12,
+  /*
+   An [`ScDesign`] code (input feature, observer model term) or switch (a `u8` that must
+   be 0 or 1) is out of range.
+   */
+  SC_STATUS_DESIGN_INVALID_CODE = 13,
+  /*
+   An [`ScDesign`] value is refused by the control crate's constructors: not finite, out
+   of its range (a gain, a boundary layer, a limit, a weight), or a mechanism that does
+   not assemble.
+   */
+  SC_STATUS_DESIGN_INVALID_VALUE = 14,
 } ScStatus;
 
 /*
@@ -196,6 +243,250 @@ typedef struct {
    */
   uint8_t saturated;
 } ScOutput;
+
+/*
+ A designed observer + hybrid controller as plain numbers (`f32`, SI units; switches and
+ codes as bytes). `slidercrank design` writes one into `design.h` (`SC_DESIGN`). The fields
+ are those of the control crate's `HybridConfig` and `ObserverConfig`, named by their
+ schema names where they have one (`docs/design.md`); the same nominal mechanism serves the
+ controller and the observer.
+ */
+typedef struct {
+  /*
+   [`SC_DESIGN_VERSION`].
+   */
+  uint32_t version;
+  /*
+   Network inputs: [`SC_DESIGN_N_INPUTS`] (other sizes: `SC_STATUS_DESIGN_UNSUPPORTED`).
+   */
+  uint32_t n_inputs;
+  /*
+   Network product nodes: [`SC_DESIGN_N_WAVELONS`].
+   */
+  uint32_t n_wavelons;
+  /*
+   Nominal mechanism: crank, rod, slider masses, kg.
+   */
+  float m1_kg;
+  /*
+   See `m1_kg`.
+   */
+  float m2_kg;
+  /*
+   See `m1_kg`.
+   */
+  float m3_kg;
+  /*
+   Crank length, m.
+   */
+  float l1_m;
+  /*
+   Rod length, m.
+   */
+  float l2_m;
+  /*
+   Crank pivot to the crank's centre of mass, m.
+   */
+  float lc1_m;
+  /*
+   Crank pin to the rod's centre of mass, m.
+   */
+  float lc2_m;
+  /*
+   Moments of inertia about the centres of mass, kg m^2.
+   */
+  float izz1_kg_m2;
+  /*
+   See `izz1_kg_m2`.
+   */
+  float izz2_kg_m2;
+  /*
+   See `izz1_kg_m2`.
+   */
+  float izz3_kg_m2;
+  /*
+   In-plane gravity along -y, m/s^2.
+   */
+  float gravity_m_s2;
+  /*
+   Sliding surface slope `lambda`, 1/s; `> 0`.
+   */
+  float lambda_1_s;
+  /*
+   Switching gain `ka`, N; `>= 0`.
+   */
+  float ka_n;
+  /*
+   Linear gain `kb`, N s/m; `>= 0`.
+   */
+  float kb_n_s_m;
+  /*
+   Boundary layer of the switching function, m/s (0: sign function).
+   */
+  float boundary_layer_m_s;
+  /*
+   1: the paper-literal sliding law (eq. 36 as printed), 0: the usual one.
+   */
+  uint8_t paper_literal;
+  /*
+   Filter time constant on `ds4` (paper-literal law), s; `>= 0`.
+   */
+  float ds4_filter_s;
+  /*
+   Actuator force limit, N; `> 0`, `INFINITY` for none.
+   */
+  float force_limit_n;
+  /*
+   Offline network weights, flat `[a_k, m_jk, d_jk, theta_jk, w_j]`, j major (the weight
+   blob's order).
+   */
+  float weights[SC_DESIGN_N_WEIGHTS];
+  /*
+   Dilation guard `d_min`; `> 0`.
+   */
+  float d_min;
+  /*
+   Bound on the recurrent sensitivities; `> 0`.
+   */
+  float sensitivity_limit;
+  /*
+   Feature code of each input (the blob's and Python's: 0 e4, 1 de4, 2 s4, 3 ref_pos,
+   4 ref_vel, 5 ref_acc, ... 13 slider_vel).
+   */
+  uint8_t input_features[SC_DESIGN_N_INPUTS];
+  /*
+   `x_i = (feature_i - offset_i) * scale_i`.
+   */
+  float input_offset[SC_DESIGN_N_INPUTS];
+  /*
+   See `input_offset`; finite, non-zero.
+   */
+  float input_scale[SC_DESIGN_N_INPUTS];
+  /*
+   Force per unit of network output, N.
+   */
+  float output_scale_n;
+  /*
+   1: online adaptation of the weights.
+   */
+  uint8_t adapt;
+  /*
+   Adaptation rates of the groups a, m, d, theta, w; `>= 0`.
+   */
+  float rate_a;
+  /*
+   See `rate_a`.
+   */
+  float rate_m;
+  /*
+   See `rate_a`.
+   */
+  float rate_d;
+  /*
+   See `rate_a`.
+   */
+  float rate_theta;
+  /*
+   See `rate_a`.
+   */
+  float rate_w;
+  /*
+   1: exact (RTRL) gradient, 0: truncated.
+   */
+  uint8_t exact_gradient;
+  /*
+   Leak towards the offline weights, 1/s; `>= 0`.
+   */
+  float sigma_1_s;
+  /*
+   Projection radius around the offline weights; `> 0`, `INFINITY` for none.
+   */
+  float radius;
+  /*
+   No adaptation while `|s4|` is at most this, m/s; `>= 0`.
+   */
+  float dead_zone_m_s;
+  /*
+   The adaptation sees `s4` clipped to this, m/s; `> 0`, `INFINITY` for no clip.
+   */
+  float s4_limit_m_s;
+  /*
+   1: normalized-gradient steps.
+   */
+  uint8_t normalize;
+  /*
+   1: no adaptation while the force is clipped (after `freeze_delay_s`).
+   */
+  uint8_t freeze_when_saturated;
+  /*
+   See `freeze_when_saturated`, s; `>= 0`.
+   */
+  float freeze_delay_s;
+  /*
+   Low-pass time constant on the adaptation's `s4`, s; `>= 0`.
+   */
+  float s4_filter_s;
+  /*
+   e-modification of the leak, 1/m; `>= 0`.
+   */
+  float e_modification_1_m;
+  /*
+   1: weight the adaptation by the control authority.
+   */
+  uint8_t authority_weighting;
+  /*
+   Observer switching gains per coordinate; `>= 0`.
+   */
+  float observer_k0[4];
+  /*
+   Observer velocity-equation gains per coordinate, 1/s^2; `>= 0`.
+   */
+  float observer_k1[4];
+  /*
+   Observer position-equation gains per coordinate, 1/s; `>= 0`.
+   */
+  float observer_lp[4];
+  /*
+   Observer integral gains per coordinate, 1/s^3; `>= 0`.
+   */
+  float observer_ki[4];
+  /*
+   Observer boundary layer, rad or m (0: sign function).
+   */
+  float observer_boundary_layer;
+  /*
+   Observer model term: 0 closed chain (constrained), 1 paper (unconstrained), 2 none.
+   */
+  uint8_t observer_model_term;
+  /*
+   1: project the velocity estimate onto the constraint tangent.
+   */
+  uint8_t observer_project;
+  /*
+   1: plausibility gates on each measurement.
+   */
+  uint8_t gate;
+  /*
+   Gate: largest closure error, m.
+   */
+  float gate_closure_m;
+  /*
+   Gate: largest crank-angle innovation, rad.
+   */
+  float gate_theta_rad;
+  /*
+   Gate: largest slider innovation, m.
+   */
+  float gate_a_m;
+  /*
+   Gate: re-acquisition after, s.
+   */
+  float gate_reacquire_s;
+  /*
+   Gate: armed after a (re)start, s.
+   */
+  float gate_arm_s;
+} ScDesign;
 
 #ifdef __cplusplus
 extern "C" {
@@ -324,6 +615,51 @@ ScStatus sc_sine_reference(double t_s, ScReference *out);
  `q_out` null or four writable floats.
  */
 ScStatus sc_kinematics(float theta1_rad, float *q_out);
+
+/*
+ Checks a design without building it: `SC_STATUS_OK` if `sc_design_init` would accept it,
+ else the status it would return (`SC_STATUS_NULL_POINTER`, `SC_STATUS_DESIGN_UNSUPPORTED`,
+ `SC_STATUS_DESIGN_INVALID_CODE`, `SC_STATUS_DESIGN_INVALID_VALUE`).
+
+ # Safety
+ `design` null or a readable [`ScDesign`].
+ */
+ScStatus sc_design_check(const ScDesign *design);
+
+/*
+ Builds the designed observer + hybrid controller (f32, 5 x 8 SRWNN) of `design` in `state`
+ (at least [`SC_DESIGN_STATE_SIZE`] bytes aligned to [`SC_DESIGN_STATE_ALIGN`]); the
+ design's own `force_limit_n` applies. The state keeps the configuration: `design` may be
+ discarded after the call. Call [`sc_design_reset`] before the first step. Besides the
+ buffer statuses, a bad design returns the status [`sc_design_check`] gives, and nothing
+ is written.
+
+ # Safety
+ `state` as for `sc_hybrid_init`; `design` null or a readable [`ScDesign`].
+ */
+ScStatus sc_design_init(void *state, uintptr_t state_size, const ScDesign *design);
+
+/*
+ Restarts the designed controller in `state` from the configuration it holds (as
+ `sc_hybrid_reset`).
+
+ # Safety
+ As `sc_hybrid_reset`, for a state built by [`sc_design_init`].
+ */
+ScStatus sc_design_reset(void *state, uintptr_t state_size, const float *q0, const float *qd0);
+
+/*
+ One sample of the designed controller (as `sc_hybrid_step`).
+
+ # Safety
+ As `sc_hybrid_step`, for a state built by [`sc_design_init`].
+ */
+ScStatus sc_design_step(void *state,
+                        uintptr_t state_size,
+                        const float *q,
+                        const ScReference *reference,
+                        float dt_s,
+                        ScOutput *out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -5,7 +5,7 @@
 //! state, a fixed-size, suitably aligned block of memory; `*_init` builds a controller in it,
 //! `*_reset` (re)starts it from a position, `*_step` runs one sample. Every function returns
 //! an [`ScStatus`]; none panics (the firmware check links this code into a panic-never build).
-//! Three controllers, each behind its sliding-mode observer, in `f32`:
+//! Four controllers, each behind its sliding-mode observer, in `f32`:
 //!
 //! * the hybrid SRWNN + sliding-mode controller of the paper (2 x 2 network, paper observer):
 //!   `sc_hybrid_*`, state [`SC_HYBRID_STATE_SIZE`] bytes aligned to [`SC_HYBRID_STATE_ALIGN`];
@@ -14,6 +14,10 @@
 //!   [`SC_TUNED_STATE_ALIGN`];
 //! * the sliding-mode baseline (the paper's gains and observer): `sc_smc_*`,
 //!   [`SC_SMC_STATE_SIZE`] / [`SC_SMC_STATE_ALIGN`].
+//! * a designed controller: the 5 x 8 hybrid and its observer from a configuration of plain
+//!   numbers, [`ScDesign`] (what `slidercrank design` writes into `design.h` as `SC_DESIGN`),
+//!   validated by the control crate's constructors: `sc_design_*`,
+//!   [`SC_DESIGN_STATE_SIZE`] / [`SC_DESIGN_STATE_ALIGN`].
 //!
 //! Plus the paper's sine reference ([`sc_sine_reference`], time in `f64`) and the crank-angle
 //! kinematics ([`sc_kinematics`]) so that a C program can drive a loop. The header
@@ -38,7 +42,10 @@
 //! `SC_STATUS_NOT_RESET`; a sample time not between [`SC_DT_MIN_S`] and [`SC_DT_MAX_S`] or a non-finite
 //! one is `SC_STATUS_INVALID_ARGUMENT`. Such statuses mean that nothing was done. `reset`
 //! rebuilds the whole controller from the header's record (kind and force limit), so it never
-//! reads the old controller bytes.
+//! reads the old controller bytes; a designed controller's configuration is in the state
+//! itself, so `sc_design_reset` validates the state's bytes as a step does, checks the held
+//! force limit against the header's and rebuilds through the constructors, which validate
+//! every number again.
 //!
 //! What the checks cannot see: a few private flags of the observer and the
 //! network (e.g. which of the network's two state buffers is current) and the discriminant of
@@ -70,6 +77,13 @@ use slidercrank_control::observer::{
 use slidercrank_control::reference::{ReferenceSample, SineReference};
 use slidercrank_control::smc::{SlidingLaw, Smc, SmcConfig, SmcState};
 use slidercrank_control::srwnn::GradientMode;
+
+mod design;
+pub use design::{
+    sc_design_check, sc_design_init, sc_design_reset, sc_design_step, DesignConfigs, ScDesign,
+    SC_DESIGN_N_INPUTS, SC_DESIGN_N_WAVELONS, SC_DESIGN_N_WEIGHTS, SC_DESIGN_STATE_ALIGN,
+    SC_DESIGN_STATE_SIZE, SC_DESIGN_VERSION,
+};
 
 /// Status of every call. Non-zero values other than the two faults mean nothing was done.
 #[repr(C)]
@@ -105,6 +119,16 @@ pub enum ScStatus {
     /// Step done, with a fault: the observer's gates rejected the measurement; the force was
     /// computed from the observer's prediction.
     FaultMeasurementRejected = 11,
+    /// An [`ScDesign`] of another `version` ([`SC_DESIGN_VERSION`]) or network size than
+    /// [`SC_DESIGN_N_INPUTS`] x [`SC_DESIGN_N_WAVELONS`].
+    DesignUnsupported = 12,
+    /// An [`ScDesign`] code (input feature, observer model term) or switch (a `u8` that must
+    /// be 0 or 1) is out of range.
+    DesignInvalidCode = 13,
+    /// An [`ScDesign`] value is refused by the control crate's constructors: not finite, out
+    /// of its range (a gain, a boundary layer, a limit, a weight), or a mechanism that does
+    /// not assemble.
+    DesignInvalidValue = 14,
 }
 
 /// One reference sample (what [`sc_sine_reference`] writes).
@@ -250,6 +274,17 @@ trait Kind {
     const ALIGN: usize;
 
     fn build(limit: ForceLimit<f32>) -> Option<ObservedController<f32, Self::Ctrl>>;
+
+    /// The controller `reset` starts again: by default built from the header's record (the
+    /// old controller bytes are not read).
+    ///
+    /// # Safety
+    /// `slot` passed [`check_buffer`] and `h` is its header, which passed [`header`].
+    unsafe fn rebuild(_slot: *mut Slot<Loop<Self>>, h: &Header) -> Result<Loop<Self>, ScStatus> {
+        let limit =
+            force_limit(f32::from_bits(h.force_limit_bits)).map_err(|_| ScStatus::Corrupted)?;
+        Self::build(limit).ok_or(ScStatus::Corrupted)
+    }
 
     /// Whether the controller's own discriminant bytes are valid.
     ///
@@ -645,8 +680,22 @@ fn status<T>(r: Result<T, ScStatus>) -> ScStatus {
 /// `*_init`: builds the controller, writes it and a header that asks for a reset.
 fn init<K: Kind>(state: *mut c_void, state_size: usize, limit_n: f32) -> ScStatus {
     let run = || {
-        let slot = check_buffer::<K>(state, state_size)?;
+        check_buffer::<K>(state, state_size)?;
         let ctrl = K::build(force_limit(limit_n)?).ok_or(ScStatus::InvalidArgument)?;
+        init_with::<K>(state, state_size, ctrl, limit_n)
+    };
+    status(run())
+}
+
+/// Writes a built controller and a header that records `limit_n` and asks for a reset.
+fn init_with<K: Kind>(
+    state: *mut c_void,
+    state_size: usize,
+    ctrl: Loop<K>,
+    limit_n: f32,
+) -> Result<(), ScStatus> {
+    {
+        let slot = check_buffer::<K>(state, state_size)?;
         let h = Header {
             tag: K::tag(),
             size: size_of::<Slot<Loop<K>>>() as u32,
@@ -664,8 +713,7 @@ fn init<K: Kind>(state: *mut c_void, state_size: usize, limit_n: f32) -> ScStatu
             write_header(slot, h);
         }
         Ok(())
-    };
-    status(run())
+    }
 }
 
 /// Reads four floats.
@@ -700,9 +748,8 @@ unsafe fn reset<K: Kind>(
         let mut h = unsafe { header::<K>(slot) }?;
         // SAFETY: the caller's guarantees on `q0`, `qd0` are those `vec4` needs.
         let (q0, qd0) = unsafe { (vec4(q0)?, vec4(qd0)?) };
-        let limit =
-            force_limit(f32::from_bits(h.force_limit_bits)).map_err(|_| ScStatus::Corrupted)?;
-        let mut ctrl = K::build(limit).ok_or(ScStatus::Corrupted)?;
+        // SAFETY: `slot` passed `check_buffer` and `h` is its header, which passed `header`.
+        let mut ctrl = unsafe { K::rebuild(slot, &h) }?;
         ctrl.reset(&q0, &qd0)
             .map_err(|_| ScStatus::InvalidArgument)?;
         h.flags = FLAG_RESET;

@@ -327,7 +327,10 @@ fn setting_value(key: &str, s: &Info, v: &Bound<'_, PyAny>) -> Result<f64> {
 /// Reads a dict of settings of `kind` (observer ones prefixed `observer.`) against the schema:
 /// an unknown name is a ValueError listing the valid ones, a wrong type a TypeError and a value
 /// out of range a ValueError, each naming the setting as spelled.
-fn parse_overrides(kind: ControllerKind, o: &Bound<'_, PyAny>) -> Result<Vec<(String, f64)>> {
+pub(crate) fn parse_overrides(
+    kind: ControllerKind,
+    o: &Bound<'_, PyAny>,
+) -> Result<Vec<(String, f64)>> {
     let o = o
         .cast::<PyDict>()
         .map_err(|_| Error::type_("overrides", "must be a dict of name: value"))?;
@@ -361,7 +364,7 @@ fn parse_overrides(kind: ControllerKind, o: &Bound<'_, PyAny>) -> Result<Vec<(St
 
 /// Reads the hybrid's network (the bytes of `SRWNN.to_bytes`) and checks it against the
 /// controller: only the hybrid has one, and its sizes must fit the preset's input spec.
-fn parse_network(
+pub(crate) fn parse_network(
     kind: ControllerKind,
     preset: Preset,
     v: &Bound<'_, PyAny>,

@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod batch;
 mod closed_loop;
+mod design;
 mod errors;
 mod mechanism;
 mod memory;
@@ -26,5 +27,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     reference::register(m)?;
     memory::register(m)?;
+    design::register(m)?;
     Ok(())
 }

@@ -107,7 +107,7 @@ impl PySliderCrank {
         })
     }
 
-    fn p(&self) -> &Params<f64> {
+    pub(crate) fn p(&self) -> &Params<f64> {
         self.inner.params()
     }
 }
