@@ -11,6 +11,9 @@
 #      the same scan finds them in the f64 build, so the scan itself works);
 #   5. counts the instructions of each controller step under QEMU (-singlestep -d exec) and
 #      writes them, with sizes and stack peaks, to target/budget-<target>.txt;
+#   5b. (M4F) the `design` binary, built from a design's generated design.rs (the fixture
+#      crates/slidercrank-ffi/tests/design), prints the same forces' hash under QEMU as the
+#      host's f32 run of the same configuration (`host design`);
 #   6. (M4F) processor in the loop: the `pil` binary under QEMU controls the simulated plant
 #      over the emulated UART; its forces must equal the host's f32 run bit for bit and a
 #      changed gain must be refused at the handshake (crates/slidercrank-sim/tests/pil.rs,
@@ -158,9 +161,10 @@ for t in "${TARGETS[@]}"; do
         fail "$t: the build failed (a panic-never link error means a panic path survived)"
     for b in closed-loop panic-never step-probe guide; do cp "$rel/$b" "$keep/$b"; done
     if [[ $t == thumbv7em-* ]]; then
-        fw_cargo "$mode" "$t" build --release --quiet --features rt --bin pil ||
-            fail "$t: the processor-in-the-loop binary failed to build"
+        fw_cargo "$mode" "$t" build --release --quiet --features rt --bin pil --bin design ||
+            fail "$t: the processor-in-the-loop or design binary failed to build"
         cp "$rel/pil" "$keep/pil"
+        cp "$rel/design" "$keep/design"
     fi
     say "$t: panic-never links (f32 + f64 and f32-only): no panic path survives"
 
@@ -183,6 +187,15 @@ $got32"
     if [[ $t == thumbv7em-* ]]; then
         guide=$(qemu_run "$t" "$keep/guide") || fail "$t: the guide's program failed: $guide"
         say "$t: $guide"
+        # A design's controller: the generated design.rs of the fixture
+        # crates/slidercrank-ffi/tests/design, on the board and in the host's f32 run.
+        d_start=$SECONDS
+        want=$(target/release/host design) || fail "the host binary failed for the design"
+        got_d=$(qemu_run "$t" "$keep/design") || fail "$t: the design binary failed: $got_d"
+        [[ "$got_d" == "$want" ]] || fail "$t: the design's forces differ from the host's f32 run:
+host: $want
+$t: $got_d"
+        say "$t: a design's controller (design.rs of crates/slidercrank-ffi/tests/design) matches the host's f32 run bit for bit ($STEPS_RUN samples, $((SECONDS - d_start)) s)"
     fi
     ran=$(grep -v does-not-fit <<<"$host" | awk '{print $1 " " $2}' | paste -sd, - | sed 's/,/, /g')
     say "$t: QEMU matches the host bit for bit ($ran, $STEPS_RUN samples each)"

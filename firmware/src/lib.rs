@@ -352,3 +352,26 @@ pub fn report(tuned_fits: bool, mut emit: impl FnMut(&Line<'_>)) {
         emit(&paper_size_run::<f64>("f64"));
     }
 }
+
+/// A design's controller: the `design.rs` that `slidercrank design` wrote for the fixture
+/// `crates/slidercrank-ffi/tests/design/mech.toml` (a firmware project includes its own
+/// design's file the same way). Its [`designed::design_config`] is the complete `f32`
+/// configuration pair.
+#[allow(clippy::all, missing_docs)]
+pub mod designed {
+    include!("../../crates/slidercrank-ffi/tests/design/design.rs");
+}
+
+/// Runs the design's controller ([`designed::design_config`], f32) against the stand-in plant
+/// (the paper's; the fixture has the paper's geometry with masses of its own); its report line.
+pub fn design_run() -> Line<'static> {
+    let summary = designed::design_config()
+        .and_then(observed)
+        .and_then(|mut ctrl| run(&mut ctrl, STEPS, |_| {}));
+    Line {
+        precision: "f32",
+        name: "hybrid-designed-5x8",
+        steps: STEPS,
+        summary: summary.into(),
+    }
+}

@@ -2,7 +2,8 @@
 //! QEMU on the given target, so that `check.sh` can compare them byte for byte.
 //!
 //! `host [TARGET]`: TARGET (a target triple, default `thumbv7em-none-eabihf`) says which board's
-//! program to mirror (the Cortex-M0 board runs the paper-size hybrid, see `tuned_fits`).
+//! program to mirror (the Cortex-M0 board runs the paper-size hybrid, see `tuned_fits`);
+//! `host design` prints what the `design` binary prints.
 //!
 //! It first checks that the firmware's controller and observer are `tuned()` themselves: in f32 the
 //! firmware swaps in the compile-time rounded weights, which must equal what `tuned()`
@@ -32,6 +33,11 @@ fn main() {
     let target = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "thumbv7em-none-eabihf".into());
+    // `host design`: what the `design` binary prints (the design's controller, f32).
+    if target == "design" {
+        println!("{}", slidercrank_firmware::design_run());
+        return;
+    }
     let fits = slidercrank_firmware::tuned_fits(&target);
     slidercrank_firmware::report(fits, |line| println!("{line}"));
 }
