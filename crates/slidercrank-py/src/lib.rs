@@ -9,6 +9,7 @@ mod arrays;
 mod batch;
 mod closed_loop;
 mod controller;
+mod design;
 mod errors;
 mod mechanism;
 mod memory;
@@ -28,5 +29,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     reference::register(m)?;
     memory::register(m)?;
+    design::register(m)?;
     Ok(())
 }
