@@ -172,7 +172,7 @@ impl<T: Real> Default for ForceLimit<T> {
 }
 
 /// Whether every input of a controller step is finite (and dt positive).
-pub fn inputs_finite<T: Real>(m: &Measurement<T>, r: &ReferenceSample<T>, dt: T) -> bool {
+pub(crate) fn inputs_finite<T: Real>(m: &Measurement<T>, r: &ReferenceSample<T>, dt: T) -> bool {
     m.q.iter().all(|v| v.is_finite())
         && m.qd.iter().all(|v| v.is_finite())
         && [r.t, r.a, r.da, r.dda, r.theta1, r.omega1, r.alpha1, dt]
@@ -228,7 +228,7 @@ impl From<crate::model::ModelError> for ConfigError {
 }
 
 /// Checks that `v` is finite and `> 0`, naming it in the error.
-pub fn check_positive<T: Real>(v: T, name: &'static str) -> Result<(), ConfigError> {
+pub(crate) fn check_positive<T: Real>(v: T, name: &'static str) -> Result<(), ConfigError> {
     if !v.is_finite() {
         Err(ConfigError::NonFinite(name))
     } else if v <= T::zero() {
@@ -239,7 +239,7 @@ pub fn check_positive<T: Real>(v: T, name: &'static str) -> Result<(), ConfigErr
 }
 
 /// Checks that `v` is finite and `>= 0`, naming it in the error.
-pub fn check_non_negative<T: Real>(v: T, name: &'static str) -> Result<(), ConfigError> {
+pub(crate) fn check_non_negative<T: Real>(v: T, name: &'static str) -> Result<(), ConfigError> {
     if !v.is_finite() {
         Err(ConfigError::NonFinite(name))
     } else if v < T::zero() {

@@ -34,6 +34,7 @@ pub mod pil;
 pub mod reference;
 pub mod smc;
 pub mod srwnn;
+pub mod switching;
 pub mod wnn;
 
 /// The nalgebra types of this crate's public API, re-exported so that a user needs no

@@ -682,7 +682,7 @@ impl<T: Real> SliderCrank<T> {
     /// With se = sin eps = -lam s (lam = l1/l2) the expressions simplify to
     /// a' = -l1 s (1 - eps') and eps'' = lam s (1 - eps'^2) / cos eps.
     #[inline]
-    pub fn reduced_sin_cos(&self, s: T, cth: T) -> Reduced<T> {
+    pub(crate) fn reduced_sin_cos(&self, s: T, cth: T) -> Reduced<T> {
         let p = &self.p;
         let k = &self.k;
         let one = T::one();
@@ -802,7 +802,7 @@ impl<T: Real> SliderCrank<T> {
 
     /// [`SliderCrank::kinematics`] with the sine and cosine of `theta1` given (they must be
     /// those of `theta1`; see [`SliderCrank::reduced_sin_cos`]).
-    pub fn kinematics_sin_cos(&self, theta1: T, s: T, cth: T) -> Kinematics<T> {
+    pub(crate) fn kinematics_sin_cos(&self, theta1: T, s: T, cth: T) -> Kinematics<T> {
         let (l1, l2) = (self.p.l1, self.p.l2);
         let r = self.rod_angle_sin_cos(s, cth);
         // |eps| < pi/2, so asin is well conditioned (|sin eps| <= l1/l2 < 1).

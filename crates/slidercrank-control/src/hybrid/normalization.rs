@@ -196,7 +196,7 @@ pub fn inverse_dynamics_rms<T: Real>(
 
 /// The smallest number of the 1-2-5 series (`{1, 2, 5} 10^k`) that is `>= x` (`x > 0`
 /// finite; anything else gives 1).
-pub fn round_up_125<T: Real>(x: T) -> T {
+pub(crate) fn round_up_125<T: Real>(x: T) -> T {
     if !(x.is_finite() && x > T::zero()) {
         return T::one();
     }
@@ -284,7 +284,7 @@ impl Feature {
     }
 
     /// The feature of a code, `None` for an unknown code.
-    pub fn from_code(code: u8) -> Option<Self> {
+    pub(crate) fn from_code(code: u8) -> Option<Self> {
         Self::ALL.get(usize::from(code)).copied()
     }
 

@@ -7,9 +7,9 @@ use super::{Adaptation, HybridConfig, InputSpec};
 use crate::control::ForceLimit;
 use crate::control::TUNED_FORCE_LIMIT;
 use crate::model::SliderCrank;
-use crate::observer::Switching;
 use crate::smc::{SlidingLaw, SmcConfig};
 use crate::srwnn::{SrwnnConfig, Weights};
+use crate::switching::Switching;
 use crate::{c, Real};
 
 pub use super::tuned_weights::TUNED_WEIGHTS;

@@ -178,7 +178,7 @@ pub trait Reference<T: Real> {
 ///
 /// `a` is clamped into the stroke for the kinematics (an interpolated table may overshoot its
 /// samples by rounding); a' is bounded away from zero there by the validation.
-pub fn upper_branch_sample<T: Real>(
+pub(crate) fn upper_branch_sample<T: Real>(
     mech: &SliderCrank<T>,
     t: T,
     a: T,

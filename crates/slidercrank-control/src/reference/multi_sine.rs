@@ -63,7 +63,7 @@ impl<T: Real, const N: usize> MultiSine<T, N> {
     }
 
     /// `sum_i |amplitudes[i]|`, m.
-    pub fn amplitude_sum(&self) -> T {
+    pub(crate) fn amplitude_sum(&self) -> T {
         self.amplitudes
             .iter()
             .fold(T::zero(), |acc, &x| acc + x.abs())

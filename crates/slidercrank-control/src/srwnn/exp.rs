@@ -54,7 +54,7 @@ pub fn exp_poly<T: RealField + Copy>(x: T) -> T {
 
 /// The f64 kernel of [`exp_poly`].
 #[inline(always)]
-pub fn exp_f64(x: f64) -> f64 {
+pub(crate) fn exp_f64(x: f64) -> f64 {
     // 1.5 * 2^52: adding it rounds to an integer held in the low mantissa bits.
     const SHIFT: f64 = 6_755_399_441_055_744.0;
     const LOG2E: f64 = core::f64::consts::LOG2_E;
@@ -92,7 +92,7 @@ pub fn exp_f64(x: f64) -> f64 {
 
 /// The f32 kernel of [`exp_poly`].
 #[inline(always)]
-pub fn exp_f32(x: f32) -> f32 {
+pub(crate) fn exp_f32(x: f32) -> f32 {
     // 1.5 * 2^23.
     const SHIFT: f32 = 12_582_912.0;
     const LOG2E: f32 = core::f32::consts::LOG2_E;

@@ -108,7 +108,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     }
 
     /// Every entry equal to `v`.
-    pub fn splat(v: T) -> Self {
+    pub(crate) fn splat(v: T) -> Self {
         Self {
             a: [v; NI],
             m: [[v; NI]; NW],
@@ -171,7 +171,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     }
 
     /// A mutable reference to the value at flat index `i`, `None` if out of range.
-    pub fn get_mut(&mut self, i: usize) -> Option<&mut T> {
+    pub(crate) fn get_mut(&mut self, i: usize) -> Option<&mut T> {
         Self::slot(i).map(move |s| match s {
             Slot::A(k) => &mut self.a[k],
             Slot::M(j, k) => &mut self.m[j][k],
@@ -209,7 +209,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     }
 
     /// Mutable version of [`Self::parts`].
-    pub fn parts_mut(&mut self) -> [&mut [T]; 5] {
+    pub(crate) fn parts_mut(&mut self) -> [&mut [T]; 5] {
         [
             &mut self.a,
             self.m.as_flattened_mut(),
@@ -220,7 +220,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     }
 
     /// Squared Euclidean norm of the flat vector, summed with four partial sums per group (so
-    /// it vectorizes; the rounding differs from [`Self::dot`]'s sequential sum in the last
+    /// it vectorizes; the rounding differs from `dot`'s sequential sum in the last
     /// bits). NaN or infinity in any entry, or an overflowing sum, gives a non-finite result.
     pub fn norm_squared(&self) -> T {
         let mut acc = T::zero();
@@ -323,7 +323,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     }
 
     /// Applies `f(group, value)` to every entry (for per-group scaling).
-    pub fn map_grouped(&self, mut f: impl FnMut(Group, T) -> T) -> Self {
+    pub(crate) fn map_grouped(&self, mut f: impl FnMut(Group, T) -> T) -> Self {
         let mut out = *self;
         for (i, v) in out.iter_mut().enumerate() {
             // `i < LEN` always, so `slot` never fails here; fall back to W to stay total.
@@ -344,7 +344,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     }
 
     /// `self += s * other`, entrywise.
-    pub fn axpy(&mut self, s: T, other: &Self) {
+    pub(crate) fn axpy(&mut self, s: T, other: &Self) {
         for k in 0..NI {
             self.a[k] += s * other.a[k];
         }
@@ -359,7 +359,7 @@ impl<T: RealField + Copy, const NI: usize, const NW: usize> Weights<T, NI, NW> {
     }
 
     /// Euclidean inner product of the flat vectors.
-    pub fn dot(&self, other: &Self) -> T {
+    pub(crate) fn dot(&self, other: &Self) -> T {
         let mut acc = T::zero();
         for k in 0..NI {
             acc += self.a[k] * other.a[k];

@@ -12,10 +12,11 @@ use slidercrank_control::computed_torque::{
     FullComputedTorqueConfig, SlaveRowComputedTorqueConfig,
 };
 use slidercrank_control::hybrid::Adaptation;
-use slidercrank_control::observer::{ModelTerm, ObserverConfig, Switching, VelocityProjection};
+use slidercrank_control::observer::{ModelTerm, ObserverConfig, VelocityProjection};
 use slidercrank_control::pid::PidConfig;
 use slidercrank_control::smc::{SlidingLaw, SmcConfig};
 use slidercrank_control::srwnn::GradientMode;
+use slidercrank_control::switching::Switching;
 use slidercrank_control::wnn::WaiWnnConfig;
 
 use super::{ClosedLoopConfig, Held, VelocitySource};
