@@ -38,13 +38,29 @@ use crate::reference::extract_reference;
 use slidercrank_control::reference::Reference as _;
 use slidercrank_sim::closed_loop::ReferenceSpec;
 
-/// The supported numbers of inputs, and of product nodes for each.
+/// The supported numbers of inputs, and of product nodes for each (those of the hybrid
+/// controller: [`slidercrank_sim::for_hybrid_nodes`], the one place they are written).
 const SUPPORTED_NI: &str = "1, 2, 3, 4, 5, 6";
-const SUPPORTED_NW: &str = "1, 2, 3, 4, 5, 6, 8, 10, 12, 16";
+
+/// The supported numbers of product nodes, as text.
+macro_rules! nodes_text {
+    ($($nw:literal),*) => {
+        stringify!($($nw),*)
+    };
+}
+const SUPPORTED_NW: &str = slidercrank_sim::for_hybrid_nodes!(nodes_text);
 
 /// Human-readable list of the supported sizes (for the error message).
-const SUPPORTED: &str =
-    "n_inputs in {1, 2, 3, 4, 5, 6} and n_wavelons in {1, 2, 3, 4, 5, 6, 8, 10, 12, 16}";
+macro_rules! sizes_text {
+    ($($nw:literal),*) => {
+        concat!(
+            "n_inputs in {1, 2, 3, 4, 5, 6} and n_wavelons in {",
+            stringify!($($nw),*),
+            "}"
+        )
+    };
+}
+const SUPPORTED: &str = slidercrank_sim::for_hybrid_nodes!(sizes_text);
 
 /// Converts a network error into a binding error naming `arg`.
 fn net_err(arg: &str, e: SrwnnError) -> Error {
@@ -514,25 +530,22 @@ fn build<const NI: usize, const NW: usize>(init: Init<'_>, cfg: SrwnnConfig<f64>
     Ok((Box::new(net), norm))
 }
 
-macro_rules! dispatch {
-    ($ni:expr, $nw:expr, $init:expr, $cfg:expr; $( $a:literal => [$($b:literal),*] );* $(;)?) => {
-        match ($ni, $nw) {
-            $( $( ($a, $b) => Some(build::<$a, $b>($init, $cfg)), )* )*
-            _ => None,
-        }
-    };
-}
-
 fn build_dyn(ni: usize, nw: usize, init: Init<'_>, cfg: SrwnnConfig<f64>) -> Result<Built> {
-    let r = dispatch!(ni, nw, init, cfg;
-        1 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
-        2 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
-        3 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
-        4 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
-        5 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
-        6 => [1, 2, 3, 4, 5, 6, 8, 10, 12, 16];
-    );
-    match r {
+    // One arm per supported size: every input count with every node count of the hybrid.
+    macro_rules! dispatch {
+        ($($nw:literal),*) => {
+            match (ni, nw) {
+                $((1, $nw) => Some(build::<1, $nw>(init, cfg)),)*
+                $((2, $nw) => Some(build::<2, $nw>(init, cfg)),)*
+                $((3, $nw) => Some(build::<3, $nw>(init, cfg)),)*
+                $((4, $nw) => Some(build::<4, $nw>(init, cfg)),)*
+                $((5, $nw) => Some(build::<5, $nw>(init, cfg)),)*
+                $((6, $nw) => Some(build::<6, $nw>(init, cfg)),)*
+                _ => None,
+            }
+        };
+    }
+    match slidercrank_sim::for_hybrid_nodes!(dispatch) {
         Some(net) => net,
         None => {
             let arg = if (1..=6).contains(&ni) {
