@@ -18,7 +18,6 @@ import pytest
 import slidercrank as sc
 from slidercrank import _native
 from slidercrank.batch import BatchError, simulate_many, sweep
-from slidercrank.simulate import _scenario
 
 FIELDS = ("t", "q", "qd", "q_meas", "q_hat", "qd_hat", "reference", "force", "e4", "u_nn")
 
@@ -90,9 +89,9 @@ def test_a_bad_scenario_is_named_by_index_before_anything_runs() -> None:
     with pytest.raises(TypeError, match=r"^scenarios must be a list"):
         simulate_many({"controller": "pid"})  # type: ignore[arg-type]
     # The native check names the index too (a key only the native parser refuses).
-    spec = _scenario({"t_final": 0.1})
+    ok = sc.Scenario(t_final=0.1)
     with pytest.raises(ValueError, match=r"^scenarios\[5\]: bogus is not a known argument"):
-        _native.closed_loop_batch_check([spec, {**spec, "bogus": 1.0}], first_index=4)
+        _native.closed_loop_batch_check([ok, {**ok._spec(), "bogus": 1.0}], first_index=4)
 
 
 @pytest.mark.parametrize(
@@ -178,7 +177,7 @@ def test_progress_bar(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_native_progress_counts_every_run() -> None:
-    specs = [_scenario(s) for s in scenarios(6)]
+    specs = [sc.Scenario(**s) for s in scenarios(6)]
     seen: list[int] = []
     out = _native.closed_loop_batch_run(specs, threads=2, progress=seen.append)
     assert len(out) == 6 and sum(seen) == 6
@@ -192,7 +191,7 @@ def ctrl_c() -> None:
 
 def test_ctrl_c_stops_a_local_batch_promptly() -> None:
     # Ctrl-C once the first runs are done, of 400: the batch stops, no further run starts.
-    specs = [_scenario(s) for s in scenarios(400, t_final=2.0)]
+    specs = [sc.Scenario(**s) for s in scenarios(400, t_final=2.0)]
     done: list[int] = []
     pressed: list[float] = []
 

@@ -73,7 +73,7 @@ def test_delay_shifts_the_force_by_whole_samples() -> None:
     b = sc.simulate("pid", t_final=0.5, true_velocity=True, delay=1)
     assert b.force[0] == 0.0
     assert not np.array_equal(a.force, b.force)
-    with pytest.raises(TypeError, match=r"delay must be an integer in \[0, 2\*\*64\)"):
+    with pytest.raises(TypeError, match=r"delay must be an integer in \[0, 2\*\*64 - 1\]"):
         sc.simulate("pid", t_final=0.5, delay=-1)
     with pytest.raises(TypeError, match="delay must be an integer"):
         sc.simulate("pid", t_final=0.5, delay=1.5)  # type: ignore[arg-type]

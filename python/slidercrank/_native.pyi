@@ -2,11 +2,12 @@
 # Checked against the built module by `python -m mypy.stubtest slidercrank._native` (make test).
 # One section per binding file (mechanism.rs, simulation.rs, network.rs): keep them apart.
 
-from collections.abc import Callable
-from typing import Any, final
+from collections.abc import Callable, Sequence
+from typing import Any, Self, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import disjoint_base
 
 __version__: str
 # PyO3 fills __all__ with everything the module registers; each section below adds its names
@@ -264,11 +265,10 @@ __all__ += [
     "closed_loop_batch",
     "closed_loop_check",
     "closed_loop_defaults",
-    "closed_loop_parse",
     "closed_loop_schema",
 ]
 
-def closed_loop_batch(scenarios: list[dict[str, Any]]) -> list[dict[str, Any]]: ...
+def closed_loop_batch(scenarios: Sequence[Scenario | dict[str, Any]]) -> list[dict[str, Any]]: ...
 def closed_loop_schema() -> dict[str, Any]: ...
 def closed_loop_check(
     kind: str,
@@ -277,8 +277,30 @@ def closed_loop_check(
     preset: str | None = None,
     network: bytes | None = None,
 ) -> None: ...
-def closed_loop_parse(scenario_dict: dict[str, Any]) -> None: ...
 def closed_loop_defaults() -> dict[str, Any]: ...
+
+# ---------------------------------------------------------------------------------------------
+# scenario.rs: one run's settings, parsed once
+# ---------------------------------------------------------------------------------------------
+
+__all__ += ["Scenario"]
+
+@disjoint_base
+class Scenario:
+    def __new__(cls, spec: dict[str, Any], keywords: dict[str, Any] | None = None) -> Self: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def _spec(self) -> dict[str, Any]: ...
+    @property
+    def label(self) -> str: ...
+    @property
+    def controller(self) -> str: ...
+    @property
+    def preset(self) -> str: ...
+    @property
+    def t_final(self) -> float: ...
+    @property
+    def dt(self) -> float: ...
+    def __eq__(self, other: object, /) -> bool: ...
 
 # ---------------------------------------------------------------------------------------------
 # batch.rs: batches of closed loops (threads, progress, Ctrl-C, per-scenario failures)
@@ -287,16 +309,21 @@ def closed_loop_defaults() -> dict[str, Any]: ...
 __all__ += ["closed_loop_batch_check", "closed_loop_batch_memory", "closed_loop_batch_run"]
 
 def closed_loop_batch_run(
-    scenarios: list[dict[str, Any]],
+    scenarios: Sequence[Scenario | dict[str, Any]],
     *,
     threads: int | None = None,
     progress: Callable[[int], object] | None = None,
     first_index: int = 0,
 ) -> list[dict[str, Any] | BaseException]: ...
 def closed_loop_batch_memory(
-    scenarios: list[dict[str, Any]], *, group: int | None = None, remote: bool = False
+    scenarios: Sequence[Scenario | dict[str, Any]],
+    *,
+    group: int | None = None,
+    remote: bool = False,
 ) -> int: ...
-def closed_loop_batch_check(scenarios: list[dict[str, Any]], first_index: int = 0) -> None: ...
+def closed_loop_batch_check(
+    scenarios: Sequence[Scenario | dict[str, Any]], first_index: int = 0
+) -> None: ...
 
 # ---------------------------------------------------------------------------------------------
 # reference.rs: slider references

@@ -33,7 +33,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from slidercrank import _native
-from slidercrank.simulate import ControllerConfig, SimulationResult, _result, _scenario
+from slidercrank.simulate import ControllerConfig, Scenario, SimulationResult, _result
 
 __all__ = ["BatchError", "SweepResult", "simulate_many", "sweep"]
 
@@ -78,19 +78,23 @@ class BatchError(RuntimeError):
         return (type(self), (self.errors, self.results))
 
 
-def _specs(scenarios: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """The native scenario of each mapping; an error names ``scenarios[i]``."""
+def _specs(scenarios: Sequence[Scenario | Mapping[str, Any]]) -> list[Scenario]:
+    """The :class:`~slidercrank.Scenario` of each item (a scenario as it is, a mapping of
+    :func:`~slidercrank.simulate`'s keywords made into one); an error names ``scenarios[i]``."""
     if isinstance(scenarios, (str, bytes, Mapping)) or not isinstance(scenarios, Sequence):
         raise TypeError(
-            f"scenarios must be a list of dicts of simulate()'s keyword arguments, got "
-            f"{type(scenarios).__name__}"
+            f"scenarios must be a list of Scenario objects or of dicts of simulate()'s keyword "
+            f"arguments, got {type(scenarios).__name__}"
         )
     specs = []
     for i, s in enumerate(scenarios):
+        if isinstance(s, Scenario):
+            specs.append(s)
+            continue
         if not isinstance(s, Mapping):
-            raise TypeError(f"scenarios[{i}] must be a dict, got {type(s).__name__}")
+            raise TypeError(f"scenarios[{i}] must be a dict or a Scenario, got {type(s).__name__}")
         try:
-            specs.append(_scenario(s))
+            specs.append(Scenario(**s))
         except (TypeError, ValueError) as e:
             raise type(e)(f"scenarios[{i}]: {e}") from e
     return specs
@@ -131,7 +135,7 @@ def _convert(raw: list[Any], metrics_only: bool) -> list[Outcome]:
 
 
 def _run_chunk(
-    specs: list[dict[str, Any]], threads: int | None, first_index: int, metrics_only: bool
+    specs: list[Scenario], threads: int | None, first_index: int, metrics_only: bool
 ) -> list[Outcome]:
     """One native batch (on an executor's worker): results, or the exception of a failed run."""
     raw = _native.closed_loop_batch_run(specs, threads=threads, first_index=first_index)
@@ -163,7 +167,7 @@ def _chunks(n: int, size: int) -> Iterator[tuple[int, int]]:
 
 
 def _run_local(
-    specs: list[dict[str, Any]],
+    specs: list[Scenario],
     chunk_size: int | None,
     threads: int | None,
     on_progress: Callable[[int], None],
@@ -181,7 +185,7 @@ def _run_local(
 
 
 def _run_executor(
-    specs: list[dict[str, Any]],
+    specs: list[Scenario],
     executor: cf.Executor,
     chunk_size: int | None,
     threads: int | None,
@@ -217,7 +221,7 @@ def _run_executor(
 
 
 def simulate_many(
-    scenarios: Sequence[Mapping[str, Any]],
+    scenarios: Sequence[Scenario | Mapping[str, Any]],
     *,
     executor: cf.Executor | None = None,
     chunk_size: int | None = None,
@@ -229,8 +233,9 @@ def simulate_many(
     Parameters
     ----------
     scenarios
-        A list of mappings, each of :func:`slidercrank.simulate`'s keyword arguments (plain,
-        picklable data: names, numbers, config objects, ``SliderCrank`` objects, arrays).
+        A list of :class:`~slidercrank.Scenario` objects or of mappings, each of
+        :func:`slidercrank.simulate`'s keyword arguments (plain, picklable data: names,
+        numbers, config objects, ``SliderCrank`` objects, arrays), or both.
     executor
         ``None`` (the default): this machine, in Rust threads with the GIL released. Otherwise
         any :class:`concurrent.futures.Executor`, e.g. ``dask.distributed.Client(address)
@@ -290,7 +295,7 @@ def simulate_many(
 
 
 def _check_memory(
-    specs: list[dict[str, Any]],
+    specs: list[Scenario],
     executor: cf.Executor | None,
     chunk_size: int | None,
     metrics_only: bool,
@@ -310,7 +315,7 @@ def _check_memory(
 
 
 def _run_specs(
-    specs: list[dict[str, Any]],
+    specs: list[Scenario],
     *,
     executor: cf.Executor | None,
     chunk_size: int | None,
@@ -443,15 +448,16 @@ def _sweep_specs(
     names: list[str],
     rows: list[tuple[Any, ...]],
     grid: Mapping[str, Any],
-) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """The scenario and native spec of each row; a bad value names the scenario's index and
-    the row's settings (as ``grid[key]=value`` or ``samples[key]=value``)."""
+) -> tuple[list[dict[str, Any]], list[Scenario]]:
+    """The scenario mapping and :class:`~slidercrank.Scenario` of each row; a bad value names
+    the scenario's index and the row's settings (as ``grid[key]=value`` or
+    ``samples[key]=value``)."""
     scenarios, specs = [], []
     for i, row in enumerate(rows):
         settings = dict(zip(names, row, strict=True))
         try:
             s = _with_settings(base, settings)
-            specs.append(_scenario(**s))
+            specs.append(Scenario(**s))
         except (TypeError, ValueError) as e:
             where = ", ".join(
                 f"{'grid' if k in grid else 'samples'}[{k!r}]={v!r}" for k, v in settings.items()
@@ -462,7 +468,7 @@ def _sweep_specs(
 
 
 def sweep(
-    base: Mapping[str, Any] | None = None,
+    base: Scenario | Mapping[str, Any] | None = None,
     *,
     grid: Mapping[str, Sequence[Any]] | None = None,
     samples: Mapping[str, Any] | None = None,
@@ -480,8 +486,9 @@ def sweep(
     Parameters
     ----------
     base
-        The settings every run shares: a mapping of :func:`slidercrank.simulate`'s keyword
-        arguments (default: ``{}``, the tuned hybrid on the paper's scenario).
+        The settings every run shares: a :class:`~slidercrank.Scenario` or a mapping of
+        :func:`slidercrank.simulate`'s keyword arguments (default: ``{}``, the tuned hybrid on
+        the paper's scenario).
     grid
         ``{setting: values}``: every combination (the product, the first setting varying
         slowest).
@@ -526,6 +533,8 @@ def sweep(
         raise ImportError("sweep needs pandas: pip install 'slidercrank[sweep]'") from e
     if base is None:
         base = {}
+    if isinstance(base, Scenario):
+        base = base.to_dict()
     if not isinstance(base, Mapping):
         raise TypeError(f"base must be a dict of simulate()'s arguments, got {type(base).__name__}")
     if grid is None and samples is None:

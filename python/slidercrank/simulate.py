@@ -58,6 +58,7 @@ __all__ = [
     "PidConfig",
     "PointToPoint",
     "SampledReference",
+    "Scenario",
     "Setting",
     "SimulationResult",
     "Sine",
@@ -707,16 +708,11 @@ def _spec(
     )
 
 
-def _scenario(args: Mapping[str, Any]) -> dict[str, Any]:
-    """The native scenario of :func:`simulate`'s keyword arguments ``args`` (a mapping of
-    them, as the caller spelled them; checked by Rust now, so a bad argument raises here,
-    before any run). Keys left at ``None`` are dropped, so that Rust's one default applies."""
-    unknown = [k for k in args if k not in _KEYWORDS]
-    if unknown:
-        raise TypeError(
-            f"unexpected keyword argument {unknown[0]!r} (simulate takes {', '.join(_KEYWORDS)})"
-        )
-    sc = {k: v for k, v in args.items() if v is not None}
+def _native_spec(given: Mapping[str, Any]) -> dict[str, Any]:
+    """The native spec of :class:`Scenario`'s keyword arguments ``given`` (as the caller
+    spelled them, ``None`` left out): the Python objects among them (a controller config or
+    dict, sensor faults) as plain values, everything else as it is, for the native parser."""
+    sc = dict(given)
     kind, p, overrides, network = _spec(sc.pop("controller", "hybrid"), sc.pop("preset", None))
     if p not in PRESETS:
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {p!r}")
@@ -737,10 +733,68 @@ def _scenario(args: Mapping[str, Any]) -> dict[str, Any]:
                 raise TypeError(f"sensor_faults[{i}] must be a SensorFault, got {type(f).__name__}")
         sc["sensor_faults"] = [f._native() for f in faults]
     sc.update(controller=kind, preset=p, overrides=overrides, network=network)
-    sc = {k: v for k, v in sc.items() if v is not None}
-    _checks.check_scenario(sc, _DEFAULTS["t_final"])
-    _native.closed_loop_parse(sc)
-    return sc
+    return {k: v for k, v in sc.items() if v is not None}
+
+
+def _is_default(name: str, value: Any) -> bool:
+    """Whether ``value`` is :func:`simulate`'s default of the keyword ``name`` (``None``, or a
+    value of the default's own type equal to it)."""
+    if value is None:
+        return True
+    default = _SIGNATURE.parameters[name].default
+    return type(value) is type(default) and bool(value == default)
+
+
+class Scenario(_native.Scenario):
+    """One closed-loop run's settings, checked once and frozen: :func:`simulate`'s keyword
+    arguments as an object.
+
+    ``Scenario(**kw)`` takes the keywords of :func:`simulate` and checks them all at once, as a
+    run would (a bad one raises ``ValueError``/``TypeError`` naming it as it was spelled);
+    the object holds the parsed native scenario, so ``sc.simulate(scenario)``,
+    ``sc.simulate_many([...])`` and :func:`~slidercrank.sweep` run it without checking it
+    again. It pickles (for a Dask cluster's workers). ``==`` compares the parsed scenarios
+    (``Scenario(controller="smc") == Scenario(controller=sc.SmcConfig())``).
+
+    Examples
+    --------
+    >>> import slidercrank as sc
+    >>> s = sc.Scenario(controller="smc", t_final=1.0, seed=3)
+    >>> s
+    Scenario(controller='smc', t_final=1.0, seed=3)
+    >>> s.replace(t_final=2.0).to_dict()
+    {'controller': 'smc', 't_final': 2.0, 'seed': 3}
+    >>> sc.simulate(s).completed
+    True
+    """
+
+    __slots__ = ()
+    __hash__ = None  # type: ignore[assignment]
+
+    def __new__(cls, **keywords: Any) -> Scenario:
+        unknown = [k for k in keywords if k not in _KEYWORDS]
+        if unknown:
+            raise TypeError(
+                f"unexpected keyword argument {unknown[0]!r} (simulate takes "
+                f"{', '.join(_KEYWORDS)})"
+            )
+        given = {k: v for k, v in keywords.items() if v is not None}
+        shown = {k: v for k, v in given.items() if not _is_default(k, v)}
+        scenario = super().__new__(cls, _native_spec(given), shown)
+        _checks.check_sampled_span(given.get("reference"), scenario.t_final)
+        return scenario
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A scenario with these keywords changed (``None``: back to the default)."""
+        return Scenario(**{**self.to_dict(), **changes})
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_unpickle, (self._spec(), self.to_dict()))
+
+
+def _unpickle(spec: dict[str, Any], keywords: dict[str, Any]) -> Scenario:
+    """A :class:`Scenario` from its native spec and keywords (what pickling keeps)."""
+    return _native.Scenario.__new__(Scenario, spec, keywords)
 
 
 def _result(d: dict[str, Any]) -> SimulationResult:
@@ -785,7 +839,7 @@ def _result(d: dict[str, Any]) -> SimulationResult:
 
 
 def simulate(
-    controller: ControllerLike = "hybrid",
+    controller: ControllerLike | Scenario = "hybrid",
     preset: str | None = None,
     t_final: float | None = None,
     dt: float | None = None,
@@ -821,12 +875,13 @@ def simulate(
 
     Parameters
     ----------
-    controller : str, ControllerConfig or dict
+    controller : str, ControllerConfig, dict or Scenario
         A name (one of :data:`CONTROLLERS`: ``"hybrid"``, ``"smc"``, ``"computed_torque"``
         (paper form), ``"computed_torque_full"``, ``"wnn"``, ``"pid"``), a
         :class:`ControllerConfig` (e.g. ``SmcConfig(kb=300.0)``, or
         ``HybridConfig(network=net)`` for a hybrid that starts from the SRWNN ``net``) or a
-        dict ``{"kind": "smc", "kb": 300.0, ...}``.
+        dict ``{"kind": "smc", "kb": 300.0, ...}``. Or a whole :class:`Scenario`
+        (``sc.simulate(scenario)``, no other argument: it holds them all).
     preset : {"paper", "tuned"}, optional
         For a controller given by name, or by a config or dict without a preset of its own
         (default ``"tuned"``). A config or dict that carries its own preset runs with it; a
@@ -914,8 +969,19 @@ def simulate(
     >>> list(df.columns[:5])
     ['t_s', 'theta1_rad', 'theta2_rad', 'theta3_rad', 'a_m']
     """
-    sc = _scenario(locals())
-    return _result(_native.closed_loop_batch([sc])[0])
+    given = dict(locals())
+    args = {k: v for k, v in given.items() if k in _KEYWORDS}
+    if isinstance(controller, Scenario):
+        extra = [k for k, v in args.items() if k != "controller" and not _is_default(k, v)]
+        if extra:
+            raise TypeError(
+                f"simulate(scenario) takes no other setting, got {extra[0]}: use "
+                f"scenario.replace({extra[0]}=...)"
+            )
+        scenario = controller
+    else:
+        scenario = Scenario(**args)
+    return _result(_native.closed_loop_batch([scenario])[0])
 
 
 def _with_defaults(doc: str) -> str:
@@ -928,5 +994,9 @@ def _with_defaults(doc: str) -> str:
 if simulate.__doc__ is not None:
     simulate.__doc__ = _with_defaults(simulate.__doc__)
 
-#: The keywords of :func:`simulate`, in order (a scenario dict takes the same).
-_KEYWORDS: tuple[str, ...] = tuple(inspect.signature(simulate).parameters)
+_SIGNATURE = inspect.signature(simulate)
+#: The keywords of :func:`simulate` that are not settings of the scenario (:func:`simulate`
+#: handles them itself before the native run).
+_NOT_SCENARIO: frozenset[str] = frozenset()
+#: The keywords of a :class:`Scenario` (and of a scenario dict): :func:`simulate`'s, in order.
+_KEYWORDS: tuple[str, ...] = tuple(k for k in _SIGNATURE.parameters if k not in _NOT_SCENARIO)

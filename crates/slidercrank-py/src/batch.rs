@@ -17,14 +17,15 @@ use std::time::Duration;
 
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyList;
 use rayon::prelude::*;
 use slidercrank_sim::closed_loop::presets::{run_scenario, Scenario};
 use slidercrank_sim::closed_loop::{ClosedLoopError, ClosedLoopRun};
 use slidercrank_sim::metrics::MetricsConfig;
 
-use crate::closed_loop::{run_to_dict, scenario};
+use crate::closed_loop::run_to_dict;
 use crate::errors::Error;
+use crate::scenario::parsed_list;
 
 /// How long the calling thread waits for a run without looking at Python's signals.
 const POLL: Duration = Duration::from_millis(50);
@@ -39,7 +40,7 @@ enum Failure {
 
 /// Prefixes an error's message with the scenario's position (`scenarios[7]: dt must be ...`),
 /// keeping its kind (`ValueError`, `TypeError`, ...).
-fn at_index(py: Python<'_>, index: usize, e: Error) -> PyErr {
+pub(crate) fn at_index(py: Python<'_>, index: usize, e: Error) -> PyErr {
     let err = PyErr::from(e);
     let msg = format!("scenarios[{index}]: {}", err.value(py));
     let ty = err.get_type(py);
@@ -49,21 +50,14 @@ fn at_index(py: Python<'_>, index: usize, e: Error) -> PyErr {
     }
 }
 
-/// Reads a list of scenario dicts; errors name `scenarios[first_index + i]`.
+/// Reads a list of scenarios (`Scenario` objects as they are, spec dicts parsed now); errors
+/// name `scenarios[first_index + i]`.
 fn parse_all(
     py: Python<'_>,
     scenarios: &Bound<'_, PyList>,
     first_index: usize,
 ) -> PyResult<Vec<(Scenario, MetricsConfig)>> {
-    let mut parsed = Vec::with_capacity(scenarios.len());
-    for (i, item) in scenarios.iter().enumerate() {
-        let index = first_index + i;
-        let d = item
-            .cast_into::<PyDict>()
-            .map_err(|_| at_index(py, index, Error::type_("scenario", "must be a dict")))?;
-        parsed.push(scenario(&d).map_err(|e| at_index(py, index, e))?);
-    }
-    Ok(parsed)
+    parsed_list(scenarios, |i, e| at_index(py, first_index + i, e))
 }
 
 fn run_one(s: &Scenario) -> Outcome {
@@ -81,7 +75,7 @@ fn run_one(s: &Scenario) -> Outcome {
     }
 }
 
-/// Checks scenario dicts as a batch run would, without running them: raises the first bad
+/// Checks scenarios (`Scenario` objects or spec dicts) as a batch run would, without running them: raises the first bad
 /// one's error, its message starting with `scenarios[first_index + i]`.
 #[pyfunction]
 #[pyo3(signature = (scenarios, first_index=0))]

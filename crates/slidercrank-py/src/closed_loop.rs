@@ -23,10 +23,12 @@ use slidercrank_sim::closed_loop::{
 use slidercrank_sim::metrics::{Metrics, MetricsConfig};
 
 use crate::arrays::{finite, read_array, rows_to_py, vec_to_py1};
+use crate::batch::at_index;
 use crate::errors::{Error, Result};
 use crate::mechanism::PySliderCrank;
 use crate::network::{srwnn_of_weights, weights_of_blob};
 use crate::reference::extract_reference;
+use crate::scenario::parsed_list;
 
 /// The keys of a scenario dict that are not run settings: the controller, the mechanisms,
 /// the reference, the faults, the metrics window and the label. Every other key is a run
@@ -71,15 +73,7 @@ fn get<'py>(d: &Bound<'py, PyDict>, key: &str) -> Result<Option<Bound<'py, PyAny
 }
 
 fn get_f64(d: &Bound<'_, PyDict>, key: &str) -> Result<Option<f64>> {
-    match get(d, key)? {
-        None => Ok(None),
-        Some(v) => {
-            let x: f64 = v
-                .extract()
-                .map_err(|_| Error::type_(key, format!("must be a number, got {v}")))?;
-            Ok(Some(x))
-        }
-    }
+    get(d, key)?.map(|v| number(key, &v)).transpose()
 }
 
 fn get_str(d: &Bound<'_, PyDict>, key: &str, default: &str) -> Result<String> {
@@ -103,7 +97,14 @@ fn nonneg(name: &str, x: f64) -> Result<f64> {
 /// pass through NumPy as a number).
 fn number(name: &str, v: &Bound<'_, PyAny>) -> Result<f64> {
     let shown = v.repr()?;
-    if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() {
+    if v.is_instance_of::<PyString>() || v.is_instance_of::<PyBytes>() {
+        // `'10'` is not `10`: say so.
+        return Err(Error::type_(
+            name,
+            format!("must be a number, got the string {shown}"),
+        ));
+    }
+    if v.is_instance_of::<PyBool>() {
         return Err(Error::type_(name, format!("must be a number, got {shown}")));
     }
     v.extract::<f64>()
@@ -117,7 +118,7 @@ fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
         if v.is_instance_of::<PyString>() || v.is_instance_of::<PyBytes>() {
             return Err(Error::type_(
                 name,
-                format!("must be a number or an array of numbers, got {}", v.repr()?),
+                format!("must be a number, got the string {}", v.repr()?),
             ));
         }
         Ok(())
@@ -137,7 +138,11 @@ fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
             if v.is_instance_of::<PyBool>() || !v.is_instance_of::<PyInt>() {
                 return Err(Error::type_(
                     name,
-                    format!("must be an integer, got {}", v.repr()?),
+                    format!(
+                        "must be an integer in [0, 2**64 - 1] (= {}), got {}",
+                        u64::MAX,
+                        v.repr()?
+                    ),
                 ));
             }
             // A negative or too large integer is of the wrong type for a u64 setting.
@@ -145,7 +150,8 @@ fn run_value(s: &RunSetting, v: &Bound<'_, PyAny>) -> Result<RunValue> {
                 Error::type_(
                     name,
                     format!(
-                        "must be an integer in [0, 2**64), got {}",
+                        "must be an integer in [0, 2**64 - 1] (= {}), got {}",
+                        u64::MAX,
                         v.repr().map(|r| r.to_string()).unwrap_or_default()
                     ),
                 )
@@ -592,22 +598,17 @@ pub(crate) fn run_to_dict<'py>(
     Ok(d)
 }
 
-/// Runs closed-loop scenarios (a list of dicts, see `slidercrank.simulate`) in parallel with
-/// the GIL released; returns one dict of NumPy arrays and metrics per scenario, in order.
-/// A bad scenario raises before anything runs (`ValueError`/`TypeError` naming the key); a
-/// failure inside a run (a preset that cannot be built) raises `ValueError` naming it.
+/// Runs closed-loop scenarios (a list of `Scenario` objects, or of native spec dicts, see
+/// `slidercrank.Scenario`) in parallel with the GIL released; returns one dict of NumPy
+/// arrays and metrics per scenario, in order. A bad spec dict raises before anything runs
+/// (`ValueError`/`TypeError` naming `scenarios[i]` and the key); a failure inside a run (a
+/// preset that cannot be built) raises `ValueError` naming it.
 #[pyfunction]
 fn closed_loop_batch<'py>(
     py: Python<'py>,
     scenarios: &Bound<'py, PyList>,
-) -> Result<Bound<'py, PyList>> {
-    let mut parsed = Vec::with_capacity(scenarios.len());
-    for (i, item) in scenarios.iter().enumerate() {
-        let d = item
-            .cast_into::<PyDict>()
-            .map_err(|_| Error::type_("scenarios", format!("item {i} must be a dict")))?;
-        parsed.push(scenario(&d)?);
-    }
+) -> PyResult<Bound<'py, PyList>> {
+    let parsed = parsed_list(scenarios, |i, e| at_index(py, i, e))?;
     // The whole batch is held at once: its records and, after, their arrays (37 columns of
     // f64 per sample). A batch beyond the machine's memory is a MemoryError before any run.
     let per_sample = size_of::<Sample>() + 37 * size_of::<f64>();
@@ -625,7 +626,7 @@ fn closed_loop_batch<'py>(
     let results = run_interruptible(py, &specs)?;
     let out = PyList::empty(py);
     for ((s, mcfg), r) in parsed.iter().zip(results) {
-        let run = r?;
+        let run = r.map_err(Error::from)?;
         out.append(run_to_dict(py, s, run, mcfg)?)?;
     }
     Ok(out)
@@ -739,15 +740,6 @@ fn closed_loop_schema(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
     Ok(d)
 }
 
-/// Parses one scenario dict exactly as a run would, without running it: raises the
-/// ValueError/TypeError the run would raise (the front calls it so that a bad argument is
-/// reported before any work).
-#[pyfunction]
-fn closed_loop_parse(scenario_dict: &Bound<'_, PyDict>) -> Result<()> {
-    scenario(scenario_dict)?;
-    Ok(())
-}
-
 /// Checks a dict of settings of the controller `kind` (observer ones prefixed `observer.`)
 /// exactly as a run would; raises ValueError/TypeError naming the setting. `network` (the
 /// bytes of `SRWNN.to_bytes`) is checked too: against the input spec of `preset` when one is
@@ -795,17 +787,18 @@ fn closed_loop_check(
     Ok(())
 }
 
-/// The defaults of a run, from Rust: `t_final`, `dt` (s), `rtol`, `atol`, `coulomb_band`
-/// (rad/s), `max_samples`, and the rule of the metrics window (`window_rule`, text).
+/// The defaults of a run, from Rust: every numeric run setting of [`schema::RUN`] that has a
+/// default (`t_final`, `dt`, `rtol`, `atol`, `coulomb_band`, ...), `max_samples`, and the rule
+/// of the metrics window (`window_rule`, text).
 #[pyfunction]
 fn closed_loop_defaults(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
     let c = ClosedLoopConfig::paper();
     let d = PyDict::new(py);
-    d.set_item("t_final", c.t_final)?;
-    d.set_item("dt", c.dt)?;
-    d.set_item("rtol", c.plant_config.rtol)?;
-    d.set_item("atol", c.plant_config.atol)?;
-    d.set_item("coulomb_band", c.plant_config.coulomb_band)?;
+    for s in schema::RUN {
+        if let Some(RunValue::Float(x)) = (s.get)(&c) {
+            d.set_item(s.info.name, x)?;
+        }
+    }
     d.set_item("max_samples", slidercrank_sim::closed_loop::MAX_SAMPLES)?;
     let w = MetricsConfig::for_run(c.t_final, 1.0);
     d.set_item("window", (w.t_start, w.t_end))?;
@@ -822,7 +815,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(closed_loop_batch, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop_schema, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop_check, m)?)?;
-    m.add_function(wrap_pyfunction!(closed_loop_parse, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop_defaults, m)?)?;
     Ok(())
 }

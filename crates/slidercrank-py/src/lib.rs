@@ -13,6 +13,7 @@ mod mechanism;
 mod memory;
 mod network;
 mod reference;
+mod scenario;
 mod simulation;
 
 /// The native module `slidercrank._native`.
@@ -26,5 +27,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     reference::register(m)?;
     memory::register(m)?;
+    scenario::register(m)?;
     Ok(())
 }

@@ -3,11 +3,11 @@
 //! record and arrays at once.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyList;
 use slidercrank_sim::closed_loop::Sample;
 
-use crate::closed_loop::scenario;
 use crate::errors::{Error, Result};
+use crate::scenario::parsed_list;
 
 /// Bytes one kept sample costs in this process: the record while the run lasts plus its 36
 /// `f64` columns of arrays after (the same estimate as `closed_loop_batch`).
@@ -32,14 +32,10 @@ fn closed_loop_batch_memory(
     } else {
         KEPT_BYTES_PER_SAMPLE
     };
-    let mut sizes = Vec::with_capacity(scenarios.len());
-    for (i, item) in scenarios.iter().enumerate() {
-        let d = item
-            .cast_into::<PyDict>()
-            .map_err(|_| Error::type_("scenarios", format!("item {i} must be a dict")))?;
-        let (s, _) = scenario(&d)?;
-        sizes.push(s.run.steps().saturating_mul(per_sample));
-    }
+    let sizes: Vec<usize> = parsed_list(scenarios, |_, e| e)?
+        .iter()
+        .map(|(s, _)| s.run.steps().saturating_mul(per_sample))
+        .collect();
     let need = match group {
         Some(g) if g > 0 => sizes
             .chunks(g)
