@@ -34,6 +34,7 @@ pub mod pil;
 pub mod reference;
 pub mod smc;
 pub mod srwnn;
+pub mod switching;
 pub mod tuned_gains;
 #[cfg(test)]
 mod tuned_gains_tests;

@@ -15,6 +15,7 @@ mod mechanism;
 mod memory;
 mod network;
 mod reference;
+mod scenario;
 mod simulation;
 
 /// The native module `slidercrank._native`.
@@ -30,5 +31,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     reference::register(m)?;
     memory::register(m)?;
     design::register(m)?;
+    scenario::register(m)?;
     Ok(())
 }

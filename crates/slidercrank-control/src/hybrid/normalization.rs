@@ -196,7 +196,7 @@ pub fn inverse_dynamics_rms<T: Real>(
 
 /// The smallest number of the 1-2-5 series (`{1, 2, 5} 10^k`) that is `>= x` (`x > 0`
 /// finite; anything else gives 1).
-pub fn round_up_125<T: Real>(x: T) -> T {
+pub(crate) fn round_up_125<T: Real>(x: T) -> T {
     if !(x.is_finite() && x > T::zero()) {
         return T::one();
     }
