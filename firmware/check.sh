@@ -14,7 +14,7 @@
 #   6. (M4F) processor in the loop: the `pil` binary under QEMU controls the simulated plant
 #      over the emulated UART; its forces must equal the host's f32 run bit for bit and a
 #      changed gain must be refused at the handshake (crates/slidercrank-sim/tests/pil.rs,
-#      SLIDERCRANK_PIL_SECONDS long, default 1).
+#      SLIDERCRANK_PIL_SECONDS long, default 10).
 # Ends with one summary line. Where neither the tools nor a way to build for the targets can be
 # had, prints one SKIPPED line and exits 0, except under CI=true, where that is a failure.
 #
@@ -206,9 +206,10 @@ $got32"
     sed "s/^/firmware: $t: /" "$OUT/budget-$t.txt"
     # --- 8. Processor in the loop (M4F): the host's plant, the firmware's controller -------------
     if [[ $t == thumbv7em-* ]]; then
-        # SLIDERCRANK_PIL_SECONDS=10 for the full reproduction-length run (measured 762 s wall
-        # on the shared 2-vCPU guest at load 15, about 76 ms a sample; see docs/pil.md).
-        pil_s=${SLIDERCRANK_PIL_SECONDS:-1}
+        # The reproduction-length run, 10 s at 1 kHz (10,000 samples): measured 495-762 s wall
+        # on the shared 2-vCPU guest at load 11-17, 50-76 ms a sample (docs/pil.md, "Speed");
+        # SLIDERCRANK_PIL_SECONDS=1 for a quick check.
+        pil_s=${SLIDERCRANK_PIL_SECONDS:-10}
         say "$t: processor in the loop ($pil_s s at 1 kHz under QEMU, cargo test --test pil)"
         pil_start=$SECONDS
         (cd "$ROOT" && SLIDERCRANK_PIL_ELF="$keep/pil" SLIDERCRANK_PIL_SECONDS="$pil_s" \

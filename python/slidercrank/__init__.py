@@ -33,6 +33,7 @@ from slidercrank.faults import SensorFault, random_bursts
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, teacher_data, train
 from slidercrank.normalization import hybrid_normalization
+from slidercrank.pil import PilResult, StepCost, Target, TargetError
 from slidercrank.reproduce import Reproduction, reproduce
 from slidercrank.simulate import (
     ComputedTorqueConfig,
@@ -63,6 +64,7 @@ __all__ = [
     "MultiSine",
     "OpenLoopResult",
     "PidConfig",
+    "PilResult",
     "PointToPoint",
     "Reproduction",
     "SampledReference",
@@ -72,7 +74,10 @@ __all__ = [
     "Sine",
     "SliderCrank",
     "SmcConfig",
+    "StepCost",
     "SweepResult",
+    "Target",
+    "TargetError",
     "TuneResult",
     "WnnConfig",
     "__version__",

@@ -408,3 +408,22 @@ class SampledReference:
     def __reduce__(self) -> tuple[Any, tuple[float, float, list[float]]]: ...
 
 def _sampled_reference_from_grid(t0: float, dt: float, a: list[float]) -> SampledReference: ...
+
+# ---------------------------------------------------------------------------------------------
+# pil.rs: processor in the loop (the controller on a target, the plant here)
+# ---------------------------------------------------------------------------------------------
+
+__all__ += ["TargetError", "pil_firmware_hash", "pil_run"]
+
+class TargetError(RuntimeError):
+    """A processor-in-the-loop target failed: the link, the handshake or the replies."""
+
+def pil_run(
+    scenario_dict: dict[str, Any],
+    link: str,
+    *,
+    elf: str | None = None,
+    socket: str | None = None,
+    fd: int | None = None,
+) -> tuple[dict[str, Any], list[int]]: ...
+def pil_firmware_hash() -> int: ...

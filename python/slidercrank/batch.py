@@ -28,12 +28,15 @@ import dataclasses
 import itertools
 import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from slidercrank import _native
 from slidercrank.simulate import ControllerConfig, SimulationResult, _result, _scenario
+
+if TYPE_CHECKING:
+    from slidercrank.pil import Target
 
 __all__ = ["BatchError", "SweepResult", "simulate_many", "sweep"]
 
@@ -223,6 +226,7 @@ def simulate_many(
     chunk_size: int | None = None,
     progress: bool = False,
     threads: int | None = None,
+    target: Target | None = None,
 ) -> list[SimulationResult]:
     """Runs many closed loops and returns their results in the order of ``scenarios``.
 
@@ -245,6 +249,10 @@ def simulate_many(
     threads
         Rust threads per native batch (default: locally all cores, or ``RAYON_NUM_THREADS``;
         on an executor 1 per chunk).
+    target
+        Processor in the loop (:mod:`slidercrank.pil`): every scenario's controller runs on
+        this target, one run after the other (``executor``, ``chunk_size`` and ``threads``
+        must then be left unset); each result is a :class:`~slidercrank.pil.PilResult`.
 
     Returns
     -------
@@ -274,6 +282,8 @@ def simulate_many(
     >>> len(runs), all(r.completed for r in runs)
     (4, True)
     """
+    if target is not None:
+        return _on_target(target, scenarios, executor, chunk_size, threads, progress)
     results = _run_specs(
         _specs(scenarios),
         executor=executor,
@@ -287,6 +297,32 @@ def simulate_many(
     if errors:
         raise BatchError(errors, done) from next(iter(errors.values()))
     return [r for r in done if r is not None]
+
+
+def _on_target(
+    target: Target,
+    scenarios: Sequence[Mapping[str, Any]],
+    executor: cf.Executor | None,
+    chunk_size: int | None,
+    threads: int | None,
+    progress: bool,
+) -> list[SimulationResult]:
+    """:func:`simulate_many` on a target: the scenarios in order, one run at a time."""
+    from slidercrank import pil
+
+    for name, v in (("executor", executor), ("chunk_size", chunk_size), ("threads", threads)):
+        if v is not None:
+            raise ValueError(f"{name} cannot be used with target= (one target runs one loop)")
+    specs = _specs(scenarios)
+    bar = _Progress(len(specs), progress)
+    out: list[SimulationResult] = []
+    try:
+        for s in specs:
+            out.append(pil.run(target, s))
+            bar.update(1)
+    finally:
+        bar.close()
+    return out
 
 
 def _check_memory(

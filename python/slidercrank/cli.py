@@ -15,6 +15,11 @@ Sub-commands:
   budget and compares every controller for the mechanism of the file; writes the network
   blobs, a Rust source, a C header, a report with figures (:mod:`slidercrank.design`).
 
+* ``slidercrank pil [--elf PATH | --port PORT [--baudrate N]] [--t-final 1] [--delay 0]
+  [--compare] [--plot PATH]``: processor in the loop, the firmware's controller under QEMU (or
+  on a board's serial port) closing the loop with the simulated plant; prints the run's
+  metrics and the cost of its steps (:mod:`slidercrank.pil`).
+
 Each sub-command is one ``_add_<name>(subparsers)`` function that registers its parser and
 sets ``func`` to the function that runs it (returning the exit status).
 """
@@ -360,6 +365,62 @@ def _add_design(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     p.set_defaults(func=_cmd_design)
 
 
+def _cmd_pil(args: argparse.Namespace) -> int:
+    import slidercrank as sc
+
+    if args.port is not None:
+        target = sc.Target.serial(args.port, args.baudrate)
+    else:
+        target = sc.Target.qemu(args.elf)
+    t0 = time.perf_counter()
+    res = sc.simulate("hybrid", t_final=args.t_final, delay=args.delay, target=target)
+    wall = time.perf_counter() - t0
+    if not isinstance(res, sc.PilResult):  # (simulate with a target gives one)
+        raise RuntimeError("the run on the target gave no step cost")
+    m = res.metrics
+    print(f"{target.kind}: {res.status}, {len(res.t)} samples in {wall:.1f} s wall")
+    print(f"rms_e4 {m['rms_e4']:.3e} m, max_force {m['max_force']:.3g} N")
+    print(f"step cost: {res.step_cost}")
+    if args.compare:
+        host = sc.simulate(
+            "hybrid", t_final=args.t_final, delay=args.delay, target=sc.Target.host()
+        )
+        same = np.array_equal(res.force.view(np.uint64), host.force.view(np.uint64))
+        print(f"forces equal the host's f32 run bit for bit: {'yes' if same else 'NO'}")
+        if not same:
+            return 1
+    if args.plot is not None:
+        import matplotlib.pyplot as plt
+
+        ax = res.plot_step_cost()
+        args.plot.parent.mkdir(parents=True, exist_ok=True)
+        ax.figure.savefig(args.plot, dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _add_pil(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "pil",
+        help="processor in the loop: the firmware's controller under QEMU (or a board) "
+        "controls the simulated plant",
+        description="Runs the tuned hybrid in the firmware's pil binary on QEMU's MPS2-AN386 "
+        "board (or on a board at --port) while the host integrates the plant, and prints the "
+        "metrics and the cost of every step (docs/pil.md).",
+    )
+    p.add_argument("--elf", type=Path, default=None, help="the pil binary (default: make's)")
+    p.add_argument("--port", default=None, help="a board's serial port instead of QEMU")
+    p.add_argument("--baudrate", type=int, default=115200, help="the port's baud rate")
+    p.add_argument("--t-final", type=float, default=1.0, help="duration, s (default 1)")
+    p.add_argument("--delay", type=int, default=0, help="computation delay, samples")
+    p.add_argument(
+        "--compare", action="store_true", help="also run the host's f32 loop and compare"
+    )
+    p.add_argument("--plot", type=Path, default=None, help="write the step-cost histogram")
+    p.set_defaults(func=_cmd_pil)
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr and exit status 2 (argparse's
     own print the usage first)."""
@@ -396,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_train_hybrid(sub)
     _add_design(sub)
+    _add_pil(sub)
     return parser
 
 

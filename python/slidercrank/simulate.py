@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     from matplotlib.lines import Line2D
 
     from slidercrank.animation import Animation
+    from slidercrank.pil import Target
 
 __all__ = [
     "CONTROLLERS",
@@ -814,6 +815,7 @@ def simulate(
     sensor_faults: Sequence[SensorFault] | None = None,
     delay: int | None = None,
     label: str = "",
+    target: Target | None = None,
 ) -> SimulationResult:
     """Runs one closed loop and returns its record and metrics.
 
@@ -881,6 +883,13 @@ def simulate(
         applied from sample ``k + delay`` on (the actuator holds 0 N before the first).
     label : str
         A label carried into the result.
+    target : Target, optional
+        Processor in the loop: the controller runs on this target (``sc.Target.qemu()``, the
+        firmware's binary under QEMU; ``sc.Target.serial(port, baudrate)``, a board;
+        ``sc.Target.host()``, the same f32 controller here) and the result is a
+        :class:`~slidercrank.pil.PilResult` with the cost of every step (see
+        :mod:`slidercrank.pil`, ``docs/pil.md``). ``None`` (the default): the simulator's own
+        controller.
 
     Returns
     -------
@@ -914,7 +923,12 @@ def simulate(
     >>> list(df.columns[:5])
     ['t_s', 'theta1_rad', 'theta2_rad', 'theta3_rad', 'a_m']
     """
-    sc = _scenario(locals())
+    args = dict(locals())
+    if args.pop("target") is not None:
+        from slidercrank import pil
+
+        return pil.run(target, _scenario(args))
+    sc = _scenario(args)
     return _result(_native.closed_loop_batch([sc])[0])
 
 
@@ -928,5 +942,8 @@ def _with_defaults(doc: str) -> str:
 if simulate.__doc__ is not None:
     simulate.__doc__ = _with_defaults(simulate.__doc__)
 
-#: The keywords of :func:`simulate`, in order (a scenario dict takes the same).
-_KEYWORDS: tuple[str, ...] = tuple(inspect.signature(simulate).parameters)
+#: The keywords of :func:`simulate`, in order (a scenario dict takes the same; ``target`` is
+#: a keyword of :func:`simulate_many` itself).
+_KEYWORDS: tuple[str, ...] = tuple(
+    p for p in inspect.signature(simulate).parameters if p != "target"
+)

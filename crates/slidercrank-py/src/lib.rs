@@ -12,6 +12,7 @@ mod errors;
 mod mechanism;
 mod memory;
 mod network;
+mod pil;
 mod reference;
 mod simulation;
 
@@ -26,5 +27,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     reference::register(m)?;
     memory::register(m)?;
+    pil::register(m)?;
     Ok(())
 }

@@ -27,6 +27,7 @@ use slidercrank_control::control::{ControlOutput, Controller, Fault, Measurement
 use slidercrank_control::observed::ObservedController;
 
 use crate::closed_loop::controller::{down_reference, up_output};
+use crate::closed_loop::{LoopController, LoopStep};
 use slidercrank_control::pil::{
     decode_frame, encode_frame, fault_from_code, reference_fields, Reply, Request, MAX_FRAME,
     MAX_PAYLOAD, VERSION,
@@ -295,6 +296,53 @@ impl<T: Target> Controller<f64> for TargetController<T> {
         self.primed = false;
         self.ticks.clear();
         self.last = ControlOutput::zero();
+    }
+}
+
+/// A [`TargetController`] driven by the runner as an observer + controller composition (the
+/// target runs its own observer): [`LoopController::start`] resets the target at the runner's
+/// first measurement and velocity estimate (`observer_qd0`), each step sends the measured
+/// positions only. The target does not report its estimates, so the record's `q_hat` and
+/// `qd_hat` are NaN; the true velocities (`VelocitySource::True`) are not passed on, and the
+/// target's network is not read back ([`LoopController::network`] is `None`).
+impl<T: Target + Send> LoopController for TargetController<T> {
+    fn has_observer(&self) -> bool {
+        true
+    }
+
+    fn start(&mut self, q0: &Vector4<f64>, qd0: &Vector4<f64>) {
+        Controller::reset(self);
+        self.error = None;
+        let q = [q0[0] as f32, q0[1] as f32, q0[2] as f32, q0[3] as f32];
+        let qd = [qd0[0] as f32, qd0[1] as f32, qd0[2] as f32, qd0[3] as f32];
+        match self.target.reset(&q, &qd) {
+            Ok(()) => self.primed = true,
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    fn step(
+        &mut self,
+        q_measured: &Vector4<f64>,
+        _qd_true: Option<&Vector4<f64>>,
+        reference: &ReferenceSample<f64>,
+        dt: f64,
+    ) -> LoopStep {
+        let m = Measurement {
+            q: *q_measured,
+            qd: Vector4::zeros(),
+        };
+        let out = Controller::update(self, &m, reference, dt);
+        let nan = Vector4::repeat(f64::NAN);
+        LoopStep {
+            q_hat: nan,
+            qd_hat: nan,
+            out,
+        }
+    }
+
+    fn network(&self) -> Option<crate::closed_loop::network::SrwnnWeights> {
+        None
     }
 }
 
