@@ -212,6 +212,17 @@ class StepCost:
         """The dearest step."""
         return int(self.counts.max()) if self.ticks.size else 0
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, StepCost):
+            return NotImplemented
+        return (
+            np.array_equal(self.ticks, other.ticks)
+            and self.unit == other.unit
+            and self.per_tick == other.per_tick
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
     def __str__(self) -> str:
         return (
             f"{self.ticks.size} steps: min {self.min}, median {self.median:g}, max {self.max} "
@@ -219,7 +230,7 @@ class StepCost:
         )
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, repr=False)
 class PilResult(SimulationResult):
     """A :class:`~slidercrank.SimulationResult` of a processor-in-the-loop run, with the
     target's cost of every step (:attr:`step_cost`) and the target it ran on."""

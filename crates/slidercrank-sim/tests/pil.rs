@@ -142,3 +142,32 @@ fn pil_handshake_refuses_another_configuration() {
         Ok(_) => panic!("a changed gain was accepted"),
     }
 }
+
+/// The runner's own f32 composition and a [`TargetController`] on the same f32 controller
+/// driven as a `LoopController` (what Python's `Target.host()` runs) give the same forces bit
+/// for bit, with the runner's observer start (`observer_qd0`), noise and a delay: the target
+/// path is the simulator's f32 controller, only moved behind the protocol's interface.
+#[test]
+fn target_loop_equals_the_runners_f32_composition() {
+    let mut cfg = ClosedLoopConfig::paper();
+    cfg.t_final = 1.0;
+    cfg.noise_std = [1e-5, 1e-5, 1e-5, 1e-6];
+    cfg.delay = 1;
+    cfg.observer_qd0 = [0.1, 0.0, 0.0, 0.01];
+    let mut own =
+        ObservedController::new(ObserverConfig::tuned(), Hybrid::new(Cfg::tuned()).unwrap())
+            .unwrap();
+    let a = run_closed_loop(&mut own, &cfg).unwrap();
+    let mut target = local();
+    let b = run_closed_loop(&mut target, &cfg).unwrap();
+    assert!(a.status.is_completed() && b.status.is_completed());
+    assert!(target.error.is_none());
+    assert_eq!(a.len(), 1000);
+    assert_eq!(target.ticks.len(), 1000);
+    for (x, y) in a.samples.iter().zip(&b.samples) {
+        assert_eq!(x.force.to_bits(), y.force.to_bits(), "t = {}", x.t);
+        assert!(y.q_hat[0].is_nan(), "the target reports no estimate");
+    }
+    // The forces are not trivially equal: the controller acts.
+    assert!(a.samples.iter().any(|s| s.force.abs() > 1.0));
+}
