@@ -92,10 +92,13 @@ def test_step_cost_agrees_with_step_count(qemu_run: sc.PilResult) -> None:
     }
     lo, hi = int(rows["f32-hybrid-5x8"][3]), int(rows["f32-hybrid-5x8"][4])
     worst = int(rows["f32-hybrid-5x8-projecting"][4])
-    # step_count.sh counts every instruction of a step on the firmware's own loop; the PIL
-    # counts 40-instruction ticks of the same step in this loop.
+    # step_count.sh counts every instruction of a step on the firmware's own stand-in loop
+    # (lo..hi, and `worst` for the step whose projection acts, the dearest branch); the PIL
+    # counts 40-instruction ticks of the same step on another trajectory (noise, a delay, a
+    # fault), whose branches (dead zone, gates) are taken at other rates: the median in the
+    # same range to within 5%, no step above the dearest branch.
     tick = pil.QEMU_INSTRUCTIONS_PER_TICK
-    assert lo - tick <= cost.median <= hi + tick, (str(cost), lo, hi)
+    assert 0.95 * lo <= cost.median <= 1.05 * hi, (str(cost), lo, hi)
     assert cost.max <= worst + tick, (str(cost), worst)
 
 
