@@ -392,10 +392,11 @@ def _cmd_pil(args: argparse.Namespace) -> int:
     if args.plot is not None:
         import matplotlib.pyplot as plt
 
-        ax = res.plot_step_cost()
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        res.plot_step_cost(ax)
         args.plot.parent.mkdir(parents=True, exist_ok=True)
-        ax.figure.savefig(args.plot, dpi=120, bbox_inches="tight")
-        plt.close(ax.figure)
+        fig.savefig(args.plot, dpi=120, bbox_inches="tight")
+        plt.close(fig)
         print(f"wrote {args.plot}")
     return 0
 

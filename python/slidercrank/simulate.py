@@ -924,7 +924,8 @@ def simulate(
     ['t_s', 'theta1_rad', 'theta2_rad', 'theta3_rad', 'a_m']
     """
     args = dict(locals())
-    if args.pop("target") is not None:
+    del args["target"]
+    if target is not None:
         from slidercrank import pil
 
         return pil.run(target, _scenario(args))
