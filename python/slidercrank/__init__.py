@@ -34,6 +34,7 @@ from slidercrank.faults import SensorFault, random_bursts
 from slidercrank.mechanism import OpenLoopResult, default_initial_state, open_loop
 from slidercrank.network import SRWNN, teacher_data, train
 from slidercrank.normalization import hybrid_normalization
+from slidercrank.pil import PilResult, StepCost, Target, TargetError
 from slidercrank.reproduce import Reproduction, reproduce
 from slidercrank.simulate import (
     ComputedTorqueConfig,
@@ -67,6 +68,7 @@ __all__ = [
     "MultiSine",
     "OpenLoopResult",
     "PidConfig",
+    "PilResult",
     "Plant",
     "PointToPoint",
     "Reproduction",
@@ -78,7 +80,10 @@ __all__ = [
     "Sine",
     "SliderCrank",
     "SmcConfig",
+    "StepCost",
     "SweepResult",
+    "Target",
+    "TargetError",
     "TuneResult",
     "WnnConfig",
     "__version__",

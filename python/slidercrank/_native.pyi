@@ -552,3 +552,21 @@ class Plant:
     def samples(self) -> int: ...
     @property
     def plant(self) -> SliderCrank: ...
+
+# pil.rs: processor in the loop (the controller on a target, the plant here)
+# ---------------------------------------------------------------------------------------------
+
+__all__ += ["TargetError", "pil_firmware_hash", "pil_run"]
+
+class TargetError(RuntimeError):
+    """A processor-in-the-loop target failed: the link, the handshake or the replies."""
+
+def pil_run(
+    scenario_dict: dict[str, Any],
+    link: str,
+    *,
+    elf: str | None = None,
+    socket: str | None = None,
+    fd: int | None = None,
+) -> tuple[dict[str, Any], list[int]]: ...
+def pil_firmware_hash() -> int: ...

@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     from matplotlib.lines import Line2D
 
     from slidercrank.animation import Animation
+    from slidercrank.pil import Target
 
 __all__ = [
     "CONTROLLERS",
@@ -868,6 +869,7 @@ def simulate(
     sensor_faults: Sequence[SensorFault] | None = None,
     delay: int | None = None,
     label: str = "",
+    target: Target | None = None,
 ) -> SimulationResult:
     """Runs one closed loop and returns its record and metrics.
 
@@ -936,6 +938,13 @@ def simulate(
         applied from sample ``k + delay`` on (the actuator holds 0 N before the first).
     label : str
         A label carried into the result.
+    target : Target, optional
+        Processor in the loop: the controller runs on this target (``sc.Target.qemu()``, the
+        firmware's binary under QEMU; ``sc.Target.serial(port, baudrate)``, a board;
+        ``sc.Target.host()``, the same f32 controller here) and the result is a
+        :class:`~slidercrank.pil.PilResult` with the cost of every step (see
+        :mod:`slidercrank.pil`, ``docs/pil.md``). ``None`` (the default): the simulator's own
+        controller.
 
     Returns
     -------
@@ -981,6 +990,10 @@ def simulate(
         scenario = controller
     else:
         scenario = Scenario(**args)
+    if target is not None:
+        from slidercrank import pil
+
+        return pil.run(target, scenario)
     return _result(_native.closed_loop_batch([scenario])[0])
 
 
@@ -996,7 +1009,8 @@ if simulate.__doc__ is not None:
 
 _SIGNATURE = inspect.signature(simulate)
 #: The keywords of :func:`simulate` that are not settings of the scenario (:func:`simulate`
-#: handles them itself before the native run).
-_NOT_SCENARIO: frozenset[str] = frozenset()
+#: handles them itself before the native run; ``target`` is a keyword of
+#: :func:`simulate_many` too).
+_NOT_SCENARIO: frozenset[str] = frozenset({"target"})
 #: The keywords of a :class:`Scenario` (and of a scenario dict): :func:`simulate`'s, in order.
 _KEYWORDS: tuple[str, ...] = tuple(k for k in _SIGNATURE.parameters if k not in _NOT_SCENARIO)

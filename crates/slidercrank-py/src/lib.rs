@@ -14,6 +14,7 @@ mod errors;
 mod mechanism;
 mod memory;
 mod network;
+mod pil;
 mod reference;
 mod scenario;
 mod simulation;
@@ -32,5 +33,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     memory::register(m)?;
     design::register(m)?;
     scenario::register(m)?;
+    pil::register(m)?;
     Ok(())
 }
