@@ -306,7 +306,7 @@ def simulate_many(
 
 def _on_target(
     target: Target,
-    scenarios: Sequence[Mapping[str, Any]],
+    scenarios: Sequence[Scenario | Mapping[str, Any]],
     executor: cf.Executor | None,
     chunk_size: int | None,
     threads: int | None,
