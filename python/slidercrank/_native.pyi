@@ -266,6 +266,7 @@ __all__ += [
     "closed_loop_check",
     "closed_loop_defaults",
     "closed_loop_schema",
+    "design_config",
 ]
 
 def closed_loop_batch(scenarios: Sequence[Scenario | dict[str, Any]]) -> list[dict[str, Any]]: ...
