@@ -274,7 +274,7 @@ def test_paper_preset_divergence_is_reported(controller: str, heavy: bool) -> No
         return
     assert res.status == "diverged", res.message
     assert not res.completed
-    m = re.fullmatch(r"diverged at t = (\d+\.\d{3}) s", res.message)
+    m = re.fullmatch(r"diverged at t = (\d+\.\d{3}) s: (.*)", res.message)
     assert m is not None, res.message
     t_div = float(m.group(1))
     assert 2.75 <= t_div <= 6.65, t_div  # "between 2.8 and 6.6 s" at the README's precision
@@ -283,6 +283,11 @@ def test_paper_preset_divergence_is_reported(controller: str, heavy: bool) -> No
     assert len(res.t) < 10_000
     assert res.t[-1] == pytest.approx(t_div, abs=1e-3)
     assert abs(res.e4[-1]) > 0.5 or abs(res.qd[-1, 0]) > 1000.0
+    # The message names the bound that was crossed.
+    if abs(res.e4[-1]) > 0.5:
+        assert "divergence_bound = 0.5 m" in m.group(2), res.message
+    else:
+        assert "divergence_speed = 1000 rad/s" in m.group(2), res.message
 
 
 @pytest.mark.parametrize(
