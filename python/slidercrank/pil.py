@@ -39,7 +39,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slidercrank import _native
-from slidercrank.simulate import Scenario, SimulationResult, _result
+
+# FloatArray, SRWNN: the annotations of PilResult's inherited fields are resolved in this
+# module (pdoc evaluates them here).
+from slidercrank.network import SRWNN  # noqa: F401
+from slidercrank.simulate import FloatArray, Scenario, SimulationResult, _result  # noqa: F401
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
