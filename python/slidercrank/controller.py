@@ -17,7 +17,7 @@ True
 :class:`~slidercrank.Plant` the runner's plant stepped by the runner's own functions, so a
 loop of the two reproduces ``simulate`` bit for bit (the record's ``force``, ``u_smc``,
 ``q_hat``, ... compare with ``==``). Its state lives in the native object: stepping it changes
-it, :meth:`Controller.reset` starts it again as built.
+it, ``ctl.reset()`` starts it again as built.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ class Controller(_native.Controller):
     force_limit=None)`` takes the controller as :func:`~slidercrank.simulate` does (a name, a
     :class:`~slidercrank.ControllerConfig` such as ``sc.SmcConfig(kb=300.0)`` or
     ``sc.HybridConfig(network=net)``, or a dict; the same preset rule), the sample time
-    ``dt`` (s; default ``simulate``'s), the nominal model the controller and its observer are
+    ``dt=`` (s; default ``simulate``'s), the nominal model the controller and its observer are
     built on (default the paper's) and the actuator limit (``None``: the preset's own, 40 N
     for the tuned presets; ``math.inf``: none). Every argument is checked as ``simulate``
     checks it; a bad one is a ``ValueError``/``TypeError`` naming it.
@@ -94,11 +94,11 @@ class Controller(_native.Controller):
     - ``commit=False``: a copy of the controller runs the sample and this one is left as it
       was (what :meth:`as_iosys` does when python-control asks for an output).
 
-    The force is the one ``simulate`` records (clipped to ``force_limit`` when one is given,
+    The force is the one ``simulate`` records (clipped to ``ctl.force_limit`` when one is given,
     as the runner does). ``reset(q0=None, qd0=None)`` restarts the controller as it was
     built (the hybrid's adapted network is dropped) at ``t = 0``; with ``q0`` the observer
     starts there, else at the next measurement, with the velocity estimate ``qd0`` (default
-    zeros). ``network()`` gives the hybrid's SRWNN as adapted so far. A controller cannot be
+    zeros). ``ctl.network()`` gives the hybrid's SRWNN as adapted so far. A controller cannot be
     pickled (``TypeError``): its state lives in Rust; pickle :attr:`config` instead.
 
     Examples
@@ -165,7 +165,7 @@ class Controller(_native.Controller):
     def as_iosys(self, name: str | None = None) -> Any:
         """This controller as a discrete-time python-control ``NonlinearIOSystem``.
 
-        Sample time ``dt`` = :attr:`dt`; inputs :data:`CONTROLLER_INPUTS` (the 4 measured
+        Sample time ``ctl.dt``; inputs :data:`CONTROLLER_INPUTS` (the 4 measured
         positions ``theta1``, ``theta2``, ``theta3``, ``a`` and the slider reference
         ``a_d``, ``da_d``, ``dda_d``, whose crank reference is taken on the upper branch of
         the nominal mechanism: use a reference strictly inside the stroke); output ``F1``
@@ -177,7 +177,7 @@ class Controller(_native.Controller):
         copy (``step(..., commit=False)``: ``interconnect`` evaluates outputs several times
         per sample to settle its signals) and its update function commits it, which
         ``input_output_response`` does once per sample; so one simulation steps the
-        controller once per sample. Call :meth:`reset` before running another simulation
+        controller once per sample. Call ``ctl.reset()`` before running another simulation
         with it; two systems made from one controller share its state.
 
         The plant ``mech.as_iosys()`` is continuous: close the loop with a sampled version
