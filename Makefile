@@ -181,8 +181,12 @@ wheel: setup
 # `cargo publish --dry-run` of every publishable crate (packaged and built as crates.io would,
 # the unpublished workspace dependencies through cargo's temporary local registry), failing on
 # any warning but the dry run's own.
+# Cargo takes a registry crate of a given version as immutable, so a later dry run of the same
+# version would reuse the earlier one's packaged crates, their unpacked copies in CARGO_HOME
+# and their build: all three removed first (the build in a target dir of its own).
 publish-check:
-	cargo publish --dry-run --workspace --allow-dirty 2>&1 | tee target/publish-dry-run.log
+	rm -rf target/package target/publish-check $${CARGO_HOME:-$$HOME/.cargo}/registry/src/-*/slidercrank-*
+	cargo publish --dry-run --workspace --allow-dirty --target-dir target/publish-check 2>&1 | tee target/publish-dry-run.log
 	@if grep '^warning' target/publish-dry-run.log | grep -v 'aborting upload due to dry run'; then \
 		echo "publish-check: cargo publish --dry-run warns (above)" >&2; exit 1; fi
 
