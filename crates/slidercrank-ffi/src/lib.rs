@@ -388,22 +388,9 @@ fn encodings<E: Copy, const N: usize>(values: [E; N]) -> [u8; N] {
 }
 
 fn feature_tags() -> [u8; 14] {
-    let all = [
-        Feature::E4,
-        Feature::De4,
-        Feature::S4,
-        Feature::RefPos,
-        Feature::RefVel,
-        Feature::RefAcc,
-        Feature::SinRefTheta,
-        Feature::CosRefTheta,
-        Feature::RefOmega,
-        Feature::RefAlpha,
-        Feature::SinTheta,
-        Feature::CosTheta,
-        Feature::Omega,
-        Feature::SliderVel,
-    ];
+    // The control crate's list of every feature; the match below fails to compile if a
+    // feature is added there without being considered here.
+    let all = Feature::ALL;
     for f in all {
         match f {
             Feature::E4
